@@ -1,0 +1,27 @@
+"""holocrack: crack detection by holomorphic neural networks and genetic optimization.
+
+The open companion of Hund, Cuenca, Andriollo, Eng. Fract. Mech. 2026.
+"""
+
+from .experiments import Experiment, experiment
+from .objective import add_noise, detection_error, fitness
+from .problem import Crack, Plate, Problem, SearchSpace, Sensors, strain_from_stress
+from .responses import Model, Responses
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Crack",
+    "Experiment",
+    "Model",
+    "Plate",
+    "Problem",
+    "Responses",
+    "SearchSpace",
+    "Sensors",
+    "add_noise",
+    "detection_error",
+    "experiment",
+    "fitness",
+    "strain_from_stress",
+]

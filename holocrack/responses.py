@@ -1,0 +1,71 @@
+"""The one way to evaluate a model response for a population of cracks.
+
+Every forward model (the HNN of :mod:`holocrack.hnn`, the XFEM of :mod:`holocrack.xfem`,
+the reference finite elements of :mod:`holocrack.fem`) implements :class:`Model`, so the
+genetic search never knows which model it drives.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from .problem import Crack, Problem
+
+__all__ = ["Model", "Responses"]
+
+
+@dataclass
+class Responses:
+    """Model response for a population of ``N`` cracks at ``n`` points.
+
+    Attributes
+    ----------
+    strains : (N, n, 3) ``eps_xx, eps_yy, gamma_xy`` (engineering shear), dimensionless.
+    displacements : (N, n, 2) ``u_x, u_y`` (length), defined up to a rigid-body motion
+        (each model removes it its own documented way).
+    sif : (N, 2, 2) stress intensity factors, ``sif[k, t] = (K_I, K_II)`` at tip ``t``
+        (0: ``tip_plus``, 1: ``tip_minus``), in stress x sqrt(length).
+    loss : (N,) final training loss (eq. loss_simple) for the HNN; NaN for the FE models.
+    states : per crack, what a later evaluation may start from (the trained HNN weights);
+        ``None`` where the model has no such state.
+    wall_seconds, cpu_seconds : time of the whole evaluation (all ``N`` cracks).
+    """
+
+    strains: np.ndarray
+    displacements: np.ndarray
+    sif: np.ndarray
+    loss: np.ndarray
+    states: list[Any] = field(default_factory=list)
+    wall_seconds: float = 0.0
+    cpu_seconds: float = 0.0
+
+    def __len__(self) -> int:
+        return int(self.strains.shape[0])
+
+
+class Model(Protocol):
+    """A forward model: strains, displacements and SIFs of a plate with one crack."""
+
+    problem: Problem
+    #: True when ``warm_start`` states shorten later evaluations (transfer learning).
+    supports_transfer: bool
+
+    def evaluate(
+        self,
+        cracks: Sequence[Crack],
+        *,
+        points: np.ndarray | None = None,
+        warm_start: Sequence[Any] | None = None,
+        epochs: int | None = None,
+        seed: int | Sequence[int] = 0,
+    ) -> Responses:
+        """Responses of each crack at ``points`` (complex, default: the problem's sensors).
+
+        ``warm_start`` (one state or ``None`` per crack), ``epochs`` and ``seed`` matter
+        only for trained models; deterministic solvers accept and ignore them.
+        """
+        ...
