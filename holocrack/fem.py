@@ -1,0 +1,523 @@
+"""High-fidelity reference finite elements: the open stand-in for the paper's Abaqus "measurements".
+
+A crack-conforming, graded gmsh mesh (:mod:`holocrack.mesh`, the crack faces duplicated) carries
+second-order Lagrange triangles (scikit-fem ``ElementTriP2``) for the plane elasticity of eq.
+linearelasticity: plane stress or plane strain through ``lam_tilde``, traction ``(0, +T)`` on
+the top edge and ``(0, -T)`` on the bottom edge, free sides and free crack faces (eq. BC).
+
+Rigid-body motion. The load is self-equilibrated, so the three statically determinate
+supports used for the solve (``u_x = u_y = 0`` at the bottom-left corner, ``u_y = 0`` at the
+bottom-right corner) carry zero reactions (three reactions, three equilibrium equations with
+zero resultant and moment; :attr:`FESolution.reaction` reports them, at round-off). The rigid
+motion is then removed by the L2 projection: the returned displacement has zero mean,
+``int u dA = 0``, and zero mean rotation, ``int (x u_y - y u_x) dA = 0``.
+
+Strains and displacements at arbitrary points are evaluated in the element that contains the
+point, from the P2 shape functions (no nodal averaging). The stress intensity factors come
+from the domain form of the interaction integral with the Williams auxiliary fields, in each
+tip's frame (``x_1`` ahead of the tip, ``x_2`` a quarter turn anticlockwise); ``K_II`` is
+positive for the usual sliding mode in that frame.
+
+The paper's mesh (section "Numerical experiments"): element size ``0.01L`` at the boundary,
+``0.002L`` at the tips with collapsed quarter-point elements. Here: no quarter-point
+elements; ``0.01L`` at the boundary and in the bulk, and a geometric grading (size growing
+by ``0.1`` per unit distance) from ``5e-5 L`` at the tips, which converges the sensor strains
+to better than 1e-4 relative (see :data:`H_TIP` and ``tests/test_fem.py``). The domain
+integral for the SIFs stays away from the tip.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse.linalg as spla
+import skfem
+from scipy.spatial import cKDTree
+from skfem.models.elasticity import linear_elasticity
+
+from .mesh import CrackMesh, mesh_plate
+from .problem import Crack, Plate, Problem
+from .responses import Responses
+
+__all__ = [
+    "GRADING",
+    "H_BOUNDARY",
+    "H_TIP",
+    "FEModel",
+    "FESolution",
+    "bench_rows",
+    "field_grid",
+    "make_reference",
+    "reference_record",
+    "solve",
+]
+
+#: Default element size at the plate boundary, relative to ``L`` (paper: 0.01L).
+H_BOUNDARY = 0.01
+#: Default element size at the crack tips, relative to ``L``. The paper's Abaqus mesh has
+#: 0.002L there *with* quarter-point elements; plain P2 needs a geometric grading (size
+#: proportional to the distance, ``GRADING``) down to 5e-5 L for the same accuracy: with
+#: 0.002L the sensor strains move by 2e-4 relative under tip refinement, with 5e-5 L by 5e-6.
+H_TIP = 5e-5
+#: Default size growth per unit distance from the tips (dimensionless).
+GRADING = 0.1
+#: Points closer than this (relative to ``L``) to the crack are "on the crack".
+ON_CRACK_TOL = 1e-9
+#: Fine field grid of the shipped reference data: points per side.
+GRID_POINTS = 161
+
+
+@dataclass
+class FESolution:
+    """A solved reference FE problem.
+
+    Attributes
+    ----------
+    plate, crack : what was solved.
+    mesh : the gmsh triangulation.
+    basis : the scikit-fem vector P2 basis on it.
+    u : (n_dofs,) displacement coefficients, rigid motion removed (see module docstring).
+    reaction : largest absolute reaction at the three supports (force), round-off.
+    sif : (2, 2) ``sif[t] = (K_I, K_II)`` at tip ``t`` (0: ``tip_plus``, 1: ``tip_minus``),
+        stress x sqrt(length).
+    seconds : wall time of mesh, assembly, solve and SIFs.
+    """
+
+    plate: Plate
+    crack: Crack
+    mesh: CrackMesh
+    basis: skfem.CellBasis
+    u: np.ndarray
+    reaction: float
+    sif: np.ndarray
+    seconds: float
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.u.size)
+
+    @property
+    def n_nodes(self) -> int:
+        """P2 nodes: vertices plus edge midpoints."""
+        m = self.basis.mesh
+        return int(m.p.shape[1] + m.facets.shape[1])
+
+    @property
+    def n_elements(self) -> int:
+        return int(self.basis.mesh.t.shape[1])
+
+    def element_values(self) -> np.ndarray:
+        """(n_elements, 6, 2) P2 nodal displacements: 3 vertices, edges (01, 12, 02)."""
+        b = self.basis
+        m = b.mesh
+        nd, fd = b.nodal_dofs, b.facet_dofs
+        dofs = np.concatenate([nd[:, m.t], fd[:, m.t2f]], axis=1)  # (2, 6, n_el)
+        return self.u[dofs].transpose(2, 1, 0)
+
+    def at(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Strains and displacements at complex ``points``, in their containing elements.
+
+        Returns ``(strains, displacements)``: (n, 3) ``eps_xx, eps_yy, gamma_xy`` (engineering
+        shear) and (n, 2) ``u_x, u_y``. Raises ``ValueError`` for a point on the crack (where
+        the field is two-valued) or outside the plate.
+        """
+        z = np.atleast_1d(np.asarray(points, dtype=complex))
+        d = self.crack.distance(z)
+        on = d <= ON_CRACK_TOL * self.plate.L
+        if np.any(on):
+            i = int(np.argmax(on))
+            raise ValueError(
+                f"point {i} at {z[i]} lies on the crack {self.crack} (distance {d[i]:.3g}); "
+                "the displacement jumps there, so its strain is undefined"
+            )
+        elem, lam = _locate(self.basis.mesh, z)
+        m = self.basis.mesh
+        x = m.p[:, m.t[:, elem]]  # (2, 3, n)
+        J = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=-1)  # (2, n, 2)
+        Jinv = np.linalg.inv(J.transpose(1, 0, 2))  # (n, 2, 2): rows grad xi1, grad xi2
+        g = np.stack([-Jinv[:, 0] - Jinv[:, 1], Jinv[:, 0], Jinv[:, 1]], axis=1)  # (n, 3, 2)
+        l0, l1, l2 = lam.T
+        phi = np.stack(
+            [l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1), 4 * l0 * l1, 4 * l1 * l2,
+             4 * l0 * l2],
+            axis=1,
+        )
+        L = lam[:, :, None]
+        dphi = np.stack(
+            [
+                (4 * L[:, 0] - 1) * g[:, 0],
+                (4 * L[:, 1] - 1) * g[:, 1],
+                (4 * L[:, 2] - 1) * g[:, 2],
+                4 * (L[:, 1] * g[:, 0] + L[:, 0] * g[:, 1]),
+                4 * (L[:, 2] * g[:, 1] + L[:, 1] * g[:, 2]),
+                4 * (L[:, 2] * g[:, 0] + L[:, 0] * g[:, 2]),
+            ],
+            axis=1,
+        )  # (n, 6, 2)
+        U = self.element_values()[elem]  # (n, 6, 2)
+        disp = np.einsum("nk,nkc->nc", phi, U)
+        grad = np.einsum("nkc,nkj->ncj", U, dphi)  # grad[n, i, j] = du_i/dx_j
+        strains = np.stack(
+            [grad[:, 0, 0], grad[:, 1, 1], grad[:, 0, 1] + grad[:, 1, 0]], axis=1
+        )
+        return strains, disp
+
+
+def _locate(m: skfem.MeshTri, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Containing element and barycentric coordinates (n, 3) of each complex point."""
+    tree = getattr(m, "_holocrack_tree", None)
+    if tree is None:
+        tree = cKDTree(m.p[:, m.t].mean(axis=1).T)
+        m._holocrack_tree = tree
+    xy = np.stack([z.real, z.imag], axis=1)
+
+    def bary(e: np.ndarray, q: np.ndarray) -> np.ndarray:
+        x = m.p[:, m.t[:, e]]  # (2, 3, ...)
+        a, b, c = x[:, 0], x[:, 1], x[:, 2]
+        det = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        l1 = ((q[0] - a[0]) * (c[1] - a[1]) - (q[1] - a[1]) * (c[0] - a[0])) / det
+        l2 = ((b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])) / det
+        return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
+
+    k = min(16, m.t.shape[1])
+    _, cand = tree.query(xy, k)
+    lam = bary(cand, xy.T[:, :, None])  # (n, k, 3)
+    score = lam.min(axis=-1)
+    best = np.argmax(score, axis=1)
+    rows = np.arange(len(z))
+    elem, lam_b, ok = cand[rows, best], lam[rows, best], score[rows, best] >= -1e-12
+    for i in np.where(~ok)[0]:  # rare: a point far from the nearest centroids
+        lam_all = bary(np.arange(m.t.shape[1]), xy[i][:, None])
+        j = int(np.argmax(lam_all.min(axis=-1)))
+        if lam_all[j].min() < -1e-12:
+            raise ValueError(f"point {z[i]} is outside the plate mesh")
+        elem[i], lam_b[i] = j, lam_all[j]
+    return elem, lam_b
+
+
+def _aux_fields(zl: np.ndarray, kappa: float, mu: float, mode: int):
+    """Williams near-tip field of unit ``K_I`` (mode 1) or ``K_II`` (mode 2), tip frame.
+
+    From the KM potentials (eq. km) of a semi-infinite traction-free crack along the negative
+    ``x_1`` axis: ``phi = C z^(1/2)``, ``psi' = B z^(-1/2)``, ``C = (K_I - i K_II)/sqrt(2 pi)``,
+    ``B = C/4 + i K_II/sqrt(2 pi)``. Returns local ``(sigma (2,2,...), du/dx_1 (2,...),
+    eps (2,2,...))``.
+    """
+    s = 1.0 / math.sqrt(2.0 * math.pi)
+    C = s if mode == 1 else -1j * s
+    B = C / 4.0 + (0.0 if mode == 1 else 1j * s)
+    rz = np.sqrt(zl)
+    dphi = C / (2.0 * rz)
+    ddphi = -C / (4.0 * rz * zl)
+    dpsi = B / rz
+    tr = 4.0 * dphi.real
+    dev = 2.0 * (np.conj(zl) * ddphi + dpsi)  # syy - sxx + 2i sxy
+    sxx, syy, sxy = (tr - dev.real) / 2.0, (tr + dev.real) / 2.0, dev.imag / 2.0
+    du1 = (kappa * dphi - np.conj(dphi) - zl * np.conj(ddphi) - np.conj(dpsi)) / (2.0 * mu)
+    sig = np.array([[sxx, sxy], [sxy, syy]])
+    lam_t = mu * (3.0 - kappa) / (kappa - 1.0)
+    c = lam_t / (2.0 * (lam_t + mu))
+    eps = (sig - c * (sxx + syy) * np.eye(2)[:, :, None, None]) / (2.0 * mu)
+    return sig, np.array([du1.real, du1.imag]), eps
+
+
+def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap: float):
+    """(K_I, K_II) at both tips by the interaction integral over an annulus around each tip.
+
+    ``I = int_A [sigma_ij u^aux_i,1 + sigma^aux_ij u_i,1 - sigma^aux_kl eps_kl delta_1j] q_,j dA``
+    with ``q`` a smooth ramp from 1 (``r < r_in``) to 0 (``r > r_out``); ``K = E' I / 2``,
+    ``E' = 8 mu / (kappa + 1)``. ``r_out = 0.8 min(a, gap)``, ``r_in = r_out / 4``.
+    """
+    m = basis.mesh
+    mu, kappa, lt = plate.mu, plate.kappa, plate.lam_tilde
+    e_prime = 8.0 * mu / (kappa + 1.0)
+    r_out = 0.8 * min(crack.a, gap)
+    r_in = 0.25 * r_out
+    centroids = m.p[:, m.t].mean(axis=1)
+    hmax = float(np.max(np.linalg.norm(m.p[:, m.t[1]] - m.p[:, m.t[0]], axis=0)))
+    out = np.zeros((2, 2))
+    for k, (tip, other) in enumerate(
+        ((crack.tip_plus, crack.tip_minus), (crack.tip_minus, crack.tip_plus))
+    ):
+        beta = np.angle(tip - other)
+        r_c = np.abs(centroids[0] + 1j * centroids[1] - tip)
+        sel = np.where((r_c > r_in - 2 * hmax) & (r_c < r_out + 2 * hmax))[0]
+        cb = skfem.CellBasis(m, basis.elem, intorder=6, elements=sel)
+        G = cb.interpolate(u).grad  # (2, 2, ne, nq): du_i/dx_j, global
+        X = cb.global_coordinates().value
+        Q = np.array([[np.cos(beta), np.sin(beta)], [-np.sin(beta), np.cos(beta)]])
+        Gl = np.einsum("ai,ijeq,bj->abeq", Q, G, Q)
+        epsl = 0.5 * (Gl + Gl.transpose(1, 0, 2, 3))
+        sigl = 2.0 * mu * epsl + lt * (epsl[0, 0] + epsl[1, 1]) * np.eye(2)[:, :, None, None]
+        zl = (X[0] + 1j * X[1] - tip) * np.exp(-1j * beta)
+        r = np.abs(zl)
+        sarg = np.clip((r - r_in) / (r_out - r_in), 0.0, 1.0)
+        dq = np.where((sarg > 0) & (sarg < 1), -0.5 * np.pi * np.sin(np.pi * sarg), 0.0)
+        dq = dq / (r_out - r_in)
+        qj = np.array([dq * zl.real / r, dq * zl.imag / r])  # dq/dx_j, local
+        for mode in (1, 2):
+            sa, dua, ea = _aux_fields(zl, kappa, mu, mode)
+            integrand = (
+                np.einsum("ijeq,ieq,jeq->eq", sigl, dua, qj)
+                + np.einsum("ijeq,ieq,jeq->eq", sa, Gl[:, 0], qj)
+                - np.einsum("kleq,kleq->eq", sa, epsl) * qj[0]
+            )
+            out[k, mode - 1] = 0.5 * e_prime * float(np.sum(integrand * cb.dx))
+    return out
+
+
+def solve(
+    plate: Plate,
+    crack: Crack,
+    *,
+    half_height: float | None = None,
+    h_boundary: float | None = None,
+    h_tip: float | None = None,
+    grading: float = GRADING,
+    sensors: np.ndarray | None = None,
+    h_sensor: float | None = None,
+) -> FESolution:
+    """Solve the cracked plate (eqs. linearelasticity, BC) with P2 finite elements.
+
+    Parameters
+    ----------
+    plate : material, plane, load, half side ``L`` (the width is ``2L``).
+    crack : the crack, both tips inside the plate at least ``2 h_tip`` from its boundary.
+    half_height : plate half height (length), default ``L`` (the paper's square); the
+        K_I strip check uses a tall plate.
+    h_boundary, h_tip : element sizes (length), default ``H_BOUNDARY L`` and ``H_TIP L``.
+    grading, sensors, h_sensor : see :func:`holocrack.mesh.mesh_plate`.
+    """
+    t0 = time.perf_counter()
+    W = plate.L
+    H = W if half_height is None else float(half_height)
+    h_boundary = H_BOUNDARY * W if h_boundary is None else float(h_boundary)
+    h_tip = H_TIP * W if h_tip is None else float(h_tip)
+    gap = min(min(W - abs(z.real), H - abs(z.imag)) for z in (crack.tip_plus, crack.tip_minus))
+    if gap < 2.0 * h_tip:
+        raise ValueError(
+            f"crack {crack} touches the plate boundary (a tip is {gap:.3g} from it, need at "
+            f"least 2 h_tip = {2 * h_tip:.3g}); the reference FE needs an internal crack"
+        )
+    cm = mesh_plate(
+        crack, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading, sensors=sensors,
+        h_sensor=h_sensor,
+    )
+    m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
+    elem = skfem.ElementVector(skfem.ElementTriP2())
+    basis = skfem.Basis(m, elem, intorder=2)  # exact for the P2 stiffness on straight triangles
+    K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
+
+    mid = m.p[:, m.facets].mean(axis=1)
+    loaded = m.boundary_facets()
+    loaded = loaded[np.abs(np.abs(mid[1, loaded]) - H) < 1e-9 * H]
+    fb = skfem.FacetBasis(m, elem, facets=loaded, intorder=2)
+
+    @skfem.LinearForm
+    def traction(v, w):
+        return plate.traction * np.sign(w.x[1]) * v[1]
+
+    f = skfem.asm(traction, fb)
+
+    corner = [int(np.argmin(np.abs(m.p[0] - s * W) + np.abs(m.p[1] + H))) for s in (-1, 1)]
+    fixed = np.array([basis.nodal_dofs[0, corner[0]], basis.nodal_dofs[1, corner[0]],
+                      basis.nodal_dofs[1, corner[1]]])
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    lu = spla.splu(
+        K[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    u = np.zeros(K.shape[0])
+    u[free] = lu.solve(f[free])
+    reaction = float(np.max(np.abs((K @ u - f)[fixed])))
+    u = _remove_rigid_motion(basis, u)
+    sif = _sif(basis, u, plate, crack, gap)
+    return FESolution(plate, crack, cm, basis, u, reaction, sif, time.perf_counter() - t0)
+
+
+def _remove_rigid_motion(basis: skfem.CellBasis, u: np.ndarray) -> np.ndarray:
+    """``u`` minus its L2 projection on rigid motions ``(c_x - th y, c_y + th x)``."""
+    X = basis.global_coordinates().value  # (2, ne, nq)
+    uh = basis.interpolate(u).value
+    dx = basis.dx
+    x, y = X
+    A, Sx, Sy = np.sum(dx), np.sum(x * dx), np.sum(y * dx)
+    Ip = np.sum((x**2 + y**2) * dx)
+    M = np.array([[A, 0.0, -Sy], [0.0, A, Sx], [-Sy, Sx, Ip]])
+    rhs = np.array([np.sum(uh[0] * dx), np.sum(uh[1] * dx), np.sum((x * uh[1] - y * uh[0]) * dx)])
+    cx, cy, th = np.linalg.solve(M, rhs)
+    xd, yd = basis.doflocs
+    is_y = np.zeros(u.size, dtype=bool)
+    is_y[basis.nodal_dofs[1]] = True
+    is_y[basis.facet_dofs[1]] = True
+    return u - np.where(is_y, cy + th * xd, cx - th * yd)
+
+
+class FEModel:
+    """The reference FE behind the :class:`holocrack.responses.Model` protocol.
+
+    Remeshes and solves once per crack: slow but exact up to discretisation, useful as the
+    yardstick of the HNN and XFEM models and to check a search. ``options`` are the mesh
+    options of :func:`solve` (``h_boundary``, ``h_tip``, ``grading``, ``h_sensor``).
+    """
+
+    supports_transfer = False
+
+    def __init__(self, problem: Problem, **options: Any) -> None:
+        allowed = {"h_boundary", "h_tip", "grading", "h_sensor"}
+        bad = set(options) - allowed
+        if bad:
+            raise ValueError(f"FEModel: unknown option(s) {sorted(bad)}; allowed {sorted(allowed)}")
+        self.problem = problem
+        self.options = options
+
+    def solve(self, crack: Crack) -> FESolution:
+        """The full solution for one crack (sensors refined when ``h_sensor`` is given)."""
+        self.problem.check_crack(crack)
+        return solve(self.problem.plate, crack, sensors=self.problem.sensors.z, **self.options)
+
+    def evaluate(
+        self,
+        cracks: Sequence[Crack],
+        *,
+        points: np.ndarray | None = None,
+        warm_start: Sequence[Any] | None = None,
+        epochs: int | None = None,
+        seed: int | Sequence[int] = 0,
+    ) -> Responses:
+        """Strains (N, n, 3), displacements (N, n, 2), SIFs (N, 2, 2) at ``points``
+        (complex, default the sensors); ``warm_start``, ``epochs``, ``seed`` are ignored."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        for k, c in enumerate(cracks):
+            self.problem.check_crack(c, f"crack {k}")
+            d = c.distance(z)
+            if np.any(d <= ON_CRACK_TOL * self.problem.plate.L):
+                i = int(np.argmin(d))
+                raise ValueError(f"point {i} at {z[i]} lies on crack {k} {c}")
+        n = len(cracks)
+        strains, disp, sif = np.zeros((n, z.size, 3)), np.zeros((n, z.size, 2)), np.zeros((n, 2, 2))
+        for k, c in enumerate(cracks):
+            sol = self.solve(c)
+            strains[k], disp[k] = sol.at(z)
+            sif[k] = sol.sif
+        return Responses(
+            strains, disp, sif, np.full(n, np.nan), [None] * n,
+            time.perf_counter() - t0, time.process_time() - c0,
+        )
+
+
+def _atomic_write_npz(path: Path, **arrays: np.ndarray) -> None:
+    """``np.savez_compressed`` through a temporary file and a rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def field_grid(sol: FESolution, n: int = GRID_POINTS) -> dict[str, np.ndarray]:
+    """Strains and displacements on an ``n x n`` grid over the plate (float32, NaN on the crack).
+
+    Returns ``x, y`` (n,) and ``strains`` (3, n, n), ``displacements`` (2, n, n), indexed
+    ``[component, iy, ix]``.
+    """
+    L = sol.plate.L
+    x = np.linspace(-L, L, n)
+    z = (x[None, :] + 1j * x[:, None]).ravel()
+    keep = sol.crack.distance(z) > ON_CRACK_TOL * L
+    strains = np.full((z.size, 3), np.nan)
+    disp = np.full((z.size, 2), np.nan)
+    strains[keep], disp[keep] = sol.at(z[keep])
+    return {
+        "x": x,
+        "y": x.copy(),
+        "strains": strains.T.reshape(3, n, n).astype(np.float32),
+        "displacements": disp.T.reshape(2, n, n).astype(np.float32),
+    }
+
+
+def reference_record(sol: FESolution, number: int) -> dict:
+    """The JSON record of what produced experiment ``number``'s shipped data."""
+    from . import __version__
+
+    plate, crack = sol.plate, sol.crack
+    L = plate.L
+    tips = {"tip_plus": crack.tip_plus, "tip_minus": crack.tip_minus}
+    return {
+        "experiment": number,
+        "holocrack_version": __version__,
+        "model": "reference FE: gmsh crack-conforming mesh (Crack plugin), scikit-fem P2 "
+        "triangles, SuperLU direct solve, interaction-integral SIFs",
+        "plate": {"x": [-L, L], "y": [-L, L], "L": L},
+        "material": {"lam": plate.lam, "mu": plate.mu, "E": plate.E, "nu": plate.nu,
+                     "lam_tilde": plate.lam_tilde, "kappa": plate.kappa},
+        "plane": plate.plane,
+        "load": {"traction": plate.traction,
+                 "edges": "(0, +T) on y = +L, (0, -T) on y = -L; sides and crack faces free"},
+        "rigid_motion": "removed: zero mean displacement and zero mean rotation over the plate",
+        "crack": {k: [z.real, z.imag] for k, z in tips.items()} | {"a": crack.a},
+        "mesh": {
+            "h_boundary": H_BOUNDARY * L, "h_tip": H_TIP * L, "grading": GRADING,
+            "element": "P2 triangle (6 nodes), no quarter-point elements",
+            "n_vertices": int(sol.basis.mesh.p.shape[1]), "n_nodes": sol.n_nodes,
+            "n_elements": sol.n_elements, "n_dofs": sol.n_dofs,
+        },
+        "sif": {
+            k: {"K_I": float(sol.sif[i, 0]), "K_II": float(sol.sif[i, 1]),
+                "F_I": float(sol.sif[i, 0] / (plate.traction * math.sqrt(math.pi * crack.a)))}
+            for i, k in enumerate(tips)
+        },
+        "sif_convention": "K = (K_I, K_II) in each tip's frame: x_1 ahead of the tip, x_2 a "
+        "quarter turn anticlockwise; F_I = K_I / (T sqrt(pi a))",
+        "support_reaction": sol.reaction,
+    }
+
+
+def make_reference(out_dir: str | os.PathLike | None = None) -> None:
+    """Regenerate the shipped data of experiments I-III (section "Numerical experiments").
+
+    Writes, per experiment ``n``, ``experiment{n}.csv`` (the sensors: id, x, y, eps_xx,
+    eps_yy, gamma_xy, u_x, u_y), ``experiment{n}.json`` (:func:`reference_record`) and
+    ``experiment{n}_field.npz`` (:func:`field_grid`) into ``out_dir`` (default: the package's
+    data folder), atomically. Default plate (plane stress, ``lam = mu = 1``, traction 1).
+    """
+    from .experiments import experiment
+    from .io import atomic_write_text, write_sensors
+    from .problem import Sensors
+
+    out = Path(out_dir) if out_dir is not None else Path(__file__).parent / "data"
+    out.mkdir(parents=True, exist_ok=True)
+    for n in (1, 2, 3):
+        exp = experiment(n, load_data=False)
+        sol = solve(exp.problem.plate, exp.crack)
+        z = exp.problem.sensors.z
+        strains, disp = sol.at(z)
+        write_sensors(out / f"experiment{n}.csv", Sensors(z, strains, disp))
+        text = json.dumps(reference_record(sol, n), indent=2)
+        atomic_write_text(out / f"experiment{n}.json", text + "\n")
+        _atomic_write_npz(out / f"experiment{n}_field.npz", **field_grid(sol))
+
+
+def bench_rows() -> list[tuple[str, float, str]]:
+    """Timing rows for ``make bench``: one reference solve of experiment I, default mesh."""
+    from .experiments import true_crack
+
+    sol = solve(Plate(), true_crack(1))
+    return [
+        ("fem: reference solve, experiment I, default mesh (mesh+assemble+solve+SIF)",
+         sol.seconds, "s"),
+        ("fem: degrees of freedom, default mesh", float(sol.n_dofs), "dofs"),
+    ]
