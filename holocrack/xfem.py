@@ -217,7 +217,8 @@ class _Geometry:
         tm = (t0 + t1) / 2.0
         mx, my = p0.real + tm * d.real, p0.imag + tm * d.imag
         inner = np.minimum.reduce([mx - ex0, ex1 - mx, my - ey0, ey1 - my])
-        split = ((t1 - t0) * abs(d) > tol) & (inner > tol)
+        touched = (t1 - t0) * abs(d) > tol  # the crack runs through or along the element
+        split = touched & (inner > tol)  # ... through its interior
 
         def in_box(z: complex) -> np.ndarray:
             return (
@@ -247,7 +248,7 @@ class _Geometry:
             area_plus[k] = sum(_area(p) for p, side, _ in self.pieces[int(self.elems[k])]
                                if side > 0)
         all_tip = tip_nodes[0] | tip_nodes[1]
-        cand = np.setdiff1d(np.unique(conn[self.elems[split]]), np.fromiter(all_tip, int))
+        cand = np.setdiff1d(np.unique(conn[self.elems[touched]]), np.fromiter(all_tip, int))
         ci, cj = cand % (n + 1), cand // (n + 1)
         plus, total = np.zeros(cand.size), np.zeros(cand.size)
         ni = i1 - i0 + 1
@@ -529,6 +530,28 @@ class XFEMSolution:
         return out
 
 
+def _nested_dissection(n1: int) -> np.ndarray:
+    """Nested-dissection order of the nodes of an ``n1 x n1`` grid (node ``j n1 + i``)."""
+    out: list[np.ndarray] = []
+
+    def rec(i0: int, i1: int, j0: int, j1: int) -> None:
+        if (i1 - i0) * (j1 - j0) <= 16:
+            out.append((np.arange(j0, j1)[:, None] * n1 + np.arange(i0, i1)[None, :]).ravel())
+        elif i1 - i0 >= j1 - j0:
+            im = (i0 + i1) // 2
+            rec(i0, im, j0, j1)
+            rec(im + 1, i1, j0, j1)
+            out.append(np.arange(j0, j1) * n1 + im)
+        else:
+            jm = (j0 + j1) // 2
+            rec(i0, i1, j0, jm)
+            rec(i0, i1, jm + 1, j1)
+            out.append(jm * n1 + np.arange(i0, i1))
+
+    rec(0, n1, 0, n1)
+    return np.concatenate(out)
+
+
 class XFEMModel:
     """XFEM forward model on a fixed regular Q4 mesh (see the module docstring).
 
@@ -592,10 +615,17 @@ class XFEMModel:
         self.is_pinned = np.zeros(2 * self.n_nodes, bool)
         self.is_pinned[self.pinned] = True
         keep = ~(self.is_pinned[rows] | self.is_pinned[cols])
-        self._k0 = (
-            np.concatenate([rows[keep], self.pinned]),
-            np.concatenate([cols[keep], self.pinned]),
-            np.concatenate([vals[keep], np.ones(3)]),
+        # the solver's std dof numbering: nested dissection of the node grid (less fill)
+        order = _nested_dissection(n + 1)
+        self._inv = np.empty(2 * self.n_nodes, dtype=int)  # natural dof -> solver dof
+        self._inv[np.stack([2 * order, 2 * order + 1], -1).ravel()] = np.arange(2 * self.n_nodes)
+        self._k0 = sp.csc_matrix(
+            (
+                np.concatenate([vals[keep], np.ones(3)]),
+                (self._inv[np.concatenate([rows[keep], self.pinned])],
+                 self._inv[np.concatenate([cols[keep], self.pinned])]),
+            ),
+            shape=(2 * self.n_nodes,) * 2,
         )
         # consistent nodal loads of the traction (0, +-T) on y = +-L
         f = np.zeros(2 * self.n_nodes)
@@ -625,43 +655,62 @@ class XFEMModel:
         geo = _Geometry(self, crack)
         nstd = 2 * self.n_nodes
         ndof = nstd + 2 * geo.n_pairs
-        e, x, y, w, side = geo.quadrature(geo.active)
-        N, G, pair = geo.shape(e, x, y, side)
-        B = _bmat(G)  # (P, 3, 64)
-        DB = np.einsum("kl,plj->pkj", self.D, B[:, :, 8:]) * w[:, None, None]
-        starts = np.flatnonzero(np.r_[True, e[1:] != e[:-1]])
-        ends = np.r_[starts[1:], e.size]
-        rows, cols, vals = [], [], []
-        for s0, s1 in zip(starts, ends, strict=True):
-            pr = pair[s0]
-            use = np.repeat(pr[4:] >= 0, 2)
-            Ke = np.tensordot(B[s0:s1], DB[s0:s1][:, :, use], axes=([0, 1], [0, 1]))  # (64, m)
-            std = np.stack([2 * pr[:4], 2 * pr[:4] + 1], -1).ravel()
-            enr = nstd + np.stack([2 * pr[4:], 2 * pr[4:] + 1], -1).ravel()[use]
-            keep = ~self.is_pinned[std]
-            C = Ke[:8][keep]
-            r, c = np.meshgrid(std[keep], enr, indexing="ij")
-            rows += [r.ravel(), c.ravel()]
-            cols += [c.ravel(), r.ravel()]
-            vals += [C.ravel(), C.ravel()]
-            r, c = np.meshgrid(enr, enr, indexing="ij")
-            rows.append(r.ravel())
-            cols.append(c.ravel())
-            vals.append(Ke[8:][use].ravel())
+        C, A = self._enriched_blocks(geo)
         f = np.zeros(ndof)
-        f[:nstd] = self.f0
+        f[self._inv] = self.f0
         self._enriched_load(geo, f)
-        r0, c0, v0 = self._k0
-        K = sp.csc_matrix(
-            (np.concatenate([v0, *vals]), (np.concatenate([r0, *rows]),
-                                           np.concatenate([c0, *cols]))),
-            shape=(ndof, ndof),
-        )
+        K = sp.bmat([[self._k0, C], [C.T, A]], format="csc")
         try:
-            dofs = splu(K, permc_spec="MMD_AT_PLUS_A").solve(f)
+            lu = splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True})
         except RuntimeError as err:
             raise RuntimeError(f"XFEM system is singular for {crack}: {err}") from None
+        x = lu.solve(f)
+        dofs = np.concatenate([x[self._inv], x[nstd:]])
         return XFEMSolution(geo, dofs)
+
+    def _enriched_blocks(self, geo: _Geometry) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+        """Standard-enriched ``C`` (2 n_nodes, m) and enriched-enriched ``A`` (m, m) blocks.
+
+        Per element ``K_ab = int lam (g_a x g_b) + mu (g_b x g_a) + mu (g_a . g_b) I`` over the
+        used slots (eq. linearelasticity), rows in the solver numbering.
+        """
+        nstd, m = 2 * self.n_nodes, 2 * geo.n_pairs
+        lt, mu = self.plate.lam_tilde, self.plate.mu
+        e, x, y, w, side = geo.quadrature(geo.active)
+        _, G, pair = geo.shape(e, x, y, side)
+        G = G * np.sqrt(w)[:, None, None]
+        starts = np.flatnonzero(np.r_[True, e[1:] != e[:-1]])
+        ends = np.r_[starts[1:], e.size]
+        X = G.transpose(0, 2, 1).reshape(e.size, 64)  # columns (i, slot)
+        M = np.stack([X[s0:s1].T @ X[s0:s1] for s0, s1 in zip(starts, ends, strict=True)])
+        M = M.reshape(-1, 2, 32, 2, 32)  # M[e, i, a, j, b] = sum_p w g_a,i g_b,j
+        tr = M[:, 0, :, 0] + M[:, 1, :, 1]
+        Ke = np.empty_like(M)
+        Ke[:, 0, :, 0] = (lt + mu) * M[:, 0, :, 0] + mu * tr
+        Ke[:, 1, :, 1] = (lt + mu) * M[:, 1, :, 1] + mu * tr
+        Ke[:, 0, :, 1] = lt * M[:, 0, :, 1] + mu * M[:, 1, :, 0]
+        Ke[:, 1, :, 0] = Ke[:, 0, :, 1].transpose(0, 2, 1)
+        pr = pair[starts]  # (E, 32): node (slots 0-3) or pair index (-1: unused)
+        std = np.arange(32) < 4
+        d = np.stack([
+            np.where(std, self._inv[2 * pr * std], nstd + 2 * pr),
+            np.where(std, self._inv[(2 * pr + 1) * std], nstd + 2 * pr + 1),
+        ], axis=1).reshape(-1, 64)
+        used = np.tile(pr >= 0, 2)
+        keep = used[:, :, None] & (used & (d >= nstd))[:, None, :]  # enriched columns
+        rows = np.broadcast_to(d[:, :, None], keep.shape)[keep]
+        cols = np.broadcast_to(d[:, None, :], keep.shape)[keep]
+        vals = Ke.reshape(-1, 64, 64)[keep]
+        pinned = np.zeros(nstd + m, bool)
+        pinned[self._inv[self.pinned]] = True
+        c_part = (rows < nstd) & ~pinned[rows]
+        a_part = rows >= nstd
+        C = sp.csc_matrix((vals[c_part], (rows[c_part], cols[c_part] - nstd)), shape=(nstd, m))
+        A = sp.csc_matrix(
+            (vals[a_part], (rows[a_part] - nstd, cols[a_part] - nstd)), shape=(m, m)
+        )
+        return C, A
 
     def _enriched_load(self, geo: _Geometry, f: np.ndarray) -> None:
         """Add the traction's work on enriched dofs of nodes on ``y = +-L`` to ``f`` (in place)."""
@@ -682,7 +731,7 @@ class XFEMModel:
                                    np.zeros(x.size, int))
             load = (T if j else -T) * self.h * wg @ N[:, 4:]
             pr = pair[0, 4:]
-            f[nstd + 2 * pr[pr >= 0] + 1] += load[pr >= 0]
+            f[nstd + 2 * pr[pr >= 0] + 1] += load[pr >= 0]  # enriched dofs: same numbering
 
     def evaluate(
         self,
