@@ -253,7 +253,7 @@ def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap:
         sel = np.where((r_c > r_in - 2 * hmax) & (r_c < r_out + 2 * hmax))[0]
         cb = skfem.CellBasis(m, basis.elem, intorder=6, elements=sel)
         G = cb.interpolate(u).grad  # (2, 2, ne, nq): du_i/dx_j, global
-        X = cb.global_coordinates().value
+        X = np.asarray(cb.global_coordinates())
         Q = np.array([[np.cos(beta), np.sin(beta)], [-np.sin(beta), np.cos(beta)]])
         Gl = np.einsum("ai,ijeq,bj->abeq", Q, G, Q)
         epsl = 0.5 * (Gl + Gl.transpose(1, 0, 2, 3))
@@ -346,8 +346,8 @@ def solve(
 
 def _remove_rigid_motion(basis: skfem.CellBasis, u: np.ndarray) -> np.ndarray:
     """``u`` minus its L2 projection on rigid motions ``(c_x - th y, c_y + th x)``."""
-    X = basis.global_coordinates().value  # (2, ne, nq)
-    uh = basis.interpolate(u).value
+    X = np.asarray(basis.global_coordinates())  # (2, ne, nq)
+    uh = np.asarray(basis.interpolate(u))
     dx = basis.dx
     x, y = X
     A, Sx, Sy = np.sum(dx), np.sum(x * dx), np.sum(y * dx)
