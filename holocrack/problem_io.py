@@ -1,0 +1,153 @@
+"""Reading a user's detection case: a problem JSON (plate, material, load, search space,
+optionally the target crack) and a sensor CSV, with errors that name the file and the field.
+
+The problem JSON (every section and key optional; defaults are the paper's experiments)::
+
+    {
+      "plate":    {"L": 1.0},
+      "material": {"lam": 1.0, "mu": 1.0, "plane": "stress"},
+      "load":     {"traction": 1.0},
+      "search":   {"x_min": -0.8, "x_max": 0.8, "y_min": -0.8, "y_max": 0.8,
+                   "min_length": 0.1},
+      "target":   {"tip_plus": [0.3, 0.0], "tip_minus": [-0.3, 0.0]}
+    }
+
+Lengths are in the plate's units (``L`` is the half side); ``traction`` defaults to ``lam``
+and the search space to ``[-0.8L, 0.8L]^2`` with minimum crack length ``0.1L``. Unknown
+sections or keys are errors (a typo must not silently fall back to a default).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from .io import atomic_write_text, read_sensors
+from .problem import Crack, Plate, Problem, SearchSpace
+
+__all__ = ["load_case", "read_problem", "write_problem"]
+
+SECTIONS = {
+    "plate": ("L",),
+    "material": ("lam", "mu", "plane"),
+    "load": ("traction",),
+    "search": ("x_min", "x_max", "y_min", "y_max", "min_length"),
+    "target": ("tip_plus", "tip_minus"),
+}
+
+
+def _number(path: Path, where: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"{path}, field {where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _point(path: Path, where: str, value) -> complex:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ValueError(f"{path}, field {where}: expected [x, y], got {value!r}")
+    return complex(_number(path, f"{where}[0]", value[0]), _number(path, f"{where}[1]", value[1]))
+
+
+def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
+    """Plate, search space and (when given) target crack from a problem JSON file.
+
+    Raises ``ValueError`` naming the file and the field for malformed JSON, unknown or
+    mistyped fields, and values the constructors reject.
+    """
+    path = Path(str(path))
+    try:
+        doc = json.loads(path.read_text())
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the problem ({e.strerror})") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}, line {e.lineno}: not valid JSON ({e.msg})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: expected a JSON object with sections {', '.join(SECTIONS)}")
+    for section, body in doc.items():
+        if section not in SECTIONS:
+            raise ValueError(
+                f"{path}, field {section}: unknown section; expected {', '.join(SECTIONS)}"
+            )
+        if not isinstance(body, dict):
+            raise ValueError(f"{path}, field {section}: expected an object, got {body!r}")
+        for key in body:
+            if key not in SECTIONS[section]:
+                raise ValueError(
+                    f"{path}, field {section}.{key}: unknown field; expected "
+                    f"{', '.join(SECTIONS[section])}"
+                )
+    get = {s: doc.get(s, {}) for s in SECTIONS}
+    L = _number(path, "plate.L", get["plate"].get("L", 1.0))
+    lam = _number(path, "material.lam", get["material"].get("lam", 1.0))
+    mu = _number(path, "material.mu", get["material"].get("mu", 1.0))
+    plane = get["material"].get("plane", "stress")
+    traction = get["load"].get("traction")
+    if traction is not None:
+        traction = _number(path, "load.traction", traction)
+    try:
+        plate = Plate(L=L, lam=lam, mu=mu, plane=plane, traction=traction)
+    except ValueError as e:
+        raise ValueError(f"{path}, field plate/material/load: {e}") from None
+    box = {"x_min": -0.8 * L, "x_max": 0.8 * L, "y_min": -0.8 * L, "y_max": 0.8 * L,
+           "min_length": 0.1 * L}
+    for key, value in get["search"].items():
+        box[key] = _number(path, f"search.{key}", value)
+    try:
+        search = SearchSpace(**box)
+    except ValueError as e:
+        raise ValueError(f"{path}, field search: {e}") from None
+    if box["x_min"] <= -L or box["x_max"] >= L or box["y_min"] <= -L or box["y_max"] >= L:
+        raise ValueError(
+            f"{path}, field search: the search space must lie strictly inside the plate"
+        )
+    target = None
+    if "target" in doc:
+        for key in SECTIONS["target"]:
+            if key not in get["target"]:
+                raise ValueError(f"{path}, field target.{key}: missing")
+        try:
+            tips = (_point(path, f"target.{k}", get["target"][k]) for k in SECTIONS["target"])
+            target = Crack(*tips)
+            Problem(plate, search=search).check_crack(target, "target")
+        except ValueError as e:
+            if str(e).startswith(str(path)):
+                raise
+            raise ValueError(f"{path}, field target: {e}") from None
+    return plate, search, target
+
+
+def write_problem(path, plate: Plate, search: SearchSpace, target: Crack | None = None) -> None:
+    """Write a problem JSON that :func:`read_problem` reads back to the same values."""
+    doc = {
+        "plate": {"L": plate.L},
+        "material": {"lam": plate.lam, "mu": plate.mu, "plane": plate.plane},
+        "load": {"traction": plate.traction},
+        "search": search.to_dict(),
+    }
+    if target is not None:
+        doc["target"] = {
+            "tip_plus": [target.tip_plus.real, target.tip_plus.imag],
+            "tip_minus": [target.tip_minus.real, target.tip_minus.imag],
+        }
+    atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
+
+
+def load_case(data, problem) -> tuple[Problem, Crack | None]:
+    """The :class:`Problem` of a sensor CSV (``data``) and a problem JSON, and its target.
+
+    A sensor outside the plate raises ``ValueError`` naming the CSV, its line and field.
+    """
+    plate, search, target = read_problem(problem)
+    sensors = read_sensors(data)
+    L = plate.L
+    path = Path(str(data))
+    lines = [i + 1 for i, line in enumerate(path.read_text().splitlines()) if line.strip()][1:]
+    for k, z in enumerate(sensors.z):
+        for field, v in (("x", z.real), ("y", z.imag)):
+            if abs(v) > L:
+                raise ValueError(
+                    f"{path}, line {lines[k]}, field {field}: sensor at {v!r} lies outside the "
+                    f"plate [-{L}, {L}] of {problem}"
+                )
+    return Problem(plate, sensors, search), target

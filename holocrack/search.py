@@ -1,0 +1,650 @@
+"""Crack detection by genetic optimization: GA-XFEM, GA-XFEM (modified) and GA-HNN.
+
+Paper, section "Crack detection problem". The genes of a crack are its tips
+``p = {z+, z-}`` (eq. optimization_equation), both inside the convex search space ``P``,
+crack length at least ``P.min_length``; the fitness is eq. obj_function on the sensor
+strains (or displacements). The search calls only the :class:`~holocrack.responses.Model`
+protocol, so the same code drives the HNN, the XFEM and the reference FE.
+
+Strategies
+----------
+``ga-xfem``
+    The reference GA of Waisman et al. 2010 (fig. waisman_algorithm), one stage: long-range
+    generations until a termination criterion holds.
+``ga-xfem-modified``
+    The two-stage search of GA-HNN with the XFEM model and no transfer learning.
+``ga-hnn``
+    Long-range generations with fresh HNNs until ``N_S`` cracks have ``F < F_s``
+    (eq. fitness_switch), then the short-range search of fig. NJT_algorithm: every one of
+    the ``N_S`` best cracks gets ``N_D`` mutated duplicates, trained by transfer learning from
+    the parent's networks; the ``N_S`` best of inputs and duplicates go on.
+
+One long-range generation (population of ``N`` evaluated cracks, sorted by fitness)
+---------------------------------------------------------------------------------
+``N' = N - N_Delta`` cracks survive into the next one: the ``N_P = ceil(N' / (1 + N_O/N_P))``
+fittest are kept as parents with their fitness (and trained weights) and the ``N_R = N - N_P``
+others are removed; ``N_O = N' - N_P`` offspring come from arithmetic crossover of random
+distinct parent pairs (eq. crossover, one ``beta ~ U[0, 1]`` per child for both tips) and
+are then mutated with probability ``P_M`` (eq. mutation). With tab. GA_param
+(``N_I = 9``, ``N_Delta = 1``, ``N_O/N_P = 1``) that is ``N = 9``: 4 parents, 5 removed,
+4 offspring, 8 survive. Every ``T`` generations (generations ``1 + kT``, ``k >= 1``: the first
+refill is in generation 6, as fig. pop_snapshots) random cracks refill the population back
+to ``N_I`` (the sawtooth 9, 8, 7, 6, 5, 4, 9, 8, ...); they are drawn and evaluated in the
+same batch as that generation's offspring. Parameters are checked so that at least two
+parents and one child exist at the bottom of every tooth.
+
+Decisions (where the paper is silent, or the paper and the authors' code disagree)
+---------------------------------------------------------------------------------
+* **Mutation perturbs each tip coordinate independently**: ``z+ += d1 + i d2``,
+  ``z- += d3 + i d4``, ``d_k ~ U[-delta_M, delta_M]`` (the authors' code; it also draws each
+  coordinate with probability ``P_M``, we draw per crack, as the text). Read literally,
+  eq. mutation moves both tips by the same ``d1 + i d2``: a pure translation, which could
+  never change a crack's length or angle, so the short-range search (mutation only) could
+  not refine anything but the position.
+* **delta_M = 0.1 L** in the long range, as tab. GA_param (the authors' code: 0.2).
+  The short range mutates by ``delta_short`` (default ``0.03 L``): the paper gives no value
+  ("according to eq. mutation"); the authors' code uses the termination radius, ``0.05 x
+  2a = 0.03 L`` for all three experiments, which needs the target. We keep the number and
+  make it a plain length, so a detection of unknown data is the same algorithm.
+* **Termination radius** ``radius = 0.1`` (times the target's half length ``a``): a run
+  converges when some crack's tips lie within ``0.1 a`` of the target's (either tip order).
+  The paper writes 0.05a; the authors' code, which made the figures, uses 0.05 x crack
+  length = 0.1a. ``radius=None`` turns the criterion off (the noise study's fixed 50
+  generations). The fitness threshold ``F_t`` (eq. fitness_threshold) has no value in the
+  paper; ``f_target=None`` (default) turns it off, so benchmarks stop on the radius and
+  detections of unknown data on ``max_generations``.
+* **Short-range epochs**: 50 with transfer learning (the authors' code), fresh ``epochs``
+  (the model's default, 200 for the HNN) everywhere else.
+* **Elites are never mutated** and **no crack is evaluated twice**: every evaluated crack
+  is cached by its exact genes (fitness, trained state); an offspring equal to a cached
+  crack takes the cached values and costs no evaluation.
+* **Inadmissible cracks are redrawn**, never dropped or clamped: a crossover child shorter
+  than ``min_length`` is redrawn (new parents and ``beta``; the box is convex, so crossover
+  never leaves it); a mutation leaving ``P`` or the minimum length redraws its deltas.
+* **Initial population**: tips uniform in ``P``, redrawn below ``min_length``; no maximum
+  length (the authors' code also caps it at ``L``, the paper does not).
+* **Seeds**: one ``numpy.random.SeedSequence(seed)`` per run, spawned into three
+  generators: the initial population (so it is the same for every strategy at a seed, as
+  the paper's comparison), the GA (parents, ``beta``, mutation, refill, and the per-crack
+  seeds handed to the model, i.e. the HNN's boundary points and initial weights), and the
+  measurement noise (eq. noise_formula). A run is a pure function of its inputs.
+
+Records
+-------
+:class:`Run` holds per generation (``Run.generations``): phase (``long``/``short``),
+population size, best fitness, evaluations of that generation and in total, cumulative CPU
+seconds (``time.process_time``) and wall seconds; the whole population per generation
+(``Run.population``: tips, fitness, generation of evaluation, origin); and the outcome
+(``Run.outcome``): best crack and fitness, converged, stop reason, generations, evaluations,
+CPU and wall seconds, switch generation, detection error E (eq. crack_det_error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .io import atomic_write_text
+from .models import make_model
+from .objective import add_noise, detection_error, fitness
+from .problem import Crack, Problem, SearchSpace, Sensors
+from .responses import Model
+
+__all__ = [
+    "STRATEGIES",
+    "GAParameters",
+    "Run",
+    "add_detect_arguments",
+    "detect",
+    "model_name",
+    "plot_detection",
+    "random_cracks",
+    "run_detect",
+]
+
+STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified")
+GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
+MAX_DRAWS = 10_000
+
+
+def model_name(strategy: str) -> str:
+    """The forward model a strategy uses by default: ``hnn`` or ``xfem``."""
+    _check_strategy(strategy)
+    return "hnn" if strategy == "ga-hnn" else "xfem"
+
+
+def _check_strategy(strategy: str) -> None:
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+
+
+@dataclass(frozen=True)
+class GAParameters:
+    """Genetic search parameters (tab. GA_param; lengths relative to the plate half side L).
+
+    n_initial, period : ``N_I`` (9) and the refill period ``T`` (5).
+    n_delta, offspring_ratio : ``N_Delta = N_R - N_O`` (1) and ``N_O/N_P`` (1).
+    p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. mutation.
+    f_switch, n_survivors, n_duplicates : ``F_s`` (0.007), ``N_S`` (3), ``N_D`` (2).
+    delta_short : short-range mutation magnitude / L (0.03, see the module notes).
+    epochs, epochs_short : model epochs, fresh (``None``: the model's default) and with
+        transfer learning (50).
+    f_target : ``F_t`` of eq. fitness_threshold, ``None`` for none.
+    radius : termination radius / target half length (0.1), ``None`` for none.
+    max_generations : the last generation (generation 0 is the initial population).
+    data : ``"strains"`` or ``"displacements"``, what eq. obj_function compares.
+    """
+
+    n_initial: int = 9
+    period: int = 5
+    n_delta: int = 1
+    offspring_ratio: float = 1.0
+    p_mutation: float = 0.5
+    delta: float = 0.1
+    f_switch: float = 0.007
+    n_survivors: int = 3
+    n_duplicates: int = 2
+    delta_short: float = 0.03
+    epochs: int | None = None
+    epochs_short: int | None = 50
+    f_target: float | None = None
+    radius: float | None = 0.1
+    max_generations: int = 300
+    data: str = "strains"
+
+    def __post_init__(self) -> None:
+        for name in ("n_initial", "period", "n_survivors", "n_duplicates", "max_generations"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"GAParameters.{name} must be a positive integer, got {v!r}")
+        if int(self.n_delta) != self.n_delta or self.n_delta < 0:
+            raise ValueError(
+                f"GAParameters.n_delta must be a non-negative integer, got {self.n_delta!r}"
+            )
+        for name in ("offspring_ratio", "delta", "delta_short"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"GAParameters.{name} must be positive, got {v!r}")
+        if not 0.0 <= self.p_mutation <= 1.0:
+            raise ValueError(f"GAParameters.p_mutation must be in [0, 1], got {self.p_mutation!r}")
+        for name in ("f_switch", "f_target", "radius"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ValueError(f"GAParameters.{name} must be positive (or None), got {v!r}")
+        for name in ("epochs", "epochs_short"):
+            v = getattr(self, name)
+            if v is not None and (int(v) != v or v < 0):
+                raise ValueError(f"GAParameters.{name} must be a non-negative integer, got {v!r}")
+        if self.data not in ("strains", "displacements"):
+            raise ValueError(
+                f"GAParameters.data must be 'strains' or 'displacements', got {self.data!r}"
+            )
+        bottom = self.n_initial - (self.period + 1) * self.n_delta
+        parents, children = self.split(bottom)
+        if parents < 2 or children < 1:
+            raise ValueError(
+                f"GAParameters: n_initial={self.n_initial}, period={self.period}, "
+                f"n_delta={self.n_delta}, offspring_ratio={self.offspring_ratio} leave "
+                f"{parents} parents and {children} offspring at the bottom of the sawtooth; "
+                f"crossover needs at least 2 and 1"
+            )
+
+    def split(self, n_next: int) -> tuple[int, int]:
+        """``(N_P, N_O)`` for ``n_next = N - N_Delta`` survivors: ``N_P = ceil(n'/(1+r))``."""
+        parents = math.ceil(n_next / (1.0 + self.offspring_ratio) - 1e-9)
+        return parents, n_next - parents
+
+    def refills(self, generation: int) -> bool:
+        """True for the generations that refill the population to ``N_I`` (``1 + kT``)."""
+        return generation > 1 and (generation - 1) % self.period == 0
+
+
+def random_cracks(n: int, search: SearchSpace, rng: np.random.Generator) -> list[Crack]:
+    """``n`` cracks with both tips uniform in the search box, redrawn below ``min_length``."""
+    out: list[Crack] = []
+    lo = np.array([search.x_min, search.y_min, search.x_min, search.y_min])
+    hi = np.array([search.x_max, search.y_max, search.x_max, search.y_max])
+    while len(out) < n:
+        g = rng.uniform(lo, hi)
+        if math.hypot(g[0] - g[2], g[1] - g[3]) >= search.min_length:
+            out.append(Crack.from_array(g))
+    return out
+
+
+def _admissible(g: np.ndarray, search: SearchSpace) -> bool:
+    return bool(
+        search.x_min <= g[0] <= search.x_max
+        and search.x_min <= g[2] <= search.x_max
+        and search.y_min <= g[1] <= search.y_max
+        and search.y_min <= g[3] <= search.y_max
+        and math.hypot(g[0] - g[2], g[1] - g[3]) >= search.min_length
+    )
+
+
+def _mutate(
+    g: np.ndarray, delta: float, search: SearchSpace, rng: np.random.Generator
+) -> np.ndarray:
+    """Eq. mutation with independent deltas per tip coordinate, redrawn until admissible."""
+    for _ in range(MAX_DRAWS):
+        m = g + rng.uniform(-delta, delta, size=4)
+        if _admissible(m, search):
+            return m
+    raise RuntimeError(f"no admissible mutation of {g} with delta {delta} in {MAX_DRAWS} draws")
+
+
+def _crossover(
+    parents: list[np.ndarray], search: SearchSpace, rng: np.random.Generator
+) -> np.ndarray:
+    """Eq. crossover of a random distinct parent pair, redrawn until long enough."""
+    for _ in range(MAX_DRAWS):
+        i, j = rng.choice(len(parents), size=2, replace=False)
+        beta = rng.uniform()
+        child = beta * parents[i] + (1.0 - beta) * parents[j]
+        if _admissible(child, search):
+            return child
+    raise RuntimeError(f"no admissible crossover child in {MAX_DRAWS} draws")
+
+
+@dataclass
+class _Member:
+    genes: tuple[float, float, float, float]
+    fitness: float
+    state: Any
+    born: int
+    origin: str
+
+    @property
+    def key(self) -> float:
+        return self.fitness if math.isfinite(self.fitness) else math.inf
+
+
+class _Evaluator:
+    """Evaluates cracks through the model, never the same genes twice."""
+
+    def __init__(self, model: Model, measured: np.ndarray, data: str, rng: np.random.Generator):
+        self.model, self.measured, self.data, self.rng = model, measured, data, rng
+        self.cache: dict[tuple, tuple[float, Any, int]] = {}
+        self.evaluations = 0
+
+    def __call__(
+        self,
+        genes: Sequence[np.ndarray],
+        origins: Sequence[str],
+        generation: int,
+        warm: Sequence[Any] | None = None,
+        epochs: int | None = None,
+    ) -> list[_Member]:
+        keys = [tuple(float(v) for v in g) for g in genes]
+        new: dict[tuple, Any] = {}
+        for k, key in enumerate(keys):
+            if key not in self.cache and key not in new:
+                new[key] = None if warm is None else warm[k]
+        if new:
+            todo = list(new)
+            seeds = self.rng.integers(0, 2**31 - 1, size=len(todo)).tolist()
+            states = list(new.values())
+            resp = self.model.evaluate(
+                [Crack.from_array(k) for k in todo],
+                warm_start=states if any(s is not None for s in states) else None,
+                epochs=epochs,
+                seed=seeds,
+            )
+            values = resp.strains if self.data == "strains" else resp.displacements
+            F = fitness(values, self.measured)
+            for j, key in enumerate(todo):
+                state = resp.states[j] if resp.states else None
+                self.cache[key] = (float(F[j]), state, generation)
+            self.evaluations += len(todo)
+        return [
+            _Member(key, self.cache[key][0], self.cache[key][1], self.cache[key][2], origin)
+            for key, origin in zip(keys, origins, strict=True)
+        ]
+
+
+def _sorted(members: list[_Member]) -> list[_Member]:
+    return sorted(members, key=lambda m: m.key)
+
+
+def _within(member: _Member, target: Crack, r: float) -> bool:
+    p, m = complex(*member.genes[:2]), complex(*member.genes[2:])
+    t1, t2 = target.tip_plus, target.tip_minus
+    return (abs(p - t1) <= r and abs(m - t2) <= r) or (abs(p - t2) <= r and abs(m - t1) <= r)
+
+
+@dataclass
+class Run:
+    """A detection run: its outcome and its records (pandas DataFrames).
+
+    ``outcome``: strategy, seed, noise, best crack (``x_plus, y_plus, x_minus, y_minus``),
+    ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
+    ``max_generations``), ``generations`` (index of the last one), ``evaluations``,
+    ``cpu_seconds``, ``wall_seconds``, ``switch_generation`` (first short-range
+    generation, ``None`` if none), ``detection_error`` (E, eq. crack_det_error, ``None``
+    without a target), ``target`` (genes or ``None``) and ``parameters`` (the GA's).
+    """
+
+    outcome: dict
+    generations: pd.DataFrame
+    population: pd.DataFrame
+
+    @property
+    def best(self) -> Crack:
+        return Crack.from_array([self.outcome[g] for g in GENES])
+
+    def to_json(self) -> str:
+        """One JSON document (exact floats) that :meth:`from_json` reads back."""
+        return json.dumps(
+            {
+                "outcome": self.outcome,
+                "generations": self.generations.to_dict(orient="list"),
+                "population": self.population.to_dict(orient="list"),
+            }
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> Run:
+        doc = json.loads(text)
+        frames = (pd.DataFrame(doc["generations"]), pd.DataFrame(doc["population"]))
+        return cls(doc["outcome"], *frames)
+
+    def save(self, path) -> None:
+        """Write :meth:`to_json` atomically to ``path``."""
+        atomic_write_text(path, self.to_json() + "\n")
+
+
+def _measured(measurements, problem: Problem, data: str) -> np.ndarray:
+    if measurements is None:
+        measurements = problem.sensors
+    if isinstance(measurements, Sensors):
+        measurements = measurements.strains if data == "strains" else measurements.displacements
+        if measurements is None:
+            raise ValueError(f"the sensors carry no measured {data}")
+    values = np.asarray(measurements, dtype=float)
+    width = 3 if data == "strains" else 2
+    if values.shape != (problem.sensors.n, width):
+        raise ValueError(
+            f"measured {data} must have shape ({problem.sensors.n}, {width}) for the problem's "
+            f"sensors, got {values.shape}"
+        )
+    return values
+
+
+def detect(
+    measurements: np.ndarray | Sensors | None,
+    problem: Problem,
+    strategy: str = "ga-hnn",
+    seed: int = 0,
+    *,
+    model: Model | None = None,
+    model_options: dict | None = None,
+    target: Crack | None = None,
+    noise: float = 0.0,
+    parameters: GAParameters | None = None,
+    callback: Callable[[dict], None] | None = None,
+    **overrides,
+) -> Run:
+    """Detect the crack whose model response best matches ``measurements``.
+
+    Parameters
+    ----------
+    measurements : measured strains (n_s, 3) (or displacements (n_s, 2) with
+        ``data="displacements"``) at ``problem.sensors``; a :class:`Sensors` or ``None``
+        (the problem's sensors) also work.
+    problem : plate, sensor positions and search space.
+    strategy : ``ga-hnn``, ``ga-xfem`` or ``ga-xfem-modified`` (module notes).
+    seed : fixes everything random (module notes).
+    model : the forward model; default ``make_model(model_name(strategy), problem,
+        **model_options)``.
+    target : the true crack, when known: the radius termination and E.
+    noise : level ``m`` of eq. noise_formula added to the measurements (0.05 is 5 %).
+    parameters, overrides : :class:`GAParameters` (default tab. GA_param), with
+        keyword overrides, e.g. ``max_generations=50``.
+    callback : called with each generation's record (a dict) as it completes.
+
+    torch's thread count is left as it is; the paper's single-CPU timings need
+    ``torch.set_num_threads(1)`` (the CLI and :mod:`holocrack.study` set it).
+    """
+    _check_strategy(strategy)
+    par = replace(parameters or GAParameters(), **overrides)
+    c0, t0 = time.process_time(), time.perf_counter()
+    init_rng, rng, noise_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)
+    )
+    measured = _measured(measurements, problem, par.data)
+    if noise:
+        measured = add_noise(measured, noise, noise_rng)
+    if model is None:
+        model = make_model(model_name(strategy), problem, **(model_options or {}))
+    two_stage = strategy != "ga-xfem"
+    transfer = strategy == "ga-hnn" and bool(getattr(model, "supports_transfer", False))
+    search, L = problem.search, problem.plate.L
+    r = None if target is None or par.radius is None else par.radius * target.a
+    evaluate = _Evaluator(model, measured, par.data, rng)
+
+    gen_rows: list[dict] = []
+    pop_rows: list[dict] = []
+
+    def record(generation: int, phase: str, pop: list[_Member], before: int) -> None:
+        for rank, m in enumerate(pop):
+            pop_rows.append(
+                {"generation": generation, "phase": phase, "rank": rank,
+                 **dict(zip(GENES, m.genes, strict=True)), "fitness": m.fitness, "born": m.born,
+                 "origin": m.origin}
+            )
+        row = {
+            "generation": generation, "phase": phase, "size": len(pop),
+            "best_fitness": pop[0].fitness, "evaluations": evaluate.evaluations - before,
+            "total_evaluations": evaluate.evaluations,
+            "cpu_seconds": time.process_time() - c0, "wall_seconds": time.perf_counter() - t0,
+        }
+        gen_rows.append(row)
+        if callback is not None:
+            callback(row)
+
+    initial = [c.as_array() for c in random_cracks(par.n_initial, search, init_rng)]
+    pop = _sorted(evaluate(initial, ["initial"] * len(initial), 0, epochs=par.epochs))
+    phase, generation, switch, stop = "long", 0, None, "max_generations"
+    record(0, phase, pop, 0)
+    while True:
+        if r is not None and any(_within(m, target, r) for m in pop):
+            stop = "radius"
+            break
+        if par.f_target is not None and pop[0].key < par.f_target:
+            stop = "fitness"
+            break
+        if generation >= par.max_generations:
+            break
+        n_good = sum(m.key < par.f_switch for m in pop)
+        if phase == "long" and two_stage and n_good >= par.n_survivors:
+            phase, switch = "short", generation + 1
+        generation += 1
+        before = evaluate.evaluations
+        if phase == "long":
+            n_parents, n_children = par.split(len(pop) - par.n_delta)
+            parents = pop[:n_parents]
+            pg = [np.array(m.genes) for m in parents]
+            children = []
+            for _ in range(n_children):
+                child = _crossover(pg, search, rng)
+                if rng.uniform() < par.p_mutation:
+                    child = _mutate(child, par.delta * L, search, rng)
+                children.append(child)
+            origins = ["offspring"] * n_children
+            if par.refills(generation):
+                fresh = random_cracks(par.n_initial - n_parents - n_children, search, rng)
+                children += [c.as_array() for c in fresh]
+                origins += ["refill"] * len(fresh)
+            pop = _sorted(parents + evaluate(children, origins, generation, epochs=par.epochs))
+        else:
+            inputs = pop[: par.n_survivors]
+            mutants, warm = [], []
+            for m in inputs:
+                for _ in range(par.n_duplicates):
+                    mutants.append(_mutate(np.array(m.genes), par.delta_short * L, search, rng))
+                    warm.append(m.state)
+            evaluated = evaluate(
+                mutants, ["mutant"] * len(mutants), generation,
+                warm=warm if transfer else None,
+                epochs=par.epochs_short if transfer else par.epochs,
+            )
+            pop = _sorted(inputs + evaluated)
+        record(generation, phase, pop, before)
+
+    best = pop[0]
+    outcome = {
+        "strategy": strategy,
+        "seed": int(seed),
+        "noise": float(noise),
+        **dict(zip(GENES, best.genes, strict=True)),
+        "best_fitness": best.fitness,
+        "converged": stop != "max_generations",
+        "stop": stop,
+        "generations": generation,
+        "evaluations": evaluate.evaluations,
+        "cpu_seconds": time.process_time() - c0,
+        "wall_seconds": time.perf_counter() - t0,
+        "switch_generation": switch,
+        "detection_error": None if target is None else detection_error(
+            Crack.from_array(best.genes), target
+        ),
+        "target": None if target is None else target.as_array().tolist(),
+        "parameters": asdict(par),
+    }
+    return Run(outcome, pd.DataFrame(gen_rows), pd.DataFrame(pop_rows))
+
+
+# -- plotting and the command line ------------------------------------------------------------
+
+
+def plot_detection(path, run: Run, problem: Problem, target: Crack | None = None) -> None:
+    """Draw the plate, search space, sensors, the detected crack and the target to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    L, s = problem.plate.L, problem.search
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.plot([-L, L, L, -L, -L], [-L, -L, L, L, -L], "k-", lw=1.5)
+    ax.plot([s.x_min, s.x_max, s.x_max, s.x_min, s.x_min],
+            [s.y_min, s.y_min, s.y_max, s.y_max, s.y_min], "r--", lw=1, label="search space")
+    z = problem.sensors.z
+    ax.plot(z.real, z.imag, "rx", ms=8, label="sensors")
+    if target is not None:
+        ax.plot([target.tip_plus.real, target.tip_minus.real],
+                [target.tip_plus.imag, target.tip_minus.imag], "-", color="#7fc8f8", lw=6,
+                label="target")
+    b = run.best
+    ax.plot([b.tip_plus.real, b.tip_minus.real], [b.tip_plus.imag, b.tip_minus.imag],
+            "-", color="#f2b705", lw=2.5, label=f"detected (F = {run.outcome['best_fitness']:.2e})")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.05 * L, 1.05 * L)
+    ax.set_ylim(-1.05 * L, 1.05 * L)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2, fontsize=8)
+    ax.set_title(f"{run.outcome['strategy']}, seed {run.outcome['seed']}, "
+                 f"{run.outcome['generations']} generations")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m holocrack detect``."""
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--experiment", type=int, choices=(1, 2, 3),
+                     help="the paper's experiment I, II or III")
+    src.add_argument("--data", metavar="FILE.csv",
+                     help="sensor CSV: x, y, eps_xx, eps_yy, gamma_xy")
+    parser.add_argument("--problem", metavar="FILE.json", help="problem JSON (with --data)")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="ga-hnn")
+    parser.add_argument("--noise", type=float, default=0.0, metavar="M",
+                        help="noise level m of eq. noise_formula (0.05 is 5%%)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S")
+    parser.add_argument("--max-generations", type=int, default=None, metavar="N")
+    parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the detected crack")
+    parser.add_argument("--records", metavar="FILE.json", help="save the whole run (records)")
+
+
+def _progress(max_generations: int):
+    from tqdm import tqdm
+
+    bar = tqdm(total=max_generations, file=sys.stderr, unit="gen", dynamic_ncols=True)
+
+    def update(row: dict) -> None:
+        if row["generation"] > 0:
+            bar.update(1)
+        bar.set_postfix(phase=row["phase"], F=f"{row['best_fitness']:.3e}",
+                        evals=row["total_evaluations"])
+
+    return bar, update
+
+
+def run_detect(args: argparse.Namespace) -> int:
+    """Run ``detect`` as the command line asks; result on stdout, progress on stderr."""
+    import torch
+
+    from .experiments import experiment
+    from .problem_io import load_case
+
+    def fail(msg: str) -> int:
+        print(f"holocrack detect: error: {msg}", file=sys.stderr)
+        return 2
+
+    try:
+        if args.experiment is not None:
+            if args.problem is not None:
+                return fail("--problem goes with --data, not with --experiment")
+            exp = experiment(args.experiment)
+            problem, target = exp.problem, exp.crack
+            if problem.sensors.strains is None:
+                return fail(f"experiment {args.experiment} has no measured data yet "
+                            f"(run `make reference`)")
+        else:
+            if args.problem is None:
+                return fail("--data needs --problem FILE.json")
+            problem, target = load_case(args.data, args.problem)
+        par = GAParameters()
+        if args.max_generations is not None:
+            par = replace(par, max_generations=args.max_generations)
+    except ValueError as e:
+        return fail(str(e))
+    torch.set_num_threads(1)
+    bar, update = _progress(par.max_generations)
+    try:
+        run = detect(None, problem, args.strategy, args.seed, target=target, noise=args.noise,
+                     parameters=par, callback=update)
+    finally:
+        bar.close()
+    if args.records:
+        run.save(args.records)
+    if args.plot:
+        plot_detection(args.plot, run, problem, target)
+    o = run.outcome
+    if args.json:
+        print(json.dumps({k: v for k, v in o.items() if k != "parameters"}, indent=2))
+    else:
+        b = run.best
+        print(f"strategy      {o['strategy']} (seed {o['seed']}, noise {o['noise']})")
+        print(f"crack         z+ = ({b.tip_plus.real:.4f}, {b.tip_plus.imag:.4f}), "
+              f"z- = ({b.tip_minus.real:.4f}, {b.tip_minus.imag:.4f})")
+        print(f"              a = {b.a:.4f}, centre = ({b.z_c.real:.4f}, {b.z_c.imag:.4f}), "
+              f"angle = {math.degrees(b.alpha):.2f} deg")
+        print(f"fitness       {o['best_fitness']:.4e}")
+        print(f"converged     {o['converged']} ({o['stop']})")
+        print(f"generations   {o['generations']} (short range from {o['switch_generation']})")
+        print(f"evaluations   {o['evaluations']}")
+        print(f"CPU seconds   {o['cpu_seconds']:.1f}")
+        if o["detection_error"] is not None:
+            print(f"error E       {o['detection_error']:.4f}")
+    return 0
+
