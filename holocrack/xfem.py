@@ -437,6 +437,11 @@ class _Geometry:
         return Nall, Gall, np.concatenate([nodes, pair.reshape(P, -1)], axis=1)
 
 
+def _strain(du: np.ndarray) -> np.ndarray:
+    """Strains ``(eps_xx, eps_yy, gamma_xy)`` (P, 3) from displacement gradients (P, 2, 2)."""
+    return np.stack([du[:, 0, 0], du[:, 1, 1], du[:, 0, 1] + du[:, 1, 0]], -1)
+
+
 def _inside(poly: list[tuple[float, float]], z: complex, tol: float) -> bool:
     """``z`` in the closed convex counter-clockwise polygon, within ``tol``."""
     for i in range(len(poly)):
@@ -454,11 +459,13 @@ class XFEMSolution:
         self.geo, self.model = geo, geo.model
         m = self.model
         self.dofs = dofs
-        U = dofs[: 2 * m.n_nodes].reshape(-1, 2)
-        x, y = m.xy.real, m.xy.imag
-        t = U.mean(axis=0)
-        self.rigid = (t, float(np.sum(x * (U[:, 1] - t[1]) - y * (U[:, 0] - t[0]))
-                              / np.sum(x * x + y * y)))
+        # L2 projection of u on rigid motions c + th (-y, x): int u / |plate|, int x x u / J
+        V = dofs.reshape(-1, 2)
+        mom = np.concatenate([m.moments, geo.moments])  # (pairs, 3): int N, int x N, int y N
+        Lp = m.plate.L
+        t = mom[:, 0] @ V / (4.0 * Lp * Lp)
+        th = (mom[:, 1] @ V[:, 1] - mom[:, 2] @ V[:, 0]) / (8.0 * Lp**4 / 3.0)
+        self.rigid = (t, float(th))
 
     def _dof_values(self, pair: np.ndarray) -> np.ndarray:
         """Dof values (P, 32, 2) of the slots of :meth:`_Geometry.shape` (0 where unused)."""
@@ -477,13 +484,35 @@ class XFEMSolution:
         return u, du
 
     def fields(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Displacements (n, 2) and strains (n, 3) (engineering shear) at complex ``points``."""
+        """Displacements (n, 2) and strains (n, 3) (engineering shear) at complex ``points``.
+
+        Displacements are the XFEM field at the point, rigid motion removed. Strains are
+        recovered: the bilinear interpolation of the strains at the centres (the Q4
+        superconvergent points) of the 2 x 2 elements around the point, one order more
+        accurate away from the crack; where one of those elements is enriched, the XFEM
+        strain at the point itself.
+        """
         m = self.model
+        L, h, n = m.plate.L, m.h, m.n
         z = np.asarray(points, complex).ravel()
-        u, du = self.gradients(m.locate(z), z.real, z.imag, np.zeros(z.size, int))
+        zero = np.zeros(z.size, int)
+        u, du = self.gradients(m.locate(z), z.real, z.imag, zero)
         t, w = self.rigid
         u = u - t - w * np.stack([-z.imag, z.real], -1)
-        eps = np.stack([du[:, 0, 0], du[:, 1, 1], du[:, 0, 1] + du[:, 1, 0]], -1)
+        eps = _strain(du)
+        s, r = (z.real + L) / h - 0.5, (z.imag + L) / h - 0.5
+        i0 = np.clip(np.floor(s).astype(int), 0, n - 2)
+        j0 = np.clip(np.floor(r).astype(int), 0, n - 2)
+        fs, fr = s - i0, r - j0
+        near = np.stack([j0 * n + i0, j0 * n + i0 + 1, (j0 + 1) * n + i0, (j0 + 1) * n + i0 + 1])
+        wts = np.stack([(1 - fs) * (1 - fr), fs * (1 - fr), (1 - fs) * fr, fs * fr])
+        ok = ~(self.geo.table[m.conn[near]] >= 0).any(axis=(2, 3)).any(axis=0)
+        if ok.any():
+            e = near[:, ok].ravel()
+            ex0, ey0 = m.origin(e)
+            _, dc = self.gradients(e, ex0 + h / 2, ey0 + h / 2, np.zeros(e.size, int))
+            ec = _strain(dc).reshape(4, -1, 3)
+            eps[ok] = np.einsum("kp,kpc->pc", wts[:, ok], ec)
         return u, eps
 
     def sif(self) -> np.ndarray:
@@ -511,8 +540,7 @@ class XFEMSolution:
             sgn = 1.0 if t == 0 else -1.0
             R = sgn * np.array([[geo.cos, -geo.sin], [geo.sin, geo.cos]])  # columns e1, e2
             duL = np.einsum("ki,pkl,lj->pij", R, du, R)
-            eps = np.stack([duL[:, 0, 0], duL[:, 1, 1], duL[:, 0, 1] + duL[:, 1, 0]])
-            sig = m.D @ eps  # (3, P): s11, s22, s12
+            sig = m.D @ _strain(duL).T  # (3, P): s11, s22, s12
             gqL = gq @ R  # (P, 2): dq/dx1, dq/dx2
             xh, yh = geo._local(x, y)
             yh = np.where(side != 0, np.copysign(np.abs(yh), side), yh)
@@ -605,7 +633,16 @@ class XFEMModel:
         XI, ETA = np.meshgrid(2 * x - 1, 2 * x - 1, indexing="ij")
         _, dN = _shape(XI.ravel(), ETA.ravel())
         B = _bmat(dN * (2.0 / h))
-        Ke = np.einsum("p,pki,kl,plj->ij", np.outer(wg, wg).ravel() * h * h, B, self.D, B)
+        wq = np.outer(wg, wg).ravel() * h * h
+        Ke = np.einsum("p,pki,kl,plj->ij", wq, B, self.D, B)
+        # int N_I, int x N_I, int y N_I over the plate (2 x 2 Gauss is exact), for rigid motion
+        Nq, _ = _shape(XI.ravel(), ETA.ravel())
+        ex0, ey0 = -L + h * (np.arange(n * n) % n), -L + h * (np.arange(n * n) // n)
+        xq, yq = ex0[:, None] + h * (XI.ravel() + 1) / 2, ey0[:, None] + h * (ETA.ravel() + 1) / 2
+        self.moments = np.zeros((self.n_nodes, 3))
+        for k, g in enumerate((1.0, xq, yq)):
+            contrib = np.einsum("q,eq,qa->ea", wq, np.broadcast_to(g, xq.shape), Nq)
+            np.add.at(self.moments[:, k], self.conn, contrib)
         edofs = np.stack([2 * self.conn, 2 * self.conn + 1], axis=-1).reshape(-1, 8)
         rows = np.repeat(edofs, 8, axis=1).ravel()
         cols = np.tile(edofs, (1, 8)).ravel()
@@ -678,7 +715,12 @@ class XFEMModel:
         nstd, m = 2 * self.n_nodes, 2 * geo.n_pairs
         lt, mu = self.plate.lam_tilde, self.plate.mu
         e, x, y, w, side = geo.quadrature(geo.active)
-        _, G, pair = geo.shape(e, x, y, side)
+        N, G, pair = geo.shape(e, x, y, side)
+        geo.moments = np.zeros((geo.n_pairs, 3))
+        idx = pair[:, 4:]
+        for k, g in enumerate((1.0, x, y)):
+            contrib = (w * g)[:, None] * N[:, 4:]
+            geo.moments[:, k] = np.bincount(idx[idx >= 0], contrib[idx >= 0], geo.n_pairs)
         G = G * np.sqrt(w)[:, None, None]
         starts = np.flatnonzero(np.r_[True, e[1:] != e[:-1]])
         ends = np.r_[starts[1:], e.size]
