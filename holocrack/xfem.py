@@ -604,7 +604,7 @@ class XFEMModel:
         tip_radius: float = 0.0,
         j_radius: float = 2.5,
         tip_order: int = 7,
-        blend_order: int = 5,
+        blend_order: int = 7,
         area_tol: float = 1e-4,
     ):
         if not (mesh_size > 0.0 and math.isfinite(mesh_size)):
