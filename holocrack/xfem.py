@@ -329,7 +329,8 @@ class _Geometry:
     def enrichment(self, xh: np.ndarray, yh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Enrichment functions (P, 7) and their global gradients (P, 7, 2) at crack-frame points.
 
-        The sign bit of ``y_hat`` picks the face on the crack (``-0.0``: lower face).
+        The sign bit of ``y_hat`` picks the face on the crack (``-0.0``: lower face). At a tip
+        itself (a node on the tip) the values are the limits (0) and the gradients are set to 0.
         """
         a = self.a
         z = np.empty(xh.shape, complex)
@@ -337,7 +338,8 @@ class _Geometry:
         rp, rm = np.sqrt(z - a), np.sqrt(z + a)
         c = 1.0 / math.sqrt(2.0 * a)
         W = rp * rm * c
-        dW = z / (rp * rm) * c
+        prod = rp * rm
+        dW = z / np.where(prod == 0.0, 1.0, prod) * c * (prod != 0.0)
         gRe = np.stack([dW.real, -dW.imag], -1)
         gIm = np.stack([dW.imag, dW.real], -1)
         F = np.empty(xh.shape + (N_FUN,))
@@ -347,6 +349,7 @@ class _Geometry:
         G[..., 1, :], G[..., 2, :] = gRe, gIm
         for k, xt in ((3, xh - a), (5, xh + a)):
             r = np.hypot(xt, yh)
+            r = np.where(r == 0.0, np.inf, r)  # at the tip: s = 0 (W = 0 there anyway)
             s = yh / r
             gs = np.stack([-yh * xt, xt * xt], -1) / r[..., None] ** 3
             F[..., k], F[..., k + 1] = W.real * s, W.imag * s
