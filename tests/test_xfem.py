@@ -124,6 +124,7 @@ def _degenerate_cases(m: XFEMModel) -> dict[str, Crack]:
         "crack along a mesh line": Crack(node(m, 21, 16) + 0.31 * h, node(m, 11, 16) + 0.62 * h),
         "crack through a node": Crack(c + 0.25 * d, c - 0.2 * d),
         "diagonal through nodes, tips on nodes": Crack(node(m, 20, 20), node(m, 14, 14)),
+        "on a mesh line, tips on nodes": Crack(node(m, 25, 24), node(m, 15, 24)),
         "one element long": Crack.from_center(c + 0.3 * h + 0.4j * h, 0.5 * h, 0.3),
         "two elements long": Crack.from_center(c + 0.3 * h + 0.4j * h, 1.0 * h, 0.3),
         "half an element, both tips in one": Crack.from_center(c + 0.4 * h + 0.4j * h,
@@ -133,7 +134,12 @@ def _degenerate_cases(m: XFEMModel) -> dict[str, Crack]:
 
 @pytest.mark.parametrize("shift", [1e-7, -1e-3])
 def test_degenerate_cracks_match_shifted(coarse, shift):
-    """Each degenerate placement agrees with the same crack shifted by ``shift h``."""
+    """Each degenerate placement agrees with the same crack shifted by ``shift h``.
+
+    A shift can change the topological tip enrichment (a tip on a node enriches 9 nodes, off
+    it 4), a discretisation difference of order 1e-5 in F at these sensors; a wrong crack
+    model (a crack on a mesh line left unenriched) gives 5e-2.
+    """
     cases = _degenerate_cases(coarse)
     delta = shift * coarse.h * (1 + 1j) / math.sqrt(2)
     cracks = list(cases.values())
@@ -142,7 +148,7 @@ def test_degenerate_cracks_match_shifted(coarse, shift):
     n = len(cracks)
     for k, name in enumerate(cases):
         F = fitness(res.strains[k], res.strains[n + k])
-        assert F < 1e-5, (name, F)
+        assert F < 3e-5, (name, F)
         scale = np.abs(res.sif[n + k]).max()
         assert np.abs(res.sif[k] - res.sif[n + k]).max() < 5e-3 * scale, name
 
