@@ -147,7 +147,7 @@ def load_case(data, problem) -> tuple[Problem, Crack | None]:
         for field, v in (("x", z.real), ("y", z.imag)):
             if abs(v) > L:
                 raise ValueError(
-                    f"{path}, line {lines[k]}, field {field}: sensor at {v!r} lies outside the "
-                    f"plate [-{L}, {L}] of {problem}"
+                    f"{path}, line {lines[k]}, field {field}: sensor at {float(v)!r} lies "
+                    f"outside the plate [-{L}, {L}] of {problem}"
                 )
     return Problem(plate, sensors, search), target

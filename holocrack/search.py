@@ -162,14 +162,14 @@ class GAParameters:
     data: str = "strains"
 
     def __post_init__(self) -> None:
-        for name in ("n_initial", "period", "n_survivors", "n_duplicates", "max_generations"):
+        for name in ("n_initial", "period", "n_survivors", "n_duplicates"):
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise ValueError(f"GAParameters.{name} must be a positive integer, got {v!r}")
-        if int(self.n_delta) != self.n_delta or self.n_delta < 0:
-            raise ValueError(
-                f"GAParameters.n_delta must be a non-negative integer, got {self.n_delta!r}"
-            )
+        for name in ("n_delta", "max_generations"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise ValueError(f"GAParameters.{name} must be a non-negative integer, got {v!r}")
         for name in ("offspring_ratio", "delta", "delta_short"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
