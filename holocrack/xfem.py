@@ -812,16 +812,21 @@ class XFEMModel:
 
 
 def bench_rows() -> list[tuple[str, float, str]]:
-    """``make bench`` rows: XFEM ms per evaluation (experiment I crack, sensors, SIFs)."""
+    """``make bench`` rows: XFEM CPU ms per evaluation (experiment I crack: solve, sensors, SIFs).
+
+    CPU (process) time, best of three batches, so that a loaded machine disturbs it less.
+    """
     from .experiments import experiment
 
     exp = experiment(1, load_data=False)
     rows = []
-    for h in (0.06, 0.03):
+    for h, reps in ((0.06, 10), (0.03, 4)):
         model = XFEMModel(exp.problem, mesh_size=h)
         model.evaluate([exp.crack])
-        reps = 20 if h > 0.05 else 5
-        t = time.perf_counter()
-        model.evaluate([exp.crack] * reps)
-        rows.append((f"xfem evaluate, h = {h}L", 1e3 * (time.perf_counter() - t) / reps, "ms"))
+        best = math.inf
+        for _ in range(3):
+            t = time.process_time()
+            model.evaluate([exp.crack] * reps)
+            best = min(best, (time.process_time() - t) / reps)
+        rows.append((f"xfem evaluate (CPU), h = {h}L", 1e3 * best, "ms"))
     return rows
