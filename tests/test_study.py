@@ -1,0 +1,106 @@
+"""Studies: keys, read back instead of recomputed, resume after a kill, process count."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from holocrack.experiments import experiment
+from holocrack.io import write_sensors
+from holocrack.problem_io import write_problem
+from holocrack.study import RunSpec, outcomes, run_key, run_study
+
+SPECS = [RunSpec("ga-xfem", seed, ga={"max_generations": 4}) for seed in range(3)]
+TIMING = ("cpu_seconds", "wall_seconds")
+
+
+def _same(a, b):
+    oa = {k: v for k, v in a.outcome.items() if k not in TIMING}
+    ob = {k: v for k, v in b.outcome.items() if k not in TIMING}
+    assert oa == ob
+    assert a.population.equals(b.population)
+    cols = [c for c in a.generations.columns if c not in TIMING]
+    assert a.generations[cols].equals(b.generations[cols])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("reference")
+    return d, run_study(SPECS, d, processes=1, progress=False)
+
+
+def test_keys(tmp_path):
+    k = run_key(SPECS[0])
+    assert len(k) == 64 and k == run_key(RunSpec("ga-xfem", 0, ga={"max_generations": 4}))
+    others = [
+        RunSpec("ga-xfem", 1, ga={"max_generations": 4}),
+        RunSpec("ga-xfem-modified", 0, ga={"max_generations": 4}),
+        RunSpec("ga-xfem", 0, ga={"max_generations": 5}),
+        RunSpec("ga-xfem", 0, noise=0.05, ga={"max_generations": 4}),
+        RunSpec("ga-xfem", 0, ga={"max_generations": 4}, model={"mesh_size": 0.1}),
+        RunSpec("ga-xfem", 0, experiment=2, ga={"max_generations": 4}),
+    ]
+    assert len({k, *map(run_key, others)}) == 7
+    # the full parameter set: a default spelled out is the same run
+    assert run_key(RunSpec("ga-xfem", 0)) == run_key(RunSpec("ga-xfem", 0, ga={"delta": 0.1}))
+    # a user case is keyed by content, not by file name
+    e = experiment(1)
+    for name in ("a", "b"):
+        write_sensors(tmp_path / f"{name}.csv", e.problem.sensors)
+        write_problem(tmp_path / f"{name}.json", e.problem.plate, e.problem.search, e.crack)
+    a, b = (RunSpec("ga-xfem", 0, experiment=None, data=str(tmp_path / f"{n}.csv"),
+                    problem=str(tmp_path / f"{n}.json")) for n in ("a", "b"))
+    assert run_key(a) == run_key(b) == run_key(RunSpec("ga-xfem", 0))
+    with pytest.raises(ValueError, match="either experiment"):
+        RunSpec("ga-xfem", 0, experiment=1, data="x.csv", problem="x.json")
+    with pytest.raises(ValueError, match="max_generations"):
+        RunSpec("ga-xfem", 0, ga={"max_generations": -1})
+
+
+def test_read_back_not_recomputed(reference):
+    d, runs = reference
+    files = sorted(d.glob("*.json"))
+    assert len(files) == 3
+    stamp = {f: f.stat().st_mtime_ns for f in files}
+    t0 = time.perf_counter()
+    again = run_study(SPECS, d, processes=2, progress=False)
+    assert time.perf_counter() - t0 < 2.0
+    assert {f: f.stat().st_mtime_ns for f in files} == stamp
+    for a, b in zip(runs, again, strict=True):
+        assert a.outcome == b.outcome
+    table = outcomes(runs)
+    assert table.seed.tolist() == [0, 1, 2] and (table["ga.max_generations"] == 4).all()
+    assert table.key.tolist() == [run_key(s) for s in SPECS]
+
+
+def test_resume_after_kill_and_process_count(reference, tmp_path):
+    _, ref = reference
+    code = (
+        "import sys; from holocrack.study import RunSpec, run_study; "
+        "run_study([RunSpec('ga-xfem', s, ga={'max_generations': 4}) for s in range(3)], "
+        "sys.argv[1], processes=1, progress=False)"
+    )
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob("*.json")) and time.monotonic() < deadline:
+            assert proc.poll() is None, "the study ended before it could be killed"
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    done = sorted(tmp_path.glob("*.json"))
+    assert 1 <= len(done) < 3
+    stamp = {f: f.stat().st_mtime_ns for f in done}
+    # resume with two processes: only the missing runs are computed, the same numbers
+    runs = run_study(SPECS, tmp_path, processes=2, progress=False)
+    assert {f: f.stat().st_mtime_ns for f in done} == stamp
+    assert len(list(tmp_path.glob("*.json"))) == 3
+    for a, b in zip(ref, runs, strict=True):
+        _same(a, b)
