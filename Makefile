@@ -13,6 +13,7 @@ $(STAMP): environment-pip.txt
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r environment-pip.txt
+	$(PY) -c 'import site, sys; open(site.getsitepackages()[0] + "/holocrack-dev.pth", "w").write(sys.argv[1] + "\n")' $(CURDIR)
 	touch $(STAMP)
 
 test: $(STAMP)  ## run the test suite

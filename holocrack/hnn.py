@@ -1,0 +1,618 @@
+"""The Rice-enriched holomorphic neural network (HNN) model, batched over a crack population.
+
+Paper sections "Complex representation", "Solid with internal crack" and "Solution using
+holomorphic neural networks". For each crack two complex MLPs ``chi`` and ``gamma`` (units
+``[1, 10, 10, 10, 1]``, complex weights and biases, ``exp`` after each hidden layer) define the
+potentials in the crack frame (eq. rice_mod)::
+
+    phi_hat(z) = chi(z) R(z) + gamma(z),    omega_hat(z) = chi_chk(z) R(z) - gamma_chk(z),
+    R(z) = sqrt(z - a) sqrt(z + a)          (principal branches, cut on the crack),
+    g_chk(z) = conj(g(conj(z)))             (double conjugation),
+
+which are roto-translated to the global ``phi, psi`` (eq. rototraslatedpotentials, eq. z_hat)
+and turned into stresses and displacements by the Kolosov-Muskhelishvili formulae (eq. km).
+Any ``chi, gamma`` give traction-free crack faces, so the networks learn only the outer
+boundary conditions (eq. loss_simple, traction misfit on ``N_sigma`` random boundary points).
+
+Speed (the reason for this module's shape):
+
+* the whole population trains at once: every tensor has a leading crack axis ``N`` and a
+  network axis (``chi``, ``gamma``); crack ``k``'s numbers equal training it alone;
+* ``phi'``, ``phi''`` and ``omega'`` come from forward-mode propagation of the complex
+  derivatives through the MLP (``d exp(s) = exp(s) ds``), not from nested autograd; one
+  backward pass gives the weight gradients;
+* what does not change between epochs (boundary points in the crack frame, normals, target
+  tractions, ``R, R', R''``, the rotation factors) is computed once per evaluation;
+* Adam (Kingma & Ba, torch's defaults, lr 1e-2) is written out so the step is fused.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .problem import Crack, Problem, strain_from_stress
+from .responses import Responses
+
+__all__ = [
+    "HNNModel",
+    "HNNState",
+    "boundary_points",
+    "displacements_from_potentials",
+    "potentials",
+    "rice_potentials",
+    "stresses_from_potentials",
+]
+
+BETAS = (0.9, 0.999)
+#: population sizes the compiled kernel is built for; a population is padded up to one
+SIZES = (1, 2, 3, 4, 6, 9, 12, 18, 27, 36, 54, 81)
+_COMPILED: dict[int, object] = {}
+
+
+def _padded(n: int) -> int:
+    """Smallest size in :data:`SIZES` holding ``n`` cracks (multiples of 27 beyond)."""
+    for s in SIZES:
+        if n <= s:
+            return s
+    return 27 * math.ceil(n / 27)
+ADAM_EPS = 1e-8
+
+
+@dataclass
+class HNNState:
+    """Trained weights of one crack's two networks, the hand-on for transfer learning.
+
+    ``weights[l]`` and ``biases[l]`` have shapes ``(2, n_in, n_out)`` and ``(2, 1, n_out)``
+    (axis 0: ``chi``, ``gamma``), complex, on the CPU. ``adam`` holds Adam's first and second
+    moments (same layout, ``view_as_real``) and step count when the model keeps them.
+    """
+
+    weights: list[torch.Tensor]
+    biases: list[torch.Tensor]
+    adam: tuple[list[torch.Tensor], list[torch.Tensor], int] | None = None
+
+
+def boundary_points(L: float, n_per_side: int, generator: torch.Generator) -> np.ndarray:
+    """``4 n_per_side`` points drawn uniformly on the edges of ``[-L, L]^2``.
+
+    Order: top (``y = L``), bottom, left, right; returns complex, shape (4 n_per_side,).
+    """
+    u = (2.0 * torch.rand(4, n_per_side, generator=generator, dtype=torch.float64) - 1.0) * L
+    u = u.numpy()
+    return np.concatenate([u[0] + 1j * L, u[1] - 1j * L, -L + 1j * u[2], L + 1j * u[3]])
+
+
+def _boundary_normals_targets(z: np.ndarray, L: float, traction: float):
+    """Outward normals and prescribed tractions at the boundary points of :func:`boundary_points`."""
+    n = z.size // 4
+    nx = np.repeat([0.0, 0.0, -1.0, 1.0], n)
+    ny = np.repeat([1.0, -1.0, 0.0, 0.0], n)
+    tx = np.zeros_like(nx)
+    ty = np.repeat([traction, -traction, 0.0, 0.0], n)
+    return nx, ny, tx, ty
+
+
+def _rice(zh: torch.Tensor, a: torch.Tensor):
+    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. rice_mod)."""
+    R = torch.sqrt(zh - a) * torch.sqrt(zh + a)
+    return R, zh / R, -(a * a) / (R * R * R)
+
+
+def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2):
+    """Complex MLP value and first/second input derivatives by forward propagation.
+
+    Parameters
+    ----------
+    x : (N, 1, P, 1) complex inputs (broadcast over the network axis).
+    weights, biases : per layer, (N, 2, n_in, n_out) and (N, 2, 1, n_out).
+    order : highest derivative computed (0, 1 or 2).
+
+    Returns
+    -------
+    list of ``order + 1`` tensors (N, 2, P): ``g, g', g''``.
+    """
+    h = x
+    dh = ddh = None
+    last = len(weights) - 1
+    for i, (W, b) in enumerate(zip(weights, biases)):
+        s = h @ W + b
+        if i == 0:
+            ds = W if order >= 1 else None  # dx/dz = 1
+            dds = None
+        else:
+            ds = dh @ W if order >= 1 else None
+            dds = ddh @ W if order >= 2 else None
+        if i == last:
+            h, dh, ddh = s, ds, dds
+            break
+        h = torch.exp(s)
+        if order >= 1:
+            dh = h * ds
+        if order >= 2:
+            ddh = h * (ds * ds if dds is None else dds + ds * ds)
+    out = [h, dh, ddh][: order + 1]
+    P = x.shape[2]
+    return [g.expand(g.shape[0], 2, P, 1)[..., 0] for g in out]
+
+
+def rice_potentials(zh: torch.Tensor, a: torch.Tensor, chi, gam, chi_c, gam_c):
+    """Crack-frame potentials and derivatives from ``chi, gamma`` (eq. rice_mod).
+
+    ``chi, gam`` are ``[g, g', g'']`` at ``zh``; ``chi_c, gam_c`` the same for the double
+    conjugates ``g_chk(zh) = conj(g(conj(zh)))`` (``[g, g']`` suffice). ``zh`` (N, P),
+    ``a`` (N, 1). Returns ``phi_hat, phi_hat', phi_hat'', omega_hat, omega_hat'``.
+    """
+    R, dR, ddR = _rice(zh, a)
+    phi = chi[0] * R + gam[0]
+    omega = chi_c[0] * R - gam_c[0]
+    dphi = chi[1] * R + chi[0] * dR + gam[1]
+    domega = chi_c[1] * R + chi_c[0] * dR - gam_c[1]
+    ddphi = chi[2] * R + 2.0 * chi[1] * dR + chi[0] * ddR + gam[2]
+    return phi, dphi, ddphi, omega, domega
+
+
+def potentials(zh: torch.Tensor, a: torch.Tensor, weights, biases):
+    """Crack-frame potentials of the two networks (eq. rice_mod), see :func:`rice_potentials`.
+
+    ``weights, biases`` per layer (N, 2, n_in, n_out) and (N, 2, 1, n_out), network 0
+    ``chi``, network 1 ``gamma``; the double conjugates are the networks at ``conj(zh)``.
+    """
+    x = torch.stack([zh, zh.conj()], dim=1).reshape(zh.shape[0], 1, -1, 1)
+    g = mlp_with_derivatives(x, weights, biases, order=2)
+    P = zh.shape[1]
+    chi, gam = [t[:, 0, :P] for t in g], [t[:, 1, :P] for t in g]
+    chi_c, gam_c = [t[:, 0, P:].conj() for t in g], [t[:, 1, P:].conj() for t in g]
+    return rice_potentials(zh, a, chi, gam, chi_c, gam_c)
+
+
+def stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega):
+    """Global stresses from crack-frame potentials (eqs. rototraslatedpotentials and km).
+
+    ``z`` global points, ``zh`` crack-frame points, ``rot = exp(-i alpha)``, ``zc`` centre;
+    all (N, P) or broadcastable. With ``phi' = phi_hat'``, ``phi'' = rot phi_hat''`` and
+    ``psi' = rot^2 (omega_hat' - phi_hat') - rot (rot zh + conj(zc)) phi_hat''``::
+
+        sxx = Re(2 phi' - conj(z) phi'' - psi'),  syy = Re(2 phi' + conj(z) phi'' + psi'),
+        sxy = Im(conj(z) phi'' + psi').
+    """
+    d2 = rot * ddphi
+    dpsi = rot * rot * (domega - dphi) - rot * (rot * zh + zc.conj()) * ddphi
+    A = z.conj() * d2 + dpsi
+    p = 2.0 * dphi.real
+    return p - A.real, p + A.real, A.imag
+
+
+def displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega):
+    """``2 mu (u_x + i u_y) = kappa phi - z conj(phi') - conj(psi)`` (eq. km), global."""
+    ph = phi / rot
+    psi = rot * omega - (rot * zh + zc.conj()) * dphi
+    return (plate.kappa * ph - z * dphi.conj() - psi.conj()) / (2.0 * plate.mu)
+
+
+def _loss(weights, biases, zh, a, z, rot, zc, nx, ny, tx, ty):
+    """Per-crack mean squared traction misfit on the boundary points (eq. loss_simple), (N,)."""
+    _, dphi, ddphi, _, domega = potentials(zh, a, weights, biases)
+    sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
+    rx = sxx * nx + sxy * ny - tx
+    ry = sxy * nx + syy * ny - ty
+    return (rx * rx + ry * ry).mean(dim=1)
+
+
+def _cmul(ar, ai, br, bi):
+    return ar * br - ai * bi, ar * bi + ai * br
+
+
+def _block_t(Wr: torch.Tensor, Wi: torch.Tensor) -> torch.Tensor:
+    """Real block ``[[Wr, -Wi], [Wi, Wr]]`` of transposed weights (n_out, n_in).
+
+    ``block @ [hr; hi] = [Re(W h); Im(W h)]`` with the units on the second-last axis and
+    the points on the last (the fast layout for small batched matrix products).
+    """
+    return torch.cat([torch.cat([Wr, -Wi], -1), torch.cat([Wi, Wr], -1)], -2)
+
+
+def _train_loss(params: list[torch.Tensor], consts: tuple) -> torch.Tensor:
+    """Per-crack loss (eq. loss_simple) in real arithmetic, shape (N,): the training kernel.
+
+    Same numbers as :func:`_loss` (tested), written with real and imaginary parts apart,
+    points on the last axis, and one matrix product per layer for the values and both
+    derivatives. ``params`` is ``[Wr, Wi, br, bi]`` per layer with *transposed* shapes
+    (N, 2, n_out, n_in) and (N, 2, n_out, 1); ``consts`` from :func:`_real_consts`.
+    """
+    (xr, xi, Rr, Ri, dRr, dRi, ddRr, ddRi, Ar, Ai, Br, Bi, nx, ny, tx, ty) = consts
+    P = Rr.shape[-1]
+    n_layers = len(params) // 4
+    # layer 1: s = W x + b, ds/dz = W (input derivative 1), d2s/dz2 = 0; x is (N, 1, 1, 2P)
+    W1r, W1i, b1r, b1i = params[0:4]
+    sr = W1r * xr - W1i * xi + b1r  # (N, 2, n, 2P)
+    si = W1i * xr + W1r * xi + b1i
+    e = torch.exp(sr)
+    hr, hi = e * torch.cos(si), e * torch.sin(si)
+    dhr, dhi = _cmul(hr, hi, W1r, W1i)  # h ds
+    wr2, wi2 = _cmul(W1r, W1i, W1r, W1i)
+    ddhr, ddhi = _cmul(hr[..., :P], hi[..., :P], wr2, wi2)  # h ds^2, needed at z only
+    for k in range(1, n_layers):
+        Wr, Wi, br, bi = params[4 * k : 4 * k + 4]
+        n = Wr.shape[-2]
+        X = torch.cat([torch.cat([hr, dhr, ddhr], -1), torch.cat([hi, dhi, ddhi], -1)], -2)
+        Y = _block_t(Wr, Wi) @ X  # (N, 2, 2n, 5P): [value at z, conj z | d | d2 at z]
+        sr, si = Y[..., :n, : 2 * P] + br, Y[..., n:, : 2 * P] + bi
+        dsr, dsi = Y[..., :n, 2 * P : 4 * P], Y[..., n:, 2 * P : 4 * P]
+        ddsr, ddsi = Y[..., :n, 4 * P :], Y[..., n:, 4 * P :]
+        if k == n_layers - 1:
+            break
+        e = torch.exp(sr)
+        hr, hi = e * torch.cos(si), e * torch.sin(si)
+        qr, qi = _cmul(dsr[..., :P], dsi[..., :P], dsr[..., :P], dsi[..., :P])
+        ddhr, ddhi = _cmul(hr[..., :P], hi[..., :P], ddsr + qr, ddsi + qi)
+        dhr, dhi = _cmul(hr, hi, dsr, dsi)
+    g0r, g0i = sr[:, :, 0], si[:, :, 0]  # (N, 2, 2P): network 0 chi, 1 gamma
+    g1r, g1i = dsr[:, :, 0], dsi[:, :, 0]
+    g2r, g2i = ddsr[:, :, 0], ddsi[:, :, 0]  # (N, 2, P)
+    # chi, gamma at z (first P points); double conjugates = conj of the values at conj(z)
+    c0r, c0i, c1r, c1i = g0r[:, 0, :P], g0i[:, 0, :P], g1r[:, 0, :P], g1i[:, 0, :P]
+    c2r, c2i = g2r[:, 0], g2i[:, 0]
+    q1r, q1i, q2r, q2i = g1r[:, 1, :P], g1i[:, 1, :P], g2r[:, 1], g2i[:, 1]
+    k0r, k0i, k1r, k1i = g0r[:, 0, P:], -g0i[:, 0, P:], g1r[:, 0, P:], -g1i[:, 0, P:]
+    m1r, m1i = g1r[:, 1, P:], -g1i[:, 1, P:]
+    # phi_hat', phi_hat'', omega_hat' (eq. rice_mod)
+    t1 = _cmul(c1r, c1i, Rr, Ri)
+    t2 = _cmul(c0r, c0i, dRr, dRi)
+    dpr, dpi = t1[0] + t2[0] + q1r, t1[1] + t2[1] + q1i
+    t3 = _cmul(c2r, c2i, Rr, Ri)
+    t4 = _cmul(c1r, c1i, dRr, dRi)
+    t5 = _cmul(c0r, c0i, ddRr, ddRi)
+    ddpr = t3[0] + 2.0 * t4[0] + t5[0] + q2r
+    ddpi = t3[1] + 2.0 * t4[1] + t5[1] + q2i
+    t6 = _cmul(k1r, k1i, Rr, Ri)
+    t7 = _cmul(k0r, k0i, dRr, dRi)
+    dor, doi = t6[0] + t7[0] - m1r, t6[1] + t7[1] - m1i
+    # conj(z) phi'' + psi' = A phi_hat'' + B (omega_hat' - phi_hat'), A, B from _real_consts
+    u1 = _cmul(Ar, Ai, ddpr, ddpi)
+    u2 = _cmul(Br, Bi, dor - dpr, doi - dpi)
+    Are, Aim = u1[0] + u2[0], u1[1] + u2[1]
+    p = 2.0 * dpr
+    sxx, syy, sxy = p - Are, p + Are, Aim
+    rx = sxx * nx + sxy * ny - tx
+    ry = sxy * nx + syy * ny - ty
+    return (rx * rx + ry * ry).mean(dim=-1)
+
+
+def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
+    """What :func:`_train_loss` needs, computed once per evaluation, as real tensors.
+
+    With ``phi'' = rot phi_hat''`` and ``psi' = rot^2 (omega_hat' - phi_hat') -
+    rot (rot zh + conj(zc)) phi_hat''`` (eq. rototraslatedpotentials):
+    ``conj(z) phi'' + psi' = A phi_hat'' + B (omega_hat' - phi_hat')`` with
+    ``A = rot (conj(z) - rot zh - conj(zc))`` and ``B = rot^2``.
+    """
+    x = torch.cat([zh, zh.conj()], dim=1)[:, None, None, :]
+    R, dR, ddR = _rice(zh, a)
+    A = rot * (z.conj() - rot * zh - zc.conj())
+    B = (rot * rot).expand_as(A)
+    out = [x.real, x.imag]
+    for t in (R, dR, ddR, A, B):
+        out += [t.real.contiguous(), t.imag.contiguous()]
+    return tuple(out) + (nx, ny, tx, ty)
+
+
+def _epoch(params, m, v, c1, c2, lr, consts):
+    """One training epoch, functional: loss, gradients, Adam step (torch's algorithm).
+
+    ``c1 = 1 - beta1^t`` and ``c2 = sqrt(1 - beta2^t)`` are the bias corrections (0-d
+    tensors, so a compiled epoch serves every step). Adam treats the real and imaginary
+    parts apart, as ``torch.optim.Adam`` does for complex tensors. Returns the new
+    ``params, m, v`` and the per-crack loss before the step.
+    """
+    grads, loss = torch.func.grad_and_value(lambda p: _per_crack_sum(p, consts), has_aux=True)(params)
+    b1, b2 = BETAS
+    m = [b1 * mi + (1.0 - b1) * g for mi, g in zip(m, grads)]
+    v = [b2 * vi + (1.0 - b2) * g * g for vi, g in zip(v, grads)]
+    params = [p - (lr / c1) * mi / (vi.sqrt() / c2 + ADAM_EPS) for p, mi, vi in zip(params, m, v)]
+    return params, m, v, loss
+
+
+def _per_crack_sum(params, consts):
+    """Sum of the per-crack losses (their gradients stay apart) and the losses themselves."""
+    loss = _train_loss(params, consts)
+    return loss.sum(), loss.detach()
+
+
+def _to_real(weights, biases) -> list[torch.Tensor]:
+    """Complex per-layer ``weights, biases`` to the flat transposed ``[Wr, Wi, br, bi, ...]``."""
+    out = []
+    for W, b in zip(weights, biases):
+        W, b = W.transpose(-1, -2), b.transpose(-1, -2)
+        out += [W.real.contiguous(), W.imag.contiguous(), b.real.contiguous(), b.imag.contiguous()]
+    return out
+
+
+def _to_complex(params: list[torch.Tensor]):
+    """Inverse of :func:`_to_real`: ``(weights, biases)``."""
+    W = [torch.complex(params[i], params[i + 1]).transpose(-1, -2) for i in range(0, len(params), 4)]
+    b = [torch.complex(params[i + 2], params[i + 3]).transpose(-1, -2) for i in range(0, len(params), 4)]
+    return W, b
+
+
+class HNNModel:
+    """HNN forward model of a :class:`~holocrack.problem.Problem` (implements ``Model``).
+
+    Parameters
+    ----------
+    problem : plate, sensors (evaluation points by default) and search space.
+    width, depth : hidden units per layer and hidden layers (paper: 10, 3).
+    epochs : fresh-training epochs (paper: 200); ``transfer_epochs`` when warm-started (50).
+    lr : Adam learning rate (tab. hyperparam: 1e-2).
+    n_boundary : ``N_sigma`` training points on the outer boundary, a quarter per edge (300).
+    beta, m_e : initialisation of Calafa et al. 2024, sec. 3.2.4 (0.5, 3).
+    transfer_adam : whether a warm start also resumes the parent's Adam moments.
+    dtype : ``torch.complex128`` (default) or ``torch.complex64``.
+    device : ``"cpu"`` or ``"cuda"``.
+    """
+
+    supports_transfer = True
+
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        width: int = 10,
+        depth: int = 3,
+        epochs: int = 200,
+        transfer_epochs: int = 50,
+        lr: float = 1e-2,
+        n_boundary: int = 300,
+        beta: float = 0.5,
+        m_e: int = 3,
+        transfer_adam: bool = False,
+        dtype: torch.dtype = torch.complex128,
+        device: str | torch.device = "cpu",
+        compile: bool = False,
+    ) -> None:
+        if n_boundary % 4 or n_boundary <= 0:
+            raise ValueError(f"n_boundary must be a positive multiple of 4, got {n_boundary}")
+        if dtype not in (torch.complex128, torch.complex64):
+            raise ValueError(f"dtype must be torch.complex128 or torch.complex64, got {dtype}")
+        for name, v in (("width", width), ("depth", depth), ("epochs", epochs)):
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if int(transfer_epochs) != transfer_epochs or transfer_epochs < 0:
+            raise ValueError(f"transfer_epochs must be a non-negative integer, got {transfer_epochs!r}")
+        self.problem = problem
+        self.units = [1] + [int(width)] * int(depth) + [1]
+        self.epochs = int(epochs)
+        self.transfer_epochs = int(transfer_epochs)
+        self.lr = float(lr)
+        self.n_boundary = int(n_boundary)
+        self.beta = float(beta)
+        self.m_e = int(m_e)
+        self.transfer_adam = bool(transfer_adam)
+        self.init_part_variance = 0.5
+        self.compile = bool(compile)
+        self.dtype = dtype
+        self.device = torch.device(device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError("device='cuda' requested but torch sees no CUDA device")
+
+    # -- initialisation -------------------------------------------------------------------
+    def _init_network(self, zh: torch.Tensor, g: torch.Generator):
+        """One network's weights and biases (Calafa et al. 2024, sec. 3.2.4), complex128."""
+        Ws, bs = [], []
+        h = zh.reshape(-1, 1)
+        for i, (n_in, n_out) in enumerate(zip(self.units[:-1], self.units[1:])):
+            if i < self.m_e:
+                s = self.beta / float(torch.mean(h.abs() ** 2))
+            else:
+                s = self.beta / math.exp(self.beta)
+            std = math.sqrt(s / (2.0 * n_in) * self.init_part_variance)
+            re = torch.randn(n_in, n_out, generator=g, dtype=torch.float64) * std
+            im = torch.randn(n_in, n_out, generator=g, dtype=torch.float64) * std
+            W = torch.complex(re, im)
+            Ws.append(W)
+            bs.append(torch.zeros(1, n_out, dtype=torch.complex128))
+            if i < len(self.units) - 2:
+                h = torch.exp(h @ W)
+        return Ws, bs
+
+    def _setup(self, cracks: Sequence[Crack], seeds: Sequence[int], warm_start):
+        """Per-crack boundary points, constants and initial (or inherited) parameters."""
+        L, T = self.problem.plate.L, self.problem.plate.traction
+        cdt = self.dtype
+        rdt = torch.float64 if cdt == torch.complex128 else torch.float32
+        zs, Ws, bs, adams = [], [], [], []
+        for crack, seed, state in zip(cracks, seeds, warm_start):
+            g = torch.Generator().manual_seed(int(seed))
+            z = boundary_points(L, self.n_boundary // 4, g)
+            zs.append(z)
+            if state is None:
+                zh = torch.from_numpy(crack.to_local(z))
+                nets = [self._init_network(zh, g) for _ in range(2)]
+                Ws.append([torch.stack([nets[0][0][k], nets[1][0][k]]) for k in range(len(self.units) - 1)])
+                bs.append([torch.stack([nets[0][1][k], nets[1][1][k]]) for k in range(len(self.units) - 1)])
+                adams.append(None)
+            else:
+                if len(state.weights) != len(self.units) - 1 or any(
+                    tuple(w.shape) != (2, i, o)
+                    for w, i, o in zip(state.weights, self.units[:-1], self.units[1:])
+                ):
+                    raise ValueError(
+                        f"warm_start state does not match the architecture {self.units}"
+                    )
+                Ws.append([w.to(torch.complex128) for w in state.weights])
+                bs.append([b.to(torch.complex128) for b in state.biases])
+                adams.append(state.adam if self.transfer_adam else None)
+        dev = self.device
+        z = torch.from_numpy(np.stack(zs)).to(dev, cdt)
+        alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
+        rot = torch.polar(torch.ones_like(alpha), -alpha).to(dev, cdt)[:, None]
+        zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(dev, cdt)[:, None]
+        a = torch.tensor([c.a for c in cracks], dtype=torch.float64).to(dev, cdt)[:, None]
+        zh = rot * (z - zc)
+        nx, ny, tx, ty = (
+            torch.from_numpy(v).to(dev, rdt) for v in _boundary_normals_targets(zs[0], L, T)
+        )
+        consts = (zh, a, z, rot, zc, nx, ny, tx, ty)
+        n_layers = len(self.units) - 1
+        weights = [torch.stack([w[k] for w in Ws]).to(dev, cdt) for k in range(n_layers)]
+        biases = [torch.stack([b[k] for b in bs]).to(dev, cdt) for k in range(n_layers)]
+        return weights, biases, consts, adams
+
+    # -- training ---------------------------------------------------------------------------
+    def _kernel(self, n: int):
+        """The epoch function, compiled once per population size when ``compile``."""
+        if not self.compile:
+            return _epoch
+        key = (n, self.device.type, self.dtype)
+        if key not in _COMPILED:
+            _COMPILED[key] = torch.compile(_epoch, dynamic=False, fullgraph=True)
+        return _COMPILED[key]
+
+    def _train(self, weights, biases, consts, epochs: int, adams):
+        """Adam on the real and imaginary parts of all weights of the population at once."""
+        params = _to_real(weights, biases)
+        rc = _real_consts(*consts)
+        m = [torch.zeros_like(p) for p in params]
+        v = [torch.zeros_like(p) for p in params]
+        step0 = 0
+        if any(s is not None for s in adams):
+            if not all(s is not None for s in adams) or len({s[2] for s in adams}) != 1:
+                raise ValueError("transfer_adam needs Adam states of equal age for all cracks")
+            m = [torch.stack([s[0][k] for s in adams]).to(m[k]) for k in range(len(params))]
+            v = [torch.stack([s[1][k] for s in adams]).to(v[k]) for k in range(len(params))]
+            step0 = adams[0][2]
+        epoch_fn = self._kernel(weights[0].shape[0])
+        rdt = params[0].dtype
+        for t in range(step0 + 1, step0 + epochs + 1):
+            c1 = torch.tensor(1.0 - BETAS[0] ** t, dtype=rdt, device=self.device)
+            c2 = torch.tensor(math.sqrt(1.0 - BETAS[1] ** t), dtype=rdt, device=self.device)
+            params, m, v, _ = epoch_fn(params, m, v, c1, c2, self.lr, rc)
+        W, b = _to_complex(params)
+        with torch.no_grad():
+            loss = _loss(W, b, *consts)
+        return W, b, loss, (m, v, step0 + epochs)
+
+    # -- evaluation -------------------------------------------------------------------------
+    def fields(self, cracks: Sequence[Crack], states: Sequence[HNNState], points: np.ndarray):
+        """Stresses, strains and displacements of trained networks at complex ``points``.
+
+        Returns a dict of (N, P) numpy arrays: ``sxx, syy, sxy, eps_xx, eps_yy, gamma_xy,
+        u_x, u_y``. Points on a crack's line segment are refused (the potentials jump there).
+        """
+        plate = self.problem.plate
+        points = np.atleast_1d(np.asarray(points, dtype=complex))
+        for k, c in enumerate(cracks):
+            dist = c.distance(points)
+            if np.any(dist < 1e-12 * plate.L):
+                i = int(np.argmin(dist))
+                raise ValueError(f"point {points[i]} lies on crack {k} ({c}); fields jump there")
+        dev, cdt = self.device, self.dtype
+        n_layers = len(self.units) - 1
+        W = [torch.stack([s.weights[k] for s in states]).to(dev, cdt) for k in range(n_layers)]
+        B = [torch.stack([s.biases[k] for s in states]).to(dev, cdt) for k in range(n_layers)]
+        z = torch.from_numpy(points).to(dev, cdt)[None, :].expand(len(cracks), -1)
+        alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
+        rot = torch.polar(torch.ones_like(alpha), -alpha).to(dev, cdt)[:, None]
+        zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(dev, cdt)[:, None]
+        a = torch.tensor([c.a for c in cracks], dtype=torch.float64).to(dev, cdt)[:, None]
+        zh = rot * (z - zc)
+        with torch.no_grad():
+            phi, dphi, ddphi, omega, domega = potentials(zh, a, W, B)
+            sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
+            u = displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega)
+        exx, eyy, gxy = strain_from_stress(plate, sxx, syy, sxy)
+        out = dict(sxx=sxx, syy=syy, sxy=sxy, eps_xx=exx, eps_yy=eyy, gamma_xy=gxy, u_x=u.real, u_y=u.imag)
+        return {k: t.double().cpu().numpy() for k, t in out.items()}
+
+    def sif(self, cracks: Sequence[Crack], states: Sequence[HNNState]) -> np.ndarray:
+        """``(K_I, K_II)`` at ``tip_plus`` and ``tip_minus`` of each crack, shape (N, 2, 2).
+
+        With ``phi_hat = chi R + gamma`` the tip field gives ``K_I - i K_II = 2 sqrt(pi a)
+        chi(+-a)`` at both tips, each in its own tip frame (x' ahead of the tip, y' so that
+        the frame is right-handed): the stress-intensity factors follow from ``chi`` alone.
+        """
+        out = np.zeros((len(cracks), 2, 2))
+        for k, (c, s) in enumerate(zip(cracks, states)):
+            x = torch.tensor([c.a, -c.a], dtype=torch.complex128).reshape(1, 1, 2, 1)
+            W = [w[None].to(torch.complex128) for w in s.weights]
+            B = [b[None].to(torch.complex128) for b in s.biases]
+            with torch.no_grad():
+                chi = mlp_with_derivatives(x, W, B, order=0)[0][0, 0].numpy()
+            K = 2.0 * math.sqrt(math.pi * c.a) * chi
+            out[k, :, 0] = K.real
+            out[k, :, 1] = -K.imag
+        return out
+
+    def evaluate(
+        self,
+        cracks: Sequence[Crack],
+        *,
+        points: np.ndarray | None = None,
+        warm_start: Sequence[HNNState | None] | None = None,
+        epochs: int | None = None,
+        seed: int | Sequence[int] = 0,
+    ) -> Responses:
+        """Train the two networks of every crack and return their responses at ``points``.
+
+        ``warm_start[k]`` (an :class:`HNNState`, e.g. a parent's ``Responses.states[k]``)
+        starts crack ``k`` from those weights and trains ``transfer_epochs`` (default 50);
+        ``None`` trains fresh for ``epochs`` (default 200). ``epochs`` overrides both.
+        ``seed`` (one int for all, or one per crack) fixes crack ``k``'s boundary points
+        and initial weights: crack ``k`` gives the same numbers alone or in any population.
+        """
+        t0, c0 = time.perf_counter(), time.process_time()
+        cracks = list(cracks)
+        if not cracks:
+            raise ValueError("evaluate needs at least one crack")
+        for k, c in enumerate(cracks):
+            self.problem.check_crack(c, f"cracks[{k}]")
+        N = len(cracks)
+        seeds = [int(seed)] * N if np.isscalar(seed) else [int(s) for s in seed]
+        if len(seeds) != N:
+            raise ValueError(f"seed has {len(seeds)} entries for {N} cracks")
+        warm = [None] * N if warm_start is None else list(warm_start)
+        if len(warm) != N:
+            raise ValueError(f"warm_start has {len(warm)} entries for {N} cracks")
+        if epochs is not None and (int(epochs) != epochs or epochs < 0):
+            raise ValueError(f"epochs must be a non-negative integer, got {epochs!r}")
+        pts = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+
+        states: list[HNNState | None] = [None] * N
+        losses = np.zeros(N)
+        groups: dict[int, list[int]] = {}
+        for k, w in enumerate(warm):
+            n_ep = epochs if epochs is not None else (self.epochs if w is None else self.transfer_epochs)
+            groups.setdefault(int(n_ep), []).append(k)
+        for n_ep, idx in groups.items():
+            pad = _padded(len(idx)) if self.compile else len(idx)
+            idx_p = idx + [idx[-1]] * (pad - len(idx))
+            weights, biases, consts, adams = self._setup(
+                [cracks[k] for k in idx_p], [seeds[k] for k in idx_p], [warm[k] for k in idx_p]
+            )
+            W, B, loss, (m, v, step) = self._train(weights, biases, consts, n_ep, adams)
+            for j, k in enumerate(idx):
+                states[k] = HNNState(
+                    [w[j].cpu().to(torch.complex128) for w in W],
+                    [b[j].cpu().to(torch.complex128) for b in B],
+                    ([t[j].cpu() for t in m], [t[j].cpu() for t in v], step)
+                    if self.transfer_adam
+                    else None,
+                )
+                losses[k] = float(loss[j])
+        f = self.fields(cracks, states, pts)
+        strains = np.stack([f["eps_xx"], f["eps_yy"], f["gamma_xy"]], axis=-1)
+        disp = np.stack([f["u_x"], f["u_y"]], axis=-1)
+        return Responses(
+            strains=strains,
+            displacements=disp,
+            sif=self.sif(cracks, states),
+            loss=losses,
+            states=states,
+            wall_seconds=time.perf_counter() - t0,
+            cpu_seconds=time.process_time() - c0,
+        )
