@@ -209,8 +209,7 @@ def _aux_fields(zl: np.ndarray, kappa: float, mu: float, mode: int):
 
     From the KM potentials (eq. km) of a semi-infinite traction-free crack along the negative
     ``x_1`` axis: ``phi = C z^(1/2)``, ``psi' = B z^(-1/2)``, ``C = (K_I - i K_II)/sqrt(2 pi)``,
-    ``B = C/4 + i K_II/sqrt(2 pi)``. Returns local ``(sigma (2,2,...), du/dx_1 (2,...),
-    eps (2,2,...))``.
+    ``B = C/4 + i K_II/sqrt(2 pi)``. Returns local ``(sigma (2, 2, ...), du/dx_1 (2, ...))``.
     """
     s = 1.0 / math.sqrt(2.0 * math.pi)
     C = s if mode == 1 else -1j * s
@@ -223,11 +222,7 @@ def _aux_fields(zl: np.ndarray, kappa: float, mu: float, mode: int):
     dev = 2.0 * (np.conj(zl) * ddphi + dpsi)  # syy - sxx + 2i sxy
     sxx, syy, sxy = (tr - dev.real) / 2.0, (tr + dev.real) / 2.0, dev.imag / 2.0
     du1 = (kappa * dphi - np.conj(dphi) - zl * np.conj(ddphi) - np.conj(dpsi)) / (2.0 * mu)
-    sig = np.array([[sxx, sxy], [sxy, syy]])
-    lam_t = mu * (3.0 - kappa) / (kappa - 1.0)
-    c = lam_t / (2.0 * (lam_t + mu))
-    eps = (sig - c * (sxx + syy) * np.eye(2)[:, :, None, None]) / (2.0 * mu)
-    return sig, np.array([du1.real, du1.imag]), eps
+    return np.array([[sxx, sxy], [sxy, syy]]), np.array([du1.real, du1.imag])
 
 
 def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap: float):
@@ -243,7 +238,7 @@ def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap:
     r_out = 0.8 * min(crack.a, gap)
     r_in = 0.25 * r_out
     centroids = m.p[:, m.t].mean(axis=1)
-    hmax = float(np.max(np.linalg.norm(m.p[:, m.t[1]] - m.p[:, m.t[0]], axis=0)))
+    hmax = float(np.max(np.linalg.norm(m.p[:, m.t[1]] - m.p[:, m.t[0]], axis=0)))  # ~ size
     out = np.zeros((2, 2))
     for k, (tip, other) in enumerate(
         ((crack.tip_plus, crack.tip_minus), (crack.tip_minus, crack.tip_plus))
@@ -265,7 +260,7 @@ def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap:
         dq = dq / (r_out - r_in)
         qj = np.array([dq * zl.real / r, dq * zl.imag / r])  # dq/dx_j, local
         for mode in (1, 2):
-            sa, dua, ea = _aux_fields(zl, kappa, mu, mode)
+            sa, dua = _aux_fields(zl, kappa, mu, mode)
             integrand = (
                 np.einsum("ijeq,ieq,jeq->eq", sigl, dua, qj)
                 + np.einsum("ijeq,ieq,jeq->eq", sa, Gl[:, 0], qj)
