@@ -61,6 +61,8 @@ def _padded(n: int) -> int:
         if n <= s:
             return s
     return 27 * math.ceil(n / 27)
+
+
 ADAM_EPS = 1e-8
 
 
@@ -217,82 +219,163 @@ def _block_t(Wr: torch.Tensor, Wi: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.cat([Wr, -Wi], -1), torch.cat([Wi, Wr], -1)], -2)
 
 
-def _train_loss(params: list[torch.Tensor], consts: tuple) -> torch.Tensor:
-    """Per-crack loss (eq. loss_simple) in real arithmetic, shape (N,): the training kernel.
+def _exp(sr: torch.Tensor, si: torch.Tensor):
+    """Complex ``exp`` in real arithmetic."""
+    e = torch.exp(sr)
+    return e * torch.cos(si), e * torch.sin(si)
 
-    Same numbers as :func:`_loss` (tested), written with real and imaginary parts apart,
-    points on the last axis, and one matrix product per layer for the values and both
-    derivatives. ``params`` is ``[Wr, Wi, br, bi]`` per layer with *transposed* shapes
-    (N, 2, n_out, n_in) and (N, 2, n_out, 1); ``consts`` from :func:`_real_consts`.
+
+def _cjmul(ar, ai, br, bi):
+    """``conj(a) b`` in real arithmetic."""
+    return ar * br + ai * bi, ar * bi - ai * br
+
+
+def _loss_and_grad(params: list[torch.Tensor], consts: tuple):
+    """Per-crack loss (eq. loss_simple) and its gradient, by hand: the training kernel.
+
+    Forward: the two networks and their first and second derivatives by forward-mode
+    propagation (``d exp(s) = exp(s) ds``) for two streams, the boundary points ``z``
+    (value, ``'``, ``''``) and their conjugates (value, ``'``, for the double conjugates of
+    eq. rice_mod); then the Rice form, the KM stresses and the traction misfit. Backward:
+    reverse mode through the same steps, written out (holomorphic maps pass adjoints
+    through the conjugate derivative, ``s_bar = conj(h) h_bar + ...``), so no autograd
+    graph is built and ``torch.compile`` fuses the whole epoch. Real arithmetic, points on
+    the last axis, one matrix product per layer and direction for all five streams.
+
+    ``params`` is ``[Wr, Wi, br, bi]`` per layer, transposed: (N, 2, n_out, n_in) and
+    (N, 2, n_out, 1), network 0 ``chi``, 1 ``gamma``; ``consts`` from :func:`_real_consts`.
+    Returns the losses (N,) and the gradients of their sum (list like ``params``); tested
+    against autograd.
     """
     (xr, xi, Rr, Ri, dRr, dRi, ddRr, ddRi, Ar, Ai, Br, Bi, nx, ny, tx, ty) = consts
-    P = Rr.shape[-1]
     n_layers = len(params) // 4
-    # layer 1: s = W x + b, ds/dz = W (input derivative 1), d2s/dz2 = 0; x is (N, 1, 1, 2P)
+    P = xr.shape[-1]
     W1r, W1i, b1r, b1i = params[0:4]
-    sr = W1r * xr - W1i * xi + b1r  # (N, 2, n, 2P)
-    si = W1i * xr + W1r * xi + b1i
-    e = torch.exp(sr)
-    hr, hi = e * torch.cos(si), e * torch.sin(si)
-    dhr, dhi = _cmul(hr, hi, W1r, W1i)  # h ds
-    wr2, wi2 = _cmul(W1r, W1i, W1r, W1i)
-    ddhr, ddhi = _cmul(hr[..., :P], hi[..., :P], wr2, wi2)  # h ds^2, needed at z only
+    # ---- forward, layer 1: s = W x + b, s' = W, s'' = 0
+    w2 = _cmul(W1r, W1i, W1r, W1i)
+    xs = [(xr, xi), (xr, -xi)]  # stream A: z, stream B: conj(z)
+    acts = []  # per stream: h, dh[, ddh] as (re, im) pairs
+    for j, (ur, ui) in enumerate(xs):
+        h = _exp(W1r * ur - W1i * ui + b1r, W1i * ur + W1r * ui + b1i)
+        dh = _cmul(*h, W1r, W1i)
+        acts.append([h, dh, _cmul(*h, *w2)] if j == 0 else [h, dh])
+    saved = [acts]
+    Xs = []
     for k in range(1, n_layers):
         Wr, Wi, br, bi = params[4 * k : 4 * k + 4]
         n = Wr.shape[-2]
-        X = torch.cat([torch.cat([hr, dhr, ddhr], -1), torch.cat([hi, dhi, ddhi], -1)], -2)
-        Y = _block_t(Wr, Wi) @ X  # (N, 2, 2n, 5P): [value at z, conj z | d | d2 at z]
-        sr, si = Y[..., :n, : 2 * P] + br, Y[..., n:, : 2 * P] + bi
-        dsr, dsi = Y[..., :n, 2 * P : 4 * P], Y[..., n:, 2 * P : 4 * P]
-        ddsr, ddsi = Y[..., :n, 4 * P :], Y[..., n:, 4 * P :]
+        parts = acts[0] + acts[1]  # hA, dhA, ddhA, hB, dhB
+        X = torch.cat(
+            [torch.cat([p[0] for p in parts], -1), torch.cat([p[1] for p in parts], -1)], -2
+        )
+        Xs.append(X)
+        Y = _block_t(Wr, Wi) @ X  # (N, 2, 2n, 5P)
+        y = [(Y[..., :n, j * P : (j + 1) * P], Y[..., n:, j * P : (j + 1) * P]) for j in range(5)]
+        y[0] = (y[0][0] + br, y[0][1] + bi)
+        y[3] = (y[3][0] + br, y[3][1] + bi)
         if k == n_layers - 1:
             break
-        e = torch.exp(sr)
-        hr, hi = e * torch.cos(si), e * torch.sin(si)
-        qr, qi = _cmul(dsr[..., :P], dsi[..., :P], dsr[..., :P], dsi[..., :P])
-        ddhr, ddhi = _cmul(hr[..., :P], hi[..., :P], ddsr + qr, ddsi + qi)
-        dhr, dhi = _cmul(hr, hi, dsr, dsi)
-    g0r, g0i = sr[:, :, 0], si[:, :, 0]  # (N, 2, 2P): network 0 chi, 1 gamma
-    g1r, g1i = dsr[:, :, 0], dsi[:, :, 0]
-    g2r, g2i = ddsr[:, :, 0], ddsi[:, :, 0]  # (N, 2, P)
-    # chi, gamma at z (first P points); double conjugates = conj of the values at conj(z)
-    c0r, c0i, c1r, c1i = g0r[:, 0, :P], g0i[:, 0, :P], g1r[:, 0, :P], g1i[:, 0, :P]
-    c2r, c2i = g2r[:, 0], g2i[:, 0]
-    q1r, q1i, q2r, q2i = g1r[:, 1, :P], g1i[:, 1, :P], g2r[:, 1], g2i[:, 1]
-    k0r, k0i, k1r, k1i = g0r[:, 0, P:], -g0i[:, 0, P:], g1r[:, 0, P:], -g1i[:, 0, P:]
-    m1r, m1i = g1r[:, 1, P:], -g1i[:, 1, P:]
-    # phi_hat', phi_hat'', omega_hat' (eq. rice_mod)
-    t1 = _cmul(c1r, c1i, Rr, Ri)
-    t2 = _cmul(c0r, c0i, dRr, dRi)
-    dpr, dpi = t1[0] + t2[0] + q1r, t1[1] + t2[1] + q1i
-    t3 = _cmul(c2r, c2i, Rr, Ri)
-    t4 = _cmul(c1r, c1i, dRr, dRi)
-    t5 = _cmul(c0r, c0i, ddRr, ddRi)
-    ddpr = t3[0] + 2.0 * t4[0] + t5[0] + q2r
-    ddpi = t3[1] + 2.0 * t4[1] + t5[1] + q2i
-    t6 = _cmul(k1r, k1i, Rr, Ri)
-    t7 = _cmul(k0r, k0i, dRr, dRi)
-    dor, doi = t6[0] + t7[0] - m1r, t6[1] + t7[1] - m1i
-    # conj(z) phi'' + psi' = A phi_hat'' + B (omega_hat' - phi_hat'), A, B from _real_consts
-    u1 = _cmul(Ar, Ai, ddpr, ddpi)
-    u2 = _cmul(Br, Bi, dor - dpr, doi - dpi)
+        hA = _exp(*y[0])
+        dhA = _cmul(*hA, *y[1])
+        q = _cmul(*y[1], *y[1])
+        ddhA = _cmul(*hA, y[2][0] + q[0], y[2][1] + q[1])
+        hB = _exp(*y[3])
+        dhB = _cmul(*hB, *y[4])
+        acts = [[hA, dhA, ddhA], [hB, dhB]]
+        saved.append(acts)
+    # outputs, (N, P) each: chi (network 0) and gamma (network 1) per stream
+    c0, c1, c2 = [(t[0][:, 0, 0], t[1][:, 0, 0]) for t in y[:3]]
+    q1, q2 = [(t[0][:, 1, 0], t[1][:, 1, 0]) for t in y[1:3]]
+    k0 = (y[3][0][:, 0, 0], -y[3][1][:, 0, 0])  # chi_chk = conj(chi(conj z))
+    k1 = (y[4][0][:, 0, 0], -y[4][1][:, 0, 0])
+    m1 = (y[4][0][:, 1, 0], -y[4][1][:, 1, 0])  # gamma_chk'
+    R, dR, ddR, Ac, Bc = (Rr, Ri), (dRr, dRi), (ddRr, ddRi), (Ar, Ai), (Br, Bi)
+    # ---- head: eq. rice_mod, eq. km, traction residual
+    t1, t2 = _cmul(*c1, *R), _cmul(*c0, *dR)
+    dp = (t1[0] + t2[0] + q1[0], t1[1] + t2[1] + q1[1])
+    t3, t4, t5 = _cmul(*c2, *R), _cmul(*c1, *dR), _cmul(*c0, *ddR)
+    ddp = (t3[0] + 2.0 * t4[0] + t5[0] + q2[0], t3[1] + 2.0 * t4[1] + t5[1] + q2[1])
+    t6, t7 = _cmul(*k1, *R), _cmul(*k0, *dR)
+    do = (t6[0] + t7[0] - m1[0], t6[1] + t7[1] - m1[1])
+    u1, u2 = _cmul(*Ac, *ddp), _cmul(*Bc, do[0] - dp[0], do[1] - dp[1])
     Are, Aim = u1[0] + u2[0], u1[1] + u2[1]
-    p = 2.0 * dpr
-    sxx, syy, sxy = p - Are, p + Are, Aim
+    sxx, syy, sxy = 2.0 * dp[0] - Are, 2.0 * dp[0] + Are, Aim
     rx = sxx * nx + sxy * ny - tx
     ry = sxy * nx + syy * ny - ty
-    return (rx * rx + ry * ry).mean(dim=-1)
+    loss = (rx * rx + ry * ry).mean(dim=-1)
+    # ---- backward, head (adjoints w_bar = dL/dRe w + i dL/dIm w)
+    gxx, gyy, gxy = (2.0 / P) * rx * nx, (2.0 / P) * ry * ny, (2.0 / P) * (rx * ny + ry * nx)
+    Ab = (gyy - gxx, gxy)
+    ddpb = _cjmul(*Ac, *Ab)
+    dob = _cjmul(*Bc, *Ab)
+    dpb = (2.0 * (gxx + gyy) - dob[0], -dob[1])
+    e1, e2 = _cjmul(*dR, *dpb), _cjmul(*ddR, *ddpb)
+    c0b = (e1[0] + e2[0], e1[1] + e2[1])
+    e3, e4 = _cjmul(*R, *dpb), _cjmul(*dR, *ddpb)
+    c1b = (e3[0] + 2.0 * e4[0], e3[1] + 2.0 * e4[1])
+    c2b = _cjmul(*R, *ddpb)
+    k0b, k1b = _cjmul(*dR, *dob), _cjmul(*R, *dob)
+    zero = torch.zeros_like(c0b[0])
+    # output adjoints per stream (A value, d, dd; B value, d), stacked over the networks;
+    # the double conjugates pass conj(adjoint) to the values at conj(z)
+    outb = [
+        (c0b, (zero, zero)),
+        (c1b, dpb),
+        (c2b, ddpb),
+        ((k0b[0], -k0b[1]), (zero, zero)),
+        ((k1b[0], -k1b[1]), (-dob[0], dob[1])),
+    ]
+    Yb = [
+        (torch.stack([a[0], b[0]], 1)[:, :, None], torch.stack([a[1], b[1]], 1)[:, :, None])
+        for a, b in outb
+    ]
+    grads: list[torch.Tensor] = [None] * len(params)  # type: ignore[list-item]
+    for k in range(n_layers - 1, 0, -1):
+        Wr, Wi = params[4 * k], params[4 * k + 1]
+        n = Wr.shape[-2]
+        Ybar = torch.cat([torch.cat([p[0] for p in Yb], -1), torch.cat([p[1] for p in Yb], -1)], -2)
+        G = Ybar @ Xs[k - 1].transpose(-1, -2)  # (N, 2, 2n_out, 2n_in)
+        m = G.shape[-1] // 2
+        grads[4 * k] = G[..., :n, :m] + G[..., n:, m:]
+        grads[4 * k + 1] = G[..., n:, :m] - G[..., :n, m:]
+        grads[4 * k + 2] = (Yb[0][0] + Yb[3][0]).sum(-1, keepdim=True)
+        grads[4 * k + 3] = (Yb[0][1] + Yb[3][1]).sum(-1, keepdim=True)
+        Xb = _block_t(Wr, Wi).transpose(-1, -2) @ Ybar  # (N, 2, 2n_in, 5P)
+        xb = [
+            (Xb[..., :m, j * P : (j + 1) * P], Xb[..., m:, j * P : (j + 1) * P]) for j in range(5)
+        ]
+        (hA, dhA, ddhA), (hB, dhB) = saved[k - 1]
+        hAb, dhAb, ddhAb, hBb, dhBb = xb
+        # adjoints of s, s', s'' from h = exp(s), dh = h s', ddh = h (s'' + s'^2)
+        a1, a2, a3 = _cjmul(*hA, *hAb), _cjmul(*dhA, *dhAb), _cjmul(*ddhA, *ddhAb)
+        sAb = (a1[0] + a2[0] + a3[0], a1[1] + a2[1] + a3[1])
+        a4, a5 = _cjmul(*hA, *dhAb), _cjmul(*dhA, *ddhAb)
+        dsAb = (a4[0] + 2.0 * a5[0], a4[1] + 2.0 * a5[1])
+        ddsAb = _cjmul(*hA, *ddhAb)
+        b1, b2 = _cjmul(*hB, *hBb), _cjmul(*dhB, *dhBb)
+        sBb = (b1[0] + b2[0], b1[1] + b2[1])
+        dsBb = _cjmul(*hB, *dhBb)
+        Yb = [sAb, dsAb, ddsAb, sBb, dsBb]
+    # layer 1: s = W x + b, s' = W: W_bar = sum_p (s_bar conj(x) + s'_bar)
+    sAb, dsAb, _, sBb, dsBb = Yb
+    g1 = _cjmul(xr, xi, *sAb)
+    g2 = _cjmul(xr, -xi, *sBb)
+    grads[0] = (g1[0] + g2[0] + dsAb[0] + dsBb[0]).sum(-1, keepdim=True)
+    grads[1] = (g1[1] + g2[1] + dsAb[1] + dsBb[1]).sum(-1, keepdim=True)
+    grads[2] = (sAb[0] + sBb[0]).sum(-1, keepdim=True)
+    grads[3] = (sAb[1] + sBb[1]).sum(-1, keepdim=True)
+    return loss, grads
 
 
 def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
-    """What :func:`_train_loss` needs, computed once per evaluation, as real tensors.
+    """What :func:`_loss_and_grad` needs, computed once per evaluation, as real tensors.
 
     With ``phi'' = rot phi_hat''`` and ``psi' = rot^2 (omega_hat' - phi_hat') -
     rot (rot zh + conj(zc)) phi_hat''`` (eq. rototraslatedpotentials):
     ``conj(z) phi'' + psi' = A phi_hat'' + B (omega_hat' - phi_hat')`` with
     ``A = rot (conj(z) - rot zh - conj(zc))`` and ``B = rot^2``.
     """
-    x = torch.cat([zh, zh.conj()], dim=1)[:, None, None, :]
+    x = zh[:, None, None, :]
     R, dR, ddR = _rice(zh, a)
     A = rot * (z.conj() - rot * zh - zc.conj())
     B = (rot * rot).expand_as(A)
@@ -310,18 +393,12 @@ def _epoch(params, m, v, c1, c2, lr, consts):
     parts apart, as ``torch.optim.Adam`` does for complex tensors. Returns the new
     ``params, m, v`` and the per-crack loss before the step.
     """
-    grads, loss = torch.func.grad_and_value(lambda p: _per_crack_sum(p, consts), has_aux=True)(params)
+    loss, grads = _loss_and_grad(params, consts)
     b1, b2 = BETAS
     m = [b1 * mi + (1.0 - b1) * g for mi, g in zip(m, grads)]
     v = [b2 * vi + (1.0 - b2) * g * g for vi, g in zip(v, grads)]
     params = [p - (lr / c1) * mi / (vi.sqrt() / c2 + ADAM_EPS) for p, mi, vi in zip(params, m, v)]
     return params, m, v, loss
-
-
-def _per_crack_sum(params, consts):
-    """Sum of the per-crack losses (their gradients stay apart) and the losses themselves."""
-    loss = _train_loss(params, consts)
-    return loss.sum(), loss.detach()
 
 
 def _to_real(weights, biases) -> list[torch.Tensor]:
@@ -335,8 +412,13 @@ def _to_real(weights, biases) -> list[torch.Tensor]:
 
 def _to_complex(params: list[torch.Tensor]):
     """Inverse of :func:`_to_real`: ``(weights, biases)``."""
-    W = [torch.complex(params[i], params[i + 1]).transpose(-1, -2) for i in range(0, len(params), 4)]
-    b = [torch.complex(params[i + 2], params[i + 3]).transpose(-1, -2) for i in range(0, len(params), 4)]
+    W = [
+        torch.complex(params[i], params[i + 1]).transpose(-1, -2) for i in range(0, len(params), 4)
+    ]
+    b = [
+        torch.complex(params[i + 2], params[i + 3]).transpose(-1, -2)
+        for i in range(0, len(params), 4)
+    ]
     return W, b
 
 
@@ -383,7 +465,9 @@ class HNNModel:
             if int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if int(transfer_epochs) != transfer_epochs or transfer_epochs < 0:
-            raise ValueError(f"transfer_epochs must be a non-negative integer, got {transfer_epochs!r}")
+            raise ValueError(
+                f"transfer_epochs must be a non-negative integer, got {transfer_epochs!r}"
+            )
         self.problem = problem
         self.units = [1] + [int(width)] * int(depth) + [1]
         self.epochs = int(epochs)
@@ -433,8 +517,18 @@ class HNNModel:
             if state is None:
                 zh = torch.from_numpy(crack.to_local(z))
                 nets = [self._init_network(zh, g) for _ in range(2)]
-                Ws.append([torch.stack([nets[0][0][k], nets[1][0][k]]) for k in range(len(self.units) - 1)])
-                bs.append([torch.stack([nets[0][1][k], nets[1][1][k]]) for k in range(len(self.units) - 1)])
+                Ws.append(
+                    [
+                        torch.stack([nets[0][0][k], nets[1][0][k]])
+                        for k in range(len(self.units) - 1)
+                    ]
+                )
+                bs.append(
+                    [
+                        torch.stack([nets[0][1][k], nets[1][1][k]])
+                        for k in range(len(self.units) - 1)
+                    ]
+                )
                 adams.append(None)
             else:
                 if len(state.weights) != len(self.units) - 1 or any(
@@ -526,7 +620,9 @@ class HNNModel:
             sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
             u = displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega)
         exx, eyy, gxy = strain_from_stress(plate, sxx, syy, sxy)
-        out = dict(sxx=sxx, syy=syy, sxy=sxy, eps_xx=exx, eps_yy=eyy, gamma_xy=gxy, u_x=u.real, u_y=u.imag)
+        out = dict(
+            sxx=sxx, syy=syy, sxy=sxy, eps_xx=exx, eps_yy=eyy, gamma_xy=gxy, u_x=u.real, u_y=u.imag
+        )
         return {k: t.double().cpu().numpy() for k, t in out.items()}
 
     def sif(self, cracks: Sequence[Crack], states: Sequence[HNNState]) -> np.ndarray:
@@ -580,13 +676,19 @@ class HNNModel:
             raise ValueError(f"warm_start has {len(warm)} entries for {N} cracks")
         if epochs is not None and (int(epochs) != epochs or epochs < 0):
             raise ValueError(f"epochs must be a non-negative integer, got {epochs!r}")
-        pts = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        pts = (
+            self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        )
 
         states: list[HNNState | None] = [None] * N
         losses = np.zeros(N)
         groups: dict[int, list[int]] = {}
         for k, w in enumerate(warm):
-            n_ep = epochs if epochs is not None else (self.epochs if w is None else self.transfer_epochs)
+            n_ep = (
+                epochs
+                if epochs is not None
+                else (self.epochs if w is None else self.transfer_epochs)
+            )
             groups.setdefault(int(n_ep), []).append(k)
         for n_ep, idx in groups.items():
             pad = _padded(len(idx)) if self.compile else len(idx)

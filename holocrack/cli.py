@@ -1,0 +1,149 @@
+"""Command line: ``python -m holocrack {forward,detect,reference,bench} ...``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from .experiments import experiment
+from .models import MODELS, make_model
+from .problem import Crack
+
+__all__ = ["main"]
+
+
+def _crack(text: str) -> Crack:
+    try:
+        x1, y1, x2, y2 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--crack expects X1,Y1,X2,Y2 (four numbers, the tips z+ and z-), got {text!r}"
+        ) from None
+    try:
+        return Crack(complex(x1, y1), complex(x2, y2))
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"--crack: {e}") from None
+
+
+def _forward(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.threads)
+    exp = experiment(args.experiment)
+    crack = args.crack or exp.crack
+    options: dict = {}
+    if args.model == "hnn" and args.epochs is not None:
+        options["epochs"] = args.epochs
+    if args.model == "hnn":
+        options["compile"] = args.compile
+    if args.model == "xfem" and args.mesh_size is not None:
+        options["mesh_size"] = args.mesh_size
+    try:
+        model = make_model(args.model, exp.problem, **options)
+        exp.problem.check_crack(crack, "--crack")
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = model.evaluate([crack], seed=args.seed)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    z = exp.problem.sensors.z
+    out = {
+        "experiment": args.experiment,
+        "model": args.model,
+        "crack": {
+            "tip_plus": [crack.tip_plus.real, crack.tip_plus.imag],
+            "tip_minus": [crack.tip_minus.real, crack.tip_minus.imag],
+        },
+        "sensors": [
+            {
+                "x": float(zi.real),
+                "y": float(zi.imag),
+                "eps_xx": float(e[0]),
+                "eps_yy": float(e[1]),
+                "gamma_xy": float(e[2]),
+            }
+            for zi, e in zip(z, r.strains[0])
+        ],
+        "K_I": [float(r.sif[0, 0, 0]), float(r.sif[0, 1, 0])],
+        "K_II": [float(r.sif[0, 0, 1]), float(r.sif[0, 1, 1])],
+        "loss": None if np.isnan(r.loss[0]) else float(r.loss[0]),
+        "wall_seconds": wall,
+        "cpu_seconds": cpu,
+    }
+    if exp.problem.sensors.strains is not None:
+        from .objective import fitness
+
+        out["fitness_vs_reference"] = float(fitness(r.strains[0], exp.problem.sensors.strains))
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(
+        f"experiment {args.experiment}, model {args.model}, crack {crack.tip_plus} .. {crack.tip_minus}"
+    )
+    print(f"{'x':>8} {'y':>8} {'eps_xx':>12} {'eps_yy':>12} {'gamma_xy':>12}")
+    for s in out["sensors"]:
+        print(
+            f"{s['x']:8.3f} {s['y']:8.3f} {s['eps_xx']:12.6f} {s['eps_yy']:12.6f} {s['gamma_xy']:12.6f}"
+        )
+    print(f"K_I  (tip+, tip-): {out['K_I'][0]:.5f} {out['K_I'][1]:.5f}")
+    print(f"K_II (tip+, tip-): {out['K_II'][0]:.5f} {out['K_II'][1]:.5f}")
+    if out["loss"] is not None:
+        print(f"training loss: {out['loss']:.3e}")
+    if "fitness_vs_reference" in out:
+        print(f"F vs shipped reference (eq. obj_function): {out['fitness_vs_reference']:.3e}")
+    print(f"wall {wall:.2f} s, CPU {cpu:.2f} s")
+    return 0
+
+
+def _reference(args: argparse.Namespace) -> int:
+    from .fem import make_reference
+
+    make_reference(args.out)
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    return run_bench(args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m holocrack", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("forward", help="model response at an experiment's sensors")
+    p.add_argument("--experiment", type=int, choices=(1, 2, 3), required=True)
+    p.add_argument(
+        "--crack", type=_crack, help="X1,Y1,X2,Y2: tips z+ and z- (default: the true crack)"
+    )
+    p.add_argument("--model", choices=MODELS, default="hnn")
+    p.add_argument("--epochs", type=int, help="HNN training epochs (default 200)")
+    p.add_argument("--mesh-size", type=float, help="XFEM element size in units of L (default 0.06)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--compile", action="store_true", help="compile the HNN training kernel")
+    p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+    p.set_defaults(func=_forward)
+
+    from .search import add_detect_arguments, run_detect
+
+    p = sub.add_parser("detect", help="detect a crack from sensor strains (genetic search)")
+    add_detect_arguments(p)
+    p.set_defaults(func=run_detect)
+
+    p = sub.add_parser("reference", help="regenerate the shipped reference FE data")
+    p.add_argument("--out", help="output folder (default: the package's data folder)")
+    p.set_defaults(func=_reference)
+
+    p = sub.add_parser("bench", help="print the timing tables")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions, no full detections")
+    p.set_defaults(func=_bench)
+
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)
