@@ -29,6 +29,7 @@ Speed (the reason for this module's shape):
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -50,17 +51,7 @@ __all__ = [
 ]
 
 BETAS = (0.9, 0.999)
-#: population sizes the compiled kernel is built for; a population is padded up to one
-SIZES = (1, 2, 3, 4, 6, 9, 12, 18, 27, 36, 54, 81)
-_COMPILED: dict[int, object] = {}
-
-
-def _padded(n: int) -> int:
-    """Smallest size in :data:`SIZES` holding ``n`` cracks (multiples of 27 beyond)."""
-    for s in SIZES:
-        if n <= s:
-            return s
-    return 27 * math.ceil(n / 27)
+_COMPILED: dict[tuple, object] = {}
 
 
 ADAM_EPS = 1e-8
@@ -436,6 +427,9 @@ class HNNModel:
     transfer_adam : whether a warm start also resumes the parent's Adam moments.
     dtype : ``torch.complex128`` (default) or ``torch.complex64``.
     device : ``"cpu"`` or ``"cuda"``.
+    compile : fuse the training epoch with ``torch.compile`` (default: on, unless the
+        environment sets ``HOLOCRACK_COMPILE=0``). The first evaluation compiles, with a
+        symbolic population size (one to two minutes, cached on disk for later processes).
     """
 
     supports_transfer = True
@@ -455,7 +449,7 @@ class HNNModel:
         transfer_adam: bool = False,
         dtype: torch.dtype = torch.complex128,
         device: str | torch.device = "cpu",
-        compile: bool = False,
+        compile: bool | None = None,
     ) -> None:
         if n_boundary % 4 or n_boundary <= 0:
             raise ValueError(f"n_boundary must be a positive multiple of 4, got {n_boundary}")
@@ -477,7 +471,8 @@ class HNNModel:
         self.beta = float(beta)
         self.m_e = int(m_e)
         self.transfer_adam = bool(transfer_adam)
-        self.init_part_variance = 0.5
+        if compile is None:
+            compile = os.environ.get("HOLOCRACK_COMPILE", "1") != "0"
         self.compile = bool(compile)
         self.dtype = dtype
         self.device = torch.device(device)
@@ -486,7 +481,17 @@ class HNNModel:
 
     # -- initialisation -------------------------------------------------------------------
     def _init_network(self, zh: torch.Tensor, g: torch.Generator):
-        """One network's weights and biases (Calafa et al. 2024, sec. 3.2.4), complex128."""
+        """One network's weights and biases (Calafa et al. 2024, sec. 3.2.4), complex128.
+
+        Layer ``l`` draws ``W ~ CN(0, s / (2 n_in))`` with ``s = beta / mean|x_l|^2`` for the
+        first ``m_e`` layers (``x_l`` the sample pushed through the earlier layers; the
+        sample is the crack-frame boundary points the network sees) and ``s = beta /
+        exp(beta)`` after; biases zero. ``CN(0, v)`` is torch's complex normal: real and
+        imaginary parts each of variance ``v / 2``, i.e. ``s / (4 n_in)``. That is what
+        pihnn (the authors' library) draws with ``torch.nn.init.normal_`` on complex
+        weights, although its docstring writes ``s / (2 n_in)`` per part; with the latter,
+        experiment I's misfit after 200 epochs is about 1.5 times larger (see the book).
+        """
         Ws, bs = [], []
         h = zh.reshape(-1, 1)
         for i, (n_in, n_out) in enumerate(zip(self.units[:-1], self.units[1:])):
@@ -494,7 +499,7 @@ class HNNModel:
                 s = self.beta / float(torch.mean(h.abs() ** 2))
             else:
                 s = self.beta / math.exp(self.beta)
-            std = math.sqrt(s / (2.0 * n_in) * self.init_part_variance)
+            std = math.sqrt(s / (4.0 * n_in))
             re = torch.randn(n_in, n_out, generator=g, dtype=torch.float64) * std
             im = torch.randn(n_in, n_out, generator=g, dtype=torch.float64) * std
             W = torch.complex(re, im)
@@ -558,13 +563,13 @@ class HNNModel:
         return weights, biases, consts, adams
 
     # -- training ---------------------------------------------------------------------------
-    def _kernel(self, n: int):
-        """The epoch function, compiled once per population size when ``compile``."""
+    def _kernel(self):
+        """The epoch function; with ``compile``, fused once for every population size."""
         if not self.compile:
             return _epoch
-        key = (n, self.device.type, self.dtype)
+        key = (self.device.type, self.dtype)
         if key not in _COMPILED:
-            _COMPILED[key] = torch.compile(_epoch, dynamic=False, fullgraph=True)
+            _COMPILED[key] = torch.compile(_epoch, dynamic=True, fullgraph=True)
         return _COMPILED[key]
 
     def _train(self, weights, biases, consts, epochs: int, adams):
@@ -580,7 +585,7 @@ class HNNModel:
             m = [torch.stack([s[0][k] for s in adams]).to(m[k]) for k in range(len(params))]
             v = [torch.stack([s[1][k] for s in adams]).to(v[k]) for k in range(len(params))]
             step0 = adams[0][2]
-        epoch_fn = self._kernel(weights[0].shape[0])
+        epoch_fn = self._kernel()
         rdt = params[0].dtype
         for t in range(step0 + 1, step0 + epochs + 1):
             c1 = torch.tensor(1.0 - BETAS[0] ** t, dtype=rdt, device=self.device)
@@ -691,10 +696,8 @@ class HNNModel:
             )
             groups.setdefault(int(n_ep), []).append(k)
         for n_ep, idx in groups.items():
-            pad = _padded(len(idx)) if self.compile else len(idx)
-            idx_p = idx + [idx[-1]] * (pad - len(idx))
             weights, biases, consts, adams = self._setup(
-                [cracks[k] for k in idx_p], [seeds[k] for k in idx_p], [warm[k] for k in idx_p]
+                [cracks[k] for k in idx], [seeds[k] for k in idx], [warm[k] for k in idx]
             )
             W, B, loss, (m, v, step) = self._train(weights, biases, consts, n_ep, adams)
             for j, k in enumerate(idx):

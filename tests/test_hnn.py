@@ -297,3 +297,14 @@ def test_experiment_1_true_crack_matches_abaqus_within_paper_accuracy():
     r = hnn.HNNModel(exp.problem).evaluate([exp.crack] * 3, seed=[0, 1, 2])
     F = hc.fitness(r.strains, ab[:, 3:6])
     assert np.median(F) <= 0.006, F
+
+
+def test_compiled_epoch_matches_eager_and_pads_populations():
+    """torch.compile fuses the epoch (one graph for all population sizes)."""
+    exp = hc.experiment(3, load_data=False)
+    cracks = [exp.crack, Crack(0.4 + 0.3j, -0.3 - 0.1j), Crack(-0.5 - 0.5j, 0.1 - 0.6j)]
+    eager = hnn.HNNModel(exp.problem, epochs=10, compile=False).evaluate(cracks, seed=[3, 4, 5])
+    fused = hnn.HNNModel(exp.problem, epochs=10, compile=True)
+    for n in (2, 3):
+        got = fused.evaluate(cracks[:n], seed=[3, 4, 5][:n])
+        np.testing.assert_allclose(got.strains, eager.strains[:n], rtol=1e-9, atol=1e-12)
