@@ -12,7 +12,7 @@ The result of a run is written atomically to ``<directory>/<key>.json`` (the who
 :class:`~holocrack.search.Run`) by the worker that computed it, the moment it completes;
 a study that is killed resumes where it stopped, and a finished one is read back instead
 of recomputed. Runs are pure functions of their spec (one seed fixes everything, see
-:mod:`holocrack.search`), computed in ``spawn`` processes with torch on one thread each
+:mod:`holocrack.search`), computed in ``spawn`` processes with torch and BLAS on one thread each
 (the paper's single-CPU timings), so the results do not depend on the process count;
 only the timing columns do.
 """
@@ -102,8 +102,10 @@ def run_key(spec: RunSpec) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def _init_worker() -> None:
-    os.environ["OMP_NUM_THREADS"] = "1"
     import torch
 
     torch.set_num_threads(1)
@@ -124,9 +126,11 @@ def run_study(
 ) -> list[Run]:
     """The runs of ``specs`` (in order): read back when saved, computed in parallel otherwise.
 
-    ``processes``: worker processes (default: the CPU count, at most the missing runs);
-    ``1`` computes in this process (torch set to one thread). Each run is saved as it
-    completes, so a killed study resumes where it stopped.
+    ``processes``: worker processes (default: the CPU count, at most the missing runs).
+    Workers are always fresh ``spawn`` processes with torch, OpenMP and BLAS on one thread
+    (set before they import numpy; a BLAS pool spinning on idle cores inflates
+    ``time.process_time`` up to threefold), so CPU seconds mean one core. Each run is
+    saved as it completes, so a killed study resumes where it stopped.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -141,19 +145,20 @@ def run_study(
 
         n = min(processes or os.cpu_count() or 1, len(jobs))
         bar = tqdm(total=len(jobs), file=sys.stderr, unit="run", disable=not progress)
+        saved = {k: os.environ.get(k) for k in THREAD_ENV}
+        os.environ.update({k: "1" for k in THREAD_ENV})  # read by the workers' BLAS at start
         try:
-            if n == 1:
-                _init_worker()
-                for job in jobs:
-                    _compute(job)
+            ctx = multiprocessing.get_context("spawn")
+            with ctx.Pool(n, initializer=_init_worker) as pool:
+                for _ in pool.imap_unordered(_compute, jobs):
                     bar.update(1)
-            else:
-                ctx = multiprocessing.get_context("spawn")
-                with ctx.Pool(n, initializer=_init_worker) as pool:
-                    for _ in pool.imap_unordered(_compute, jobs):
-                        bar.update(1)
         finally:
             bar.close()
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
     return [Run.from_json((directory / f"{key}.json").read_text()) for key in keys]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -86,14 +87,16 @@ def test_resume_after_kill_and_process_count(reference, tmp_path):
         "sys.argv[1], processes=1, progress=False)"
     )
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=env)
+    # its own session: the kill takes the study and its spawn worker at once
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=env,
+                            start_new_session=True)
     try:
         deadline = time.monotonic() + 120
         while not list(tmp_path.glob("*.json")) and time.monotonic() < deadline:
             assert proc.poll() is None, "the study ended before it could be killed"
             time.sleep(0.05)
     finally:
-        proc.kill()
+        os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     done = sorted(tmp_path.glob("*.json"))
     assert 1 <= len(done) < 3
