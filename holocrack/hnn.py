@@ -63,7 +63,8 @@ class HNNState:
 
     ``weights[l]`` and ``biases[l]`` have shapes ``(2, n_in, n_out)`` and ``(2, 1, n_out)``
     (axis 0: ``chi``, ``gamma``), complex, on the CPU. ``adam`` holds Adam's first and second
-    moments (same layout, ``view_as_real``) and step count when the model keeps them.
+    moments (of the real training parameters, ``[Wr, Wi, br, bi]`` per layer, transposed)
+    and its step count, when the model passes them on (``transfer_adam``).
     """
 
     weights: list[torch.Tensor]
@@ -424,7 +425,10 @@ class HNNModel:
     lr : Adam learning rate (tab. hyperparam: 1e-2).
     n_boundary : ``N_sigma`` training points on the outer boundary, a quarter per edge (300).
     beta, m_e : initialisation of Calafa et al. 2024, sec. 3.2.4 (0.5, 3).
-    transfer_adam : whether a warm start also resumes the parent's Adam moments.
+    transfer_adam : whether a warm start also resumes the parent's Adam moments and step
+        count (default, measured in the book: after 50 transferred epochs the sensor misfit
+        of a mutated crack is 0.0062 with them, 0.0075 with fresh moments, whose first
+        steps of size ``lr`` in every weight undo part of the parent's training).
     dtype : ``torch.complex128`` (default) or ``torch.complex64``.
     device : ``"cpu"`` or ``"cuda"``.
     compile : fuse the training epoch with ``torch.compile`` (default: on, unless the
@@ -446,7 +450,7 @@ class HNNModel:
         n_boundary: int = 300,
         beta: float = 0.5,
         m_e: int = 3,
-        transfer_adam: bool = False,
+        transfer_adam: bool = True,
         dtype: torch.dtype = torch.complex128,
         device: str | torch.device = "cpu",
         compile: bool | None = None,
@@ -573,28 +577,35 @@ class HNNModel:
         return _COMPILED[key]
 
     def _train(self, weights, biases, consts, epochs: int, adams):
-        """Adam on the real and imaginary parts of all weights of the population at once."""
+        """Adam on the real and imaginary parts of all weights of the population at once.
+
+        A crack with an inherited Adam state (``adams[k]``, its parent's moments and step
+        count) continues that optimisation; the others start from zero moments.
+        """
         params = _to_real(weights, biases)
         rc = _real_consts(*consts)
+        N = weights[0].shape[0]
+        rdt = params[0].dtype
         m = [torch.zeros_like(p) for p in params]
         v = [torch.zeros_like(p) for p in params]
-        step0 = 0
-        if any(s is not None for s in adams):
-            if not all(s is not None for s in adams) or len({s[2] for s in adams}) != 1:
-                raise ValueError("transfer_adam needs Adam states of equal age for all cracks")
-            m = [torch.stack([s[0][k] for s in adams]).to(m[k]) for k in range(len(params))]
-            v = [torch.stack([s[1][k] for s in adams]).to(v[k]) for k in range(len(params))]
-            step0 = adams[0][2]
+        for j, a in enumerate(adams):
+            if a is not None:
+                for k in range(len(params)):
+                    m[k][j] = a[0][k].to(m[k])
+                    v[k][j] = a[1][k].to(v[k])
+        step0 = torch.tensor([0 if a is None else a[2] for a in adams], dtype=rdt, device=self.device)
         epoch_fn = self._kernel()
-        rdt = params[0].dtype
-        for t in range(step0 + 1, step0 + epochs + 1):
-            c1 = torch.tensor(1.0 - BETAS[0] ** t, dtype=rdt, device=self.device)
-            c2 = torch.tensor(math.sqrt(1.0 - BETAS[1] ** t), dtype=rdt, device=self.device)
+        b1 = torch.tensor(BETAS[0], dtype=rdt, device=self.device)
+        b2 = torch.tensor(BETAS[1], dtype=rdt, device=self.device)
+        for t in range(1, epochs + 1):
+            step = (step0 + t).reshape(N, 1, 1, 1)
+            c1 = 1.0 - b1**step
+            c2 = torch.sqrt(1.0 - b2**step)
             params, m, v, _ = epoch_fn(params, m, v, c1, c2, self.lr, rc)
         W, b = _to_complex(params)
         with torch.no_grad():
             loss = _loss(W, b, *consts)
-        return W, b, loss, (m, v, step0 + epochs)
+        return W, b, loss, (m, v, (step0 + epochs).to(torch.int64).tolist())
 
     # -- evaluation -------------------------------------------------------------------------
     def fields(self, cracks: Sequence[Crack], states: Sequence[HNNState], points: np.ndarray):
@@ -704,7 +715,7 @@ class HNNModel:
                 states[k] = HNNState(
                     [w[j].cpu().to(torch.complex128) for w in W],
                     [b[j].cpu().to(torch.complex128) for b in B],
-                    ([t[j].cpu() for t in m], [t[j].cpu() for t in v], step)
+                    ([t[j].cpu() for t in m], [t[j].cpu() for t in v], step[j])
                     if self.transfer_adam
                     else None,
                 )

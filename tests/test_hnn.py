@@ -262,6 +262,17 @@ def test_transfer_learning_beats_fresh_training_of_a_nearby_crack():
     assert warm.loss[0] < 3 * parent.loss[0]
 
 
+def test_warm_start_with_adam_state_continues_the_same_optimisation():
+    """Same crack, same seed: 200 epochs then 50 transferred = 250 epochs in one go."""
+    exp = hc.experiment(1, load_data=False)
+    model = hnn.HNNModel(exp.problem, epochs=20, transfer_epochs=7)
+    first = model.evaluate([exp.crack], seed=2)
+    cont = model.evaluate([exp.crack], warm_start=first.states, seed=2)
+    once = model.evaluate([exp.crack], seed=2, epochs=27)
+    np.testing.assert_allclose(cont.strains, once.strains, rtol=1e-10)
+    assert cont.states[0].adam[2] == 27
+
+
 def test_complex64_option_runs_and_is_close():
     exp = hc.experiment(1, load_data=False)
     r64 = hnn.HNNModel(exp.problem, epochs=20).evaluate([exp.crack], seed=0)
