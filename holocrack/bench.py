@@ -40,7 +40,7 @@ def hnn_rows(reps: int = 3, sizes: tuple[int, ...] = (1, 9, 27)) -> list[tuple[s
         r = model.evaluate(cracks, seed=list(range(n)))  # compiles (or loads the cache)
         if n == 9:
             states = r.states
-        t = _best(lambda: model.evaluate(cracks, seed=list(range(n))), reps) / n
+        t = _best(lambda c=cracks: model.evaluate(c, seed=list(range(len(c)))), reps) / n
         rows.append((f"hnn fresh 200 epochs, population {n} (per evaluation)", t, "s"))
     if states is not None:
         cracks = [exp.crack] * 9
