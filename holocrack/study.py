@@ -130,7 +130,8 @@ def run_study(
     Workers are always fresh ``spawn`` processes with torch, OpenMP and BLAS on one thread
     (set before they import numpy; a BLAS pool spinning on idle cores inflates
     ``time.process_time`` up to threefold), so CPU seconds mean one core. Each run is
-    saved as it completes, so a killed study resumes where it stopped.
+    saved as it completes, so a killed study resumes where it stopped. As with every
+    ``spawn`` pool, a script calling this needs the ``if __name__ == "__main__":`` guard.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

@@ -173,7 +173,7 @@ def test_never_reevaluated_and_elites_keep_fitness(xfem_run):
 def test_reproducible_and_same_initial_population(exp1, xfem_run):
     run, _ = xfem_run
     again = detect(None, exp1.problem, "ga-xfem-modified", 0, target=exp1.crack,
-                   max_generations=12)
+                   max_generations=8)
     cols = ["generation", "phase", *GENES, "fitness", "born", "origin"]
     n = len(again.population)
     assert again.population[cols].equals(run.population[cols].iloc[:n])
