@@ -299,15 +299,37 @@ def test_bad_input_is_refused_with_a_named_parameter():
         Problem(Plate(), Sensors(np.array([1.5 + 0j])))
 
 
+@pytest.fixture(scope="module")
+def exp1_seeds():
+    """Experiment I's true crack trained 200 epochs under 24 seeds (one batch)."""
+    exp = hc.experiment(1)
+    return exp, hnn.HNNModel(exp.problem).evaluate([exp.crack] * 24, seed=list(range(24)))
+
+
 @pytest.mark.skipif(not ABAQUS.is_file(), reason="the authors' Abaqus data is not in this checkout")
-def test_experiment_1_true_crack_matches_abaqus_within_paper_accuracy():
-    """Median over 3 seeds of F (eq. obj_function) at 200 epochs <= 0.006 (authors: 0.004-0.006)."""
+def test_experiment_1_true_crack_matches_abaqus_within_paper_accuracy(exp1_seeds):
+    """F (eq. obj_function) at the true crack after 200 epochs, against the authors' Abaqus
+    strains: median <= 0.006 (authors' implementation: 0.004-0.006).
+
+    Single seeds scatter (36 seeds: median 0.0057, quartiles 0.0052 and 0.0062, seeds 0-2
+    alone give 0.0063), so the median is taken over 24 seeds, not 3.
+    """
+    exp, r = exp1_seeds
     ab = np.loadtxt(ABAQUS, skiprows=1)
-    exp = hc.experiment(1, load_data=False)
     np.testing.assert_allclose(exp.problem.sensors.z, ab[:, 1] + 1j * ab[:, 2])
-    r = hnn.HNNModel(exp.problem).evaluate([exp.crack] * 3, seed=[0, 1, 2])
     F = hc.fitness(r.strains, ab[:, 3:6])
     assert np.median(F) <= 0.006, F
+    np.testing.assert_allclose(np.median(F), 0.0057149, rtol=1e-3)  # reproducible number
+
+
+def test_experiment_1_true_crack_against_the_shipped_reference(exp1_seeds):
+    """The same against our own reference FE (always available); K_I about 5 % low at 200
+    epochs (reference 1.0904), a known limit of the short training."""
+    exp, r = exp1_seeds
+    F = hc.fitness(r.strains, exp.problem.sensors.strains)
+    assert np.median(F) <= 0.006, F
+    assert 0.93 < np.median(r.sif[:, 0, 0]) / 1.0904 < 0.98
+    np.testing.assert_allclose(r.sif[:, 0, 0], r.sif[:, 1, 0], rtol=0.05)  # symmetric crack
 
 
 def test_compiled_epoch_matches_eager_and_pads_populations():
