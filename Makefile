@@ -26,8 +26,20 @@ bench: $(STAMP)  ## print the timing tables
 reference: $(STAMP)  ## regenerate the shipped reference FE data of experiments I-III
 	$(PY) -m holocrack reference
 
+figures: $(STAMP)  ## execute every notebook (PROFILE=paper|quick; FRESH=1 recomputes every run)
+	$(PY) -m holocrack.figures --profile $(PROFILE) --out book/results $(if $(filter 1,$(FRESH)),--fresh)
+
+book: $(STAMP)  ## build the HTML book from the executed notebooks (executes them when missing)
+	@test -f book/results/differences.ipynb || $(MAKE) figures
+	$(VENV)/bin/jupyter-book build book --warningiserror --keep-going
+	@echo "book: $(CURDIR)/book/_build/html/index.html"
+
+lab: $(STAMP)  ## JupyterLab on the notebooks
+	$(VENV)/bin/jupyter lab notebooks
+
 lint: $(STAMP)
 	$(PY) -m ruff check holocrack tests
 
 clean:
 	rm -rf book/_build .pytest_cache
+	rm -rf book/results figures results/quick

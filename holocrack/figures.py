@@ -55,6 +55,7 @@ __all__ = [
     "long_range",
     "main",
     "noise_specs",
+    "notebook_parameters",
     "report",
     "save",
     "settings",
@@ -371,15 +372,27 @@ def report(name: str, numbers: dict[str, float], out: Path) -> pd.DataFrame:
 # -- executing the notebooks -------------------------------------------------------------------
 
 
+def notebook_parameters(name: str) -> dict[str, str]:
+    """The parameters of ``notebooks/<name>.ipynb``: name to its default (source text)."""
+    import papermill
+
+    found = papermill.inspect_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"))
+    return {k: v["default"] for k, v in found.items()}
+
+
 def execute(name: str, out_dir: Path, parameters: dict[str, Any], log: bool = True) -> Path:
     """Execute ``notebooks/<name>.ipynb`` with papermill into ``<out_dir>/<name>.ipynb``.
 
     The kernel is ``python3`` (the venv's), the working directory ``notebooks/``; the
-    parameter cell papermill injects is folded in the book like every code cell.
+    parameter cell papermill injects is folded in the book like every code cell. A parameter
+    the notebook does not declare is an error.
     """
     import nbformat
     import papermill
 
+    unknown = sorted(set(parameters) - set(notebook_parameters(name)))
+    if unknown:
+        raise ValueError(f"notebook {name} has no parameters {unknown}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.ipynb"
@@ -419,7 +432,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         t = time.perf_counter()
         print(f"[{i}/{len(names)}] {name} (profile {args.profile})", flush=True)
         params: dict[str, Any] = {"profile": args.profile}
-        if args.processes is not None and name not in ("experiments", "accuracy", "differences"):
+        if args.processes is not None and "processes" in notebook_parameters(name):
             params["processes"] = args.processes
         execute(name, Path(args.out), params)
         print(f"[{i}/{len(names)}] {name} done in {time.perf_counter() - t:.0f} s", flush=True)

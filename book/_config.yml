@@ -1,0 +1,34 @@
+# holocrack companion book (jupyter-book 1.x, Sphinx). Built offline from the notebooks
+# that `make figures` executed into book/results/; nothing is executed here.
+title: "holocrack: crack detection by holomorphic neural networks"
+author: the holocrack authors
+copyright: "2026"
+only_build_toc_files: true
+exclude_patterns: [_build, "**.ipynb_checkpoints"]
+
+execute:
+  execute_notebooks: "off"
+
+parse:
+  myst_enable_extensions: [dollarmath, amsmath, colon_fence, deflist]
+
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false
+
+launch_buttons:
+  notebook_interface: jupyterlab
+
+sphinx:
+  extra_extensions:
+    - sphinx.ext.autodoc
+    - sphinx.ext.napoleon
+  config:
+    nb_output_stderr: remove
+    autodoc_member_order: bysource
+    autodoc_default_options: {members: true, show-inheritance: false}
+    napoleon_numpy_docstring: true
+    napoleon_google_docstring: false
+    html_show_sourcelink: false
+    myst_heading_anchors: 3

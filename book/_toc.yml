@@ -1,0 +1,25 @@
+format: jb-book
+root: intro
+parts:
+  - caption: The method
+    chapters:
+      - file: theory
+      - file: detection
+      - file: results/experiments
+  - caption: The models
+    chapters:
+      - file: validation
+      - file: results/accuracy
+  - caption: Results
+    chapters:
+      - file: results/epochs
+      - file: results/fitness
+      - file: results/snapshots
+      - file: results/efficiency
+      - file: results/noise
+      - file: conclusions
+  - caption: The companion
+    chapters:
+      - file: results/differences
+      - file: reproduce
+      - file: api
