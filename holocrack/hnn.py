@@ -19,11 +19,20 @@ Speed (the reason for this module's shape):
 * the whole population trains at once: every tensor has a leading crack axis ``N`` and a
   network axis (``chi``, ``gamma``); crack ``k``'s numbers equal training it alone;
 * ``phi'``, ``phi''`` and ``omega'`` come from forward-mode propagation of the complex
-  derivatives through the MLP (``d exp(s) = exp(s) ds``), not from nested autograd; one
-  backward pass gives the weight gradients;
+  derivatives through the MLP (``d exp(s) = exp(s) ds``), not from nested autograd; the
+  weight gradients from a hand-written reverse pass (:func:`_loss_and_grad`, tested against
+  autograd through the plain complex formulation :func:`_loss`);
+* the training kernel works in real arithmetic with the points on the last axis (small
+  batched matrix products are five times faster that way round) and one matrix product per
+  layer for all derivative streams;
 * what does not change between epochs (boundary points in the crack frame, normals, target
   tractions, ``R, R', R''``, the rotation factors) is computed once per evaluation;
-* Adam (Kingma & Ba, torch's defaults, lr 1e-2) is written out so the step is fused.
+* Adam (Kingma & Ba, torch's defaults, lr 1e-2) is written out, and each epoch (loss,
+  gradients, Adam step) is one function that ``torch.compile`` fuses.
+
+The complex formulation (:func:`potentials`, :func:`stresses_from_potentials`,
+:func:`displacements_from_potentials`) evaluates trained networks anywhere (sensors,
+fields, SIFs) and is the independent reference of the tests.
 """
 
 from __future__ import annotations
@@ -51,10 +60,8 @@ __all__ = [
 ]
 
 BETAS = (0.9, 0.999)
-_COMPILED: dict[tuple, object] = {}
-
-
 ADAM_EPS = 1e-8
+_COMPILED: dict[tuple, object] = {}
 
 
 @dataclass
@@ -380,8 +387,9 @@ def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
 def _epoch(params, m, v, c1, c2, lr, consts):
     """One training epoch, functional: loss, gradients, Adam step (torch's algorithm).
 
-    ``c1 = 1 - beta1^t`` and ``c2 = sqrt(1 - beta2^t)`` are the bias corrections (0-d
-    tensors, so a compiled epoch serves every step). Adam treats the real and imaginary
+    ``c1 = 1 - beta1^t`` and ``c2 = sqrt(1 - beta2^t)`` are the bias corrections, tensors
+    of shape (N, 1, 1, 1) (each crack has its own step count ``t``; tensors, so that one
+    compiled epoch serves every step). Adam treats the real and imaginary
     parts apart, as ``torch.optim.Adam`` does for complex tensors. Returns the new
     ``params, m, v`` and the per-crack loss before the step.
     """
