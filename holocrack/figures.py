@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import shutil
 import sys
@@ -330,6 +331,8 @@ def draw_plate(ax, problem: Problem, *, sensors: bool = True, search: bool = Tru
     ax.set_xlim(-1.08 * L, 1.08 * L)
     ax.set_ylim(-1.08 * L, 1.08 * L)
     ax.grid(False)
+    for spine in ax.spines.values():
+        spine.set_visible(False)
 
 
 def draw_crack(ax, crack: Crack | Sequence[float], color: str, lw: float = 2.0,
@@ -422,6 +425,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", choices=NOTEBOOKS, help="these notebooks only")
     parser.add_argument("--processes", type=int, default=None, help="study worker processes")
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="    %(message)s")  # the notebooks' output
     store = store_dir(args.profile)
     if args.fresh and store.is_dir():
         print(f"FRESH: removing the run store {store}", flush=True)
