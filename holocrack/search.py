@@ -45,7 +45,9 @@ Decisions (where the paper is silent, or the paper and the authors' code disagre
   The short range mutates by ``delta_short`` (default ``0.03 L``): the paper gives no value
   ("according to eq. mutation"); the authors' code uses the termination radius, ``0.05 x
   2a = 0.03 L`` for all three experiments, which needs the target. We keep the number and
-  make it a plain length, so a detection of unknown data is the same algorithm.
+  make it a plain length, so a detection of unknown data is the same algorithm. Measured
+  (GA-XFEM modified, seeds 0-4, median generations / evaluations): 0.03 L gives 35 / 182
+  on experiment I and 49 / 265 on III; 0.1 L (the long-range value) 52 / 273 and 80 / 481.
 * **Termination radius** ``radius = 0.1`` (times the target's half length ``a``): a run
   converges when some crack's tips lie within ``0.1 a`` of the target's (either tip order).
   The paper writes 0.05a; the authors' code, which made the figures, uses 0.05 x crack
@@ -53,6 +55,8 @@ Decisions (where the paper is silent, or the paper and the authors' code disagre
   generations). The fitness threshold ``F_t`` (eq. fitness_threshold) has no value in the
   paper; ``f_target=None`` (default) turns it off, so benchmarks stop on the radius and
   detections of unknown data on ``max_generations``.
+* **max_generations = 300** (the authors' code: 60): GA-XFEM on experiment I needs up to
+  ~220 generations at some seeds before a crack lies within the radius.
 * **Short-range epochs**: 50 with transfer learning (the authors' code), fresh ``epochs``
   (the model's default, 200 for the HNN) everywhere else.
 * **Elites are never mutated** and **no crack is evaluated twice**: every evaluated crack
@@ -140,7 +144,7 @@ class GAParameters:
         transfer learning (50).
     f_target : ``F_t`` of eq. fitness_threshold, ``None`` for none.
     radius : termination radius / target half length (0.1), ``None`` for none.
-    max_generations : the last generation (generation 0 is the initial population).
+    max_generations : the last generation (300; generation 0 is the initial population).
     data : ``"strains"`` or ``"displacements"``, what eq. obj_function compares.
     """
 
@@ -410,8 +414,10 @@ def detect(
         keyword overrides, e.g. ``max_generations=50``.
     callback : called with each generation's record (a dict) as it completes.
 
-    torch's thread count is left as it is; the paper's single-CPU timings need
-    ``torch.set_num_threads(1)`` (the CLI and :mod:`holocrack.study` set it).
+    Thread counts are left as they are; the paper's single-CPU timings need
+    ``torch.set_num_threads(1)`` and ``OMP_NUM_THREADS=1`` before numpy is imported
+    (an idle OpenBLAS pool inflates the XFEM's ``time.process_time`` about threefold);
+    :mod:`holocrack.study` workers do both, the CLI sets torch's.
     """
     _check_strategy(strategy)
     par = replace(parameters or GAParameters(), **overrides)
