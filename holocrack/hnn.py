@@ -52,6 +52,7 @@ from .responses import Responses
 __all__ = [
     "HNNModel",
     "HNNState",
+    "warm_up",
     "boundary_points",
     "displacements_from_potentials",
     "potentials",
@@ -740,3 +741,17 @@ class HNNModel:
             wall_seconds=time.perf_counter() - t0,
             cpu_seconds=time.process_time() - c0,
         )
+
+
+def warm_up(device: str | torch.device = "cpu", dtype: torch.dtype = torch.complex128) -> None:
+    """Compile (or load from the disk cache) the fused epoch before anything is timed.
+
+    Runs one epoch at populations 1 and 2 (a symbolic size serves the larger ones), so the
+    compile time does not land in the CPU seconds of the first detection of a process.
+    """
+    from .experiments import experiment
+
+    exp = experiment(1, load_data=False)
+    model = HNNModel(exp.problem, epochs=1, dtype=dtype, device=device, compile=True)
+    for n in (1, 2):
+        model.evaluate([exp.crack] * n, seed=list(range(n)))
