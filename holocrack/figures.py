@@ -104,10 +104,10 @@ PAPER: dict[str, dict[str, Any]] = {
     "accuracy": {"experiments": [1, 2, 3], "mesh_size": 0.06, "hnn": {}, "seed": 0},
     "epochs": {
         "experiment": 1,
-        "epochs": [25, 50, 75, 100, 150, 200, 300, 400],
+        "epochs": [25, 50, 100, 150, 200, 300, 400],
         "runs": 5,
         "hnn": _HNN_PAPER,
-        "ga": {},
+        "ga": {"long_only": True, "max_generations": 100},
     },
     "fitness": {"experiment": 1, "seed": 0, "hnn": _HNN_PAPER, "xfem": _XFEM, "ga": {}},
     "snapshots": {
@@ -140,7 +140,7 @@ _GA_QUICK = {"max_generations": 6, "f_switch": 0.05}
 QUICK: dict[str, dict[str, Any]] = {
     "experiments": {},
     "accuracy": {"hnn": {"epochs": 50}},
-    "epochs": {"epochs": [10, 30], "runs": 1, "hnn": _HNN_QUICK, "ga": _GA_QUICK},
+    "epochs": {"epochs": [10, 30], "runs": 1, "hnn": _HNN_QUICK, "ga": {**_GA_QUICK, "long_only": True}},
     "fitness": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
     "snapshots": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
     "efficiency": {"runs": 1, "hnn": _HNN_QUICK, "ga": _GA_QUICK},

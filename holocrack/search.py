@@ -146,6 +146,8 @@ class GAParameters:
     radius : termination radius / target half length (0.1), ``None`` for none.
     max_generations : the last generation (300; generation 0 is the initial population).
     data : ``"strains"`` or ``"displacements"``, what eq. obj_function compares.
+    long_only : stop where the short range would begin (stop reason ``switch``), for the
+        long-range epoch study of fig. impact_n_epochs.
     """
 
     n_initial: int = 9
@@ -164,6 +166,7 @@ class GAParameters:
     radius: float | None = 0.1
     max_generations: int = 300
     data: str = "strains"
+    long_only: bool = False
 
     def __post_init__(self) -> None:
         for name in ("n_initial", "period", "n_survivors", "n_duplicates"):
@@ -471,6 +474,9 @@ def detect(
             break
         n_good = sum(m.key < par.f_switch for m in pop)
         if phase == "long" and two_stage and n_good >= par.n_survivors:
+            if par.long_only:
+                stop = "switch"
+                break
             phase, switch = "short", generation + 1
         generation += 1
         before = evaluate.evaluations

@@ -111,8 +111,22 @@ def _init_worker() -> None:
     torch.set_num_threads(1)
 
 
+_WARM: set = set()
+
+
+def _warm_up(spec: RunSpec) -> None:
+    """Compile the HNN's fused epoch once per worker, before the first timed run."""
+    from .hnn import warm_up
+
+    compiled = spec.model.get("compile", os.environ.get("HOLOCRACK_COMPILE", "1") != "0")
+    if spec.strategy == "ga-hnn" and compiled and "hnn" not in _WARM:
+        warm_up()
+        _WARM.add("hnn")
+
+
 def _compute(job: tuple[RunSpec, str, str]) -> str:
     spec, key, directory = job
+    _warm_up(spec)
     problem, target = load_spec_case(spec)
     run = detect(None, problem, spec.strategy, spec.seed, target=target, noise=spec.noise,
                  parameters=GAParameters(**spec.ga), model_options=spec.model)
