@@ -7,6 +7,7 @@ from .experiments import Experiment, experiment
 from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Plate, Problem, SearchSpace, Sensors, strain_from_stress
 from .responses import Model, Responses
+from .search import Run, detect
 
 __version__ = "0.1.0"
 
@@ -17,9 +18,11 @@ __all__ = [
     "Plate",
     "Problem",
     "Responses",
+    "Run",
     "SearchSpace",
     "Sensors",
     "add_noise",
+    "detect",
     "detection_error",
     "experiment",
     "fitness",
