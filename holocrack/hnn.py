@@ -402,6 +402,15 @@ def _epoch(params, m, v, c1, c2, lr, consts):
     return params, m, v, loss
 
 
+def _crack_frames(cracks: Sequence[Crack], device: torch.device, dtype: torch.dtype):
+    """``exp(-i alpha)``, ``z_c`` and ``a`` of each crack (eq. z_hat), each (N, 1)."""
+    alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
+    rot = torch.polar(torch.ones_like(alpha), -alpha).to(device, dtype)[:, None]
+    zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(device, dtype)[:, None]
+    a = torch.tensor([c.a for c in cracks], dtype=torch.float64).to(device, dtype)[:, None]
+    return rot, zc, a
+
+
 def _to_real(weights, biases) -> list[torch.Tensor]:
     """Complex per-layer ``weights, biases`` to the flat transposed ``[Wr, Wi, br, bi, ...]``."""
     out = []
@@ -561,10 +570,7 @@ class HNNModel:
                 adams.append(state.adam if self.transfer_adam else None)
         dev = self.device
         z = torch.from_numpy(np.stack(zs)).to(dev, cdt)
-        alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
-        rot = torch.polar(torch.ones_like(alpha), -alpha).to(dev, cdt)[:, None]
-        zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(dev, cdt)[:, None]
-        a = torch.tensor([c.a for c in cracks], dtype=torch.float64).to(dev, cdt)[:, None]
+        rot, zc, a = _crack_frames(cracks, dev, cdt)
         zh = rot * (z - zc)
         nx, ny, tx, ty = (
             torch.from_numpy(v).to(dev, rdt) for v in _boundary_normals_targets(zs[0], L, T)
@@ -635,10 +641,7 @@ class HNNModel:
         W = [torch.stack([s.weights[k] for s in states]).to(dev, cdt) for k in range(n_layers)]
         B = [torch.stack([s.biases[k] for s in states]).to(dev, cdt) for k in range(n_layers)]
         z = torch.from_numpy(points).to(dev, cdt)[None, :].expand(len(cracks), -1)
-        alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
-        rot = torch.polar(torch.ones_like(alpha), -alpha).to(dev, cdt)[:, None]
-        zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(dev, cdt)[:, None]
-        a = torch.tensor([c.a for c in cracks], dtype=torch.float64).to(dev, cdt)[:, None]
+        rot, zc, a = _crack_frames(cracks, dev, cdt)
         zh = rot * (z - zc)
         with torch.no_grad():
             phi, dphi, ddphi, omega, domega = potentials(zh, a, W, B)
