@@ -20,7 +20,7 @@ Strategies
     the parent's networks; the ``N_S`` best of inputs and duplicates go on.
 
 One long-range generation (population of ``N`` evaluated cracks, sorted by fitness)
----------------------------------------------------------------------------------
+-----------------------------------------------------------------------------------
 ``N' = N - N_Delta`` cracks survive into the next one: the ``N_P = ceil(N' / (1 + N_O/N_P))``
 fittest are kept as parents with their fitness (and trained weights) and the ``N_R = N - N_P``
 others are removed; ``N_O = N' - N_P`` offspring come from arithmetic crossover of random
@@ -34,7 +34,7 @@ same batch as that generation's offspring. Parameters are checked so that at lea
 parents and one child exist at the bottom of every tooth.
 
 Decisions (where the paper is silent, or the paper and the authors' code disagree)
----------------------------------------------------------------------------------
+----------------------------------------------------------------------------------
 * **Mutation perturbs each tip coordinate independently**: ``z+ += d1 + i d2``,
   ``z- += d3 + i d4``, ``d_k ~ U[-delta_M, delta_M]`` (the authors' code; it also draws each
   coordinate with probability ``P_M``, we draw per crack, as the text). Read literally,
@@ -135,6 +135,8 @@ def _check_strategy(strategy: str) -> None:
 class GAParameters:
     """Genetic search parameters (tab. GA_param; lengths relative to the plate half side L).
 
+    Parameters
+    ----------
     n_initial, period : ``N_I`` (9) and the refill period ``T`` (5).
     n_delta, offspring_ratio : ``N_Delta = N_R - N_O`` (1) and ``N_O/N_P`` (1).
     p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. mutation.
@@ -401,6 +403,11 @@ def detect(
 ) -> Run:
     """Detect the crack whose model response best matches ``measurements``.
 
+    Thread counts are left as they are; the paper's single-CPU timings need
+    ``torch.set_num_threads(1)`` and ``OMP_NUM_THREADS=1`` before numpy is imported
+    (an idle OpenBLAS pool inflates the XFEM's ``time.process_time`` about threefold);
+    :mod:`holocrack.study` workers do both, the CLI sets torch's.
+
     Parameters
     ----------
     measurements : measured strains (n_s, 3) (or displacements (n_s, 2) with
@@ -409,18 +416,13 @@ def detect(
     problem : plate, sensor positions and search space.
     strategy : ``ga-hnn``, ``ga-xfem`` or ``ga-xfem-modified`` (module notes).
     seed : fixes everything random (module notes).
-    model : the forward model; default ``make_model(model_name(strategy), problem,
-        **model_options)``.
+    model : the forward model; by default
+        ``make_model(model_name(strategy), problem, **model_options)``.
     target : the true crack, when known: the radius termination and E.
     noise : level ``m`` of eq. noise_formula added to the measurements (0.05 is 5 %).
     parameters, overrides : :class:`GAParameters` (default tab. GA_param), with
         keyword overrides, e.g. ``max_generations=50``.
     callback : called with each generation's record (a dict) as it completes.
-
-    Thread counts are left as they are; the paper's single-CPU timings need
-    ``torch.set_num_threads(1)`` and ``OMP_NUM_THREADS=1`` before numpy is imported
-    (an idle OpenBLAS pool inflates the XFEM's ``time.process_time`` about threefold);
-    :mod:`holocrack.study` workers do both, the CLI sets torch's.
     """
     _check_strategy(strategy)
     par = replace(parameters or GAParameters(), **overrides)
