@@ -14,7 +14,7 @@ The measured strains are the project's own reference finite-element solution, sh
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
@@ -93,7 +93,3 @@ def experiment(n: int, plate: Plate | None = None, load_data: bool = True) -> Ex
     problem.check_in_search(crack, f"experiment {n} crack")
     return Experiment(n, problem, crack)
 
-
-def with_sensors(exp: Experiment, sensors: Sensors) -> Experiment:
-    """The same experiment with other sensors (or other measured values)."""
-    return replace(exp, problem=replace(exp.problem, sensors=sensors))

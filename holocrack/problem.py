@@ -292,9 +292,6 @@ class Sensors:
     def n(self) -> int:
         return int(self.z.size)
 
-    def with_strains(self, strains: np.ndarray) -> Sensors:
-        return Sensors(self.z, strains, self.displacements)
-
 
 @dataclass(frozen=True)
 class Problem:
