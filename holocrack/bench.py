@@ -26,27 +26,36 @@ def _best(fn, reps: int) -> float:
     return best
 
 
-def hnn_rows(reps: int = 3, sizes: tuple[int, ...] = (1, 9, 27)) -> list[tuple[str, float, str]]:
-    """Amortised CPU seconds per HNN evaluation: fresh 200 epochs at populations ``sizes``,
-    transferred 50 epochs at 9; float64, compiled kernel (compiled once before timing)."""
-    from .hnn import HNNModel
-
+def _kernel_rows(model, sizes: tuple[int, ...], reps: int) -> list[tuple[str, float, str]]:
     exp = experiment(1, load_data=False)
-    model = HNNModel(exp.problem, compile=True)
     rows = []
     states = None
     for n in sizes:
         cracks = [exp.crack] * n
-        r = model.evaluate(cracks, seed=list(range(n)))  # compiles (or loads the cache)
+        r = model.evaluate(cracks, seed=list(range(n)))  # builds (or loads) the kernel
         if n == 9:
             states = r.states
         t = _best(lambda c=cracks: model.evaluate(c, seed=list(range(len(c)))), reps) / n
-        rows.append((f"hnn fresh 200 epochs, population {n} (per evaluation)", t, "s"))
+        rows.append((f"hnn {model.kernel} kernel, fresh 200 epochs, population {n}", t, "s/eval"))
     if states is not None:
         cracks = [exp.crack] * 9
-        model.evaluate(cracks, warm_start=states, seed=list(range(9)))
         t = _best(lambda: model.evaluate(cracks, warm_start=states, seed=list(range(9))), reps) / 9
-        rows.append(("hnn transferred 50 epochs, population 9 (per evaluation)", t, "s"))
+        rows.append((f"hnn {model.kernel} kernel, transferred 50 epochs, population 9", t, "s/eval"))
+    return rows
+
+
+def hnn_rows(
+    reps: int = 3, sizes: tuple[int, ...] = (1, 9, 27), torch_kernel: bool = True
+) -> list[tuple[str, float, str]]:
+    """Amortised CPU seconds per HNN evaluation, float64: fresh 200 epochs at populations
+    ``sizes`` and transferred 50 epochs at 9 with the C kernel; with ``torch_kernel`` the
+    same at 9 with the compiled torch kernel, for comparison (kernels built before timing)."""
+    from .hnn import HNNModel
+
+    problem = experiment(1, load_data=False).problem
+    rows = _kernel_rows(HNNModel(problem, kernel="c"), sizes, reps)
+    if torch_kernel:
+        rows += _kernel_rows(HNNModel(problem, kernel="torch", compile=True), (9,), reps)
     return rows
 
 
@@ -57,8 +66,7 @@ def detection_rows(seed: int = 0) -> list[tuple[str, float, str]]:
     exp = experiment(1)
     rows = []
     for strategy in STRATEGIES:
-        options = {"compile": True} if strategy == "ga-hnn" else {}
-        run = detect(None, exp.problem, strategy, seed=seed, target=exp.crack, model_options=options)
+        run = detect(None, exp.problem, strategy, seed=seed, target=exp.crack)
         o = run.outcome
         rows += [
             (f"{strategy} detection, experiment I, seed {seed}: CPU", o["cpu_seconds"], "s"),

@@ -39,7 +39,7 @@ def _forward(args: argparse.Namespace) -> int:
     if args.model == "hnn" and args.epochs is not None:
         options["epochs"] = args.epochs
     if args.model == "hnn":
-        options["compile"] = args.compile
+        options.update(kernel=args.kernel, compile=args.compile)
     if args.model == "xfem" and args.mesh_size is not None:
         options["mesh_size"] = args.mesh_size
     try:
@@ -127,7 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mesh-size", type=float, help="XFEM element size in units of L (default 0.06)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--compile", action="store_true", help="compile the HNN training kernel")
+    p.add_argument("--kernel", choices=("auto", "c", "torch"), default="auto",
+                   help="HNN training kernel (default auto: the C kernel where it builds)")
+    p.add_argument("--compile", action="store_true",
+                   help="with --kernel torch: fuse the epoch with torch.compile")
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.set_defaults(func=_forward)
 

@@ -94,7 +94,7 @@ COLORS = {
 #: Display names of the strategies.
 LABELS = {"ga-hnn": "GA-HNN", "ga-xfem": "GA-XFEM", "ga-xfem-modified": "GA-XFEM (modified)"}
 
-_HNN_PAPER = {"compile": True}
+_HNN_PAPER = {"kernel": "c"}
 _HNN_QUICK = {"epochs": 20, "n_boundary": 100}
 _XFEM = {"mesh_size": 0.06}
 

@@ -28,7 +28,11 @@ Speed (the reason for this module's shape):
 * what does not change between epochs (boundary points in the crack frame, normals, target
   tractions, ``R, R', R''``, the rotation factors) is computed once per evaluation;
 * Adam (Kingma & Ba, torch's defaults, lr 1e-2) is written out, and each epoch (loss,
-  gradients, Adam step) is one function that ``torch.compile`` fuses.
+  gradients, Adam step) is one function that ``torch.compile`` fuses;
+* on the CPU, in float64, all epochs of all cracks run in one call of the C kernel
+  :mod:`holocrack.hnn_c` (the same computation, block by block of four points inside the
+  L1 cache: 0.14 s for a fresh 200-epoch evaluation on one core, against 0.62 s for the
+  compiled torch kernel); the torch kernel serves CUDA, complex64 and as the reference.
 
 The complex formulation (:func:`potentials`, :func:`stresses_from_potentials`,
 :func:`displacements_from_potentials`) evaluates trained networks anywhere (sensors,
@@ -40,12 +44,14 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from . import hnn_c
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses
 
@@ -449,7 +455,11 @@ class HNNModel:
         steps of size ``lr`` in every weight undo part of the parent's training).
     dtype : ``torch.complex128`` (default) or ``torch.complex64``.
     device : ``"cpu"`` or ``"cuda"``.
-    compile : fuse the training epoch with ``torch.compile`` (default: on, unless the
+    kernel : the training loop: ``"c"`` (:mod:`holocrack.hnn_c`, compiled at first use;
+        CPU and complex128 only), ``"torch"`` (:func:`_epoch`, any device and dtype), or
+        ``"auto"`` (default): ``"c"`` where it applies and builds, else ``"torch"`` with a
+        warning. Both compute the same epoch; their numbers differ by round-off.
+    compile : fuse the torch kernel's epoch with ``torch.compile`` (default: on, unless the
         environment sets ``HOLOCRACK_COMPILE=0``). The first evaluation compiles, with a
         symbolic population size (one to two minutes, cached on disk for later processes).
     """
@@ -471,6 +481,7 @@ class HNNModel:
         transfer_adam: bool = True,
         dtype: torch.dtype = torch.complex128,
         device: str | torch.device = "cpu",
+        kernel: str = "auto",
         compile: bool | None = None,
     ) -> None:
         if n_boundary % 4 or n_boundary <= 0:
@@ -500,6 +511,20 @@ class HNNModel:
         self.device = torch.device(device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise ValueError("device='cuda' requested but torch sees no CUDA device")
+        if kernel not in ("auto", "c", "torch"):
+            raise ValueError(f"kernel must be 'auto', 'c' or 'torch', got {kernel!r}")
+        c_applies = self.device.type == "cpu" and dtype == torch.complex128
+        if kernel == "c" and not c_applies:
+            raise ValueError("kernel='c' needs device='cpu' and dtype=torch.complex128")
+        if kernel != "torch" and c_applies:
+            try:
+                hnn_c.load(int(width), int(depth))
+                kernel = "c"
+            except hnn_c.KernelUnavailable as e:
+                if kernel == "c":
+                    raise
+                warnings.warn(f"{e}\nthe HNN trains with the (slower) torch kernel", stacklevel=2)
+        self.kernel = "c" if kernel == "c" else "torch"
 
     # -- initialisation -------------------------------------------------------------------
     def _init_network(self, zh: torch.Tensor, g: torch.Generator):
@@ -599,7 +624,6 @@ class HNNModel:
         """
         params = _to_real(weights, biases)
         rc = _real_consts(*consts)
-        N = weights[0].shape[0]
         rdt = params[0].dtype
         m = [torch.zeros_like(p) for p in params]
         v = [torch.zeros_like(p) for p in params]
@@ -609,6 +633,19 @@ class HNNModel:
                     m[k][j] = a[0][k].to(m[k])
                     v[k][j] = a[1][k].to(v[k])
         step0 = torch.tensor([0 if a is None else a[2] for a in adams], dtype=rdt, device=self.device)
+        if self.kernel == "c":
+            params, m, v = self._train_c(params, m, v, step0, rc, epochs)
+        else:
+            params, m, v = self._train_torch(params, m, v, step0, rc, epochs)
+        W, b = _to_complex(params)
+        with torch.no_grad():
+            loss = _loss(W, b, *consts)
+        return W, b, loss, (m, v, (step0 + epochs).to(torch.int64).tolist())
+
+    def _train_torch(self, params, m, v, step0, rc, epochs: int):
+        """The epochs with the torch kernel (:func:`_epoch`), one call each."""
+        N = params[0].shape[0]
+        rdt = params[0].dtype
         epoch_fn = self._kernel()
         b1 = torch.tensor(BETAS[0], dtype=rdt, device=self.device)
         b2 = torch.tensor(BETAS[1], dtype=rdt, device=self.device)
@@ -617,10 +654,31 @@ class HNNModel:
             c1 = 1.0 - b1**step
             c2 = torch.sqrt(1.0 - b2**step)
             params, m, v, _ = epoch_fn(params, m, v, c1, c2, self.lr, rc)
-        W, b = _to_complex(params)
-        with torch.no_grad():
-            loss = _loss(W, b, *consts)
-        return W, b, loss, (m, v, (step0 + epochs).to(torch.int64).tolist())
+        return params, m, v
+
+    def _train_c(self, params, m, v, step0, rc, epochs: int):
+        """All epochs in one call of the C kernel (:func:`holocrack.hnn_c.train`)."""
+        N = params[0].shape[0]
+        shapes = [p.shape[1:] for p in params]
+        sizes = [math.prod(s) for s in shapes]
+
+        def flat(ts):
+            return np.ascontiguousarray(torch.cat([t.reshape(N, -1) for t in ts], 1).numpy())
+
+        P = rc[0].shape[-1]
+        consts = np.stack([t.reshape(N, P).numpy() for t in rc[:12]], 1)
+        bnd = np.stack([t.numpy() for t in rc[12:]])
+        arrays = [flat(params), flat(m), flat(v)]
+        hnn_c.train(
+            self.units[1], len(self.units) - 2, *arrays, step0.numpy().copy(), consts, bnd,
+            epochs, self.lr, BETAS, ADAM_EPS,
+        )  # fmt: skip
+
+        def unflat(a):
+            parts = np.split(a, np.cumsum(sizes)[:-1], axis=1)
+            return [torch.from_numpy(p.reshape(N, *s)) for p, s in zip(parts, shapes)]
+
+        return tuple(unflat(a) for a in arrays)
 
     # -- evaluation -------------------------------------------------------------------------
     def fields(self, cracks: Sequence[Crack], states: Sequence[HNNState], points: np.ndarray):
@@ -746,15 +804,22 @@ class HNNModel:
         )
 
 
-def warm_up(device: str | torch.device = "cpu", dtype: torch.dtype = torch.complex128) -> None:
-    """Compile (or load from the disk cache) the fused epoch before anything is timed.
+def warm_up(
+    device: str | torch.device = "cpu",
+    dtype: torch.dtype = torch.complex128,
+    kernel: str = "auto",
+    compile: bool | None = None,
+) -> None:
+    """Build the C kernel, or compile the torch kernel, before anything is timed.
 
-    Runs one epoch at populations 1 and 2 (a symbolic size serves the larger ones), so the
-    compile time does not land in the CPU seconds of the first detection of a process.
+    Runs one epoch at populations 1 and 2 (the torch kernel's symbolic size then serves the
+    larger ones), so that neither the C build (about a second, cached on disk) nor the
+    torch compile (a minute or two, cached) lands in the CPU seconds of a process's first
+    detection.
     """
     from .experiments import experiment
 
     exp = experiment(1, load_data=False)
-    model = HNNModel(exp.problem, epochs=1, dtype=dtype, device=device, compile=True)
+    model = HNNModel(exp.problem, epochs=1, dtype=dtype, device=device, kernel=kernel, compile=compile)
     for n in (1, 2):
         model.evaluate([exp.crack] * n, seed=list(range(n)))

@@ -115,12 +115,11 @@ _WARM: set = set()
 
 
 def _warm_up(spec: RunSpec) -> None:
-    """Compile the HNN's fused epoch once per worker, before the first timed run."""
+    """Build (or compile) the HNN's training kernel once per worker, before the first timed run."""
     from .hnn import warm_up
 
-    compiled = spec.model.get("compile", os.environ.get("HOLOCRACK_COMPILE", "1") != "0")
-    if spec.strategy == "ga-hnn" and compiled and "hnn" not in _WARM:
-        warm_up()
+    if spec.strategy == "ga-hnn" and "hnn" not in _WARM:
+        warm_up(**{k: spec.model[k] for k in ("kernel", "compile") if k in spec.model})
         _WARM.add("hnn")
 
 

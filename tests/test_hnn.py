@@ -333,11 +333,65 @@ def test_experiment_1_true_crack_against_the_shipped_reference(exp1_seeds):
 
 
 def test_compiled_epoch_matches_eager_and_pads_populations():
-    """torch.compile fuses the epoch (one graph for all population sizes)."""
+    """torch.compile fuses the torch kernel's epoch (one graph for all population sizes)."""
     exp = hc.experiment(3, load_data=False)
     cracks = [exp.crack, Crack(0.4 + 0.3j, -0.3 - 0.1j), Crack(-0.5 - 0.5j, 0.1 - 0.6j)]
-    eager = hnn.HNNModel(exp.problem, epochs=10, compile=False).evaluate(cracks, seed=[3, 4, 5])
-    fused = hnn.HNNModel(exp.problem, epochs=10, compile=True)
+    eager = hnn.HNNModel(exp.problem, epochs=10, kernel="torch", compile=False)
+    eager = eager.evaluate(cracks, seed=[3, 4, 5])
+    fused = hnn.HNNModel(exp.problem, epochs=10, kernel="torch", compile=True)
     for n in (2, 3):
         got = fused.evaluate(cracks[:n], seed=[3, 4, 5][:n])
         np.testing.assert_allclose(got.strains, eager.strains[:n], rtol=1e-9, atol=1e-12)
+
+
+def test_c_kernel_equals_the_torch_kernel_to_round_off():
+    """The C training loop (hnn_kernel.c) against the torch kernel (itself held against
+    autograd), three cracks of experiment III, two network shapes: 5 fresh epochs then 3
+    transferred with the Adam state agree to round-off; after 200 + 30 epochs Adam has
+    amplified the round-off to about 1e-11 (a wrong term would show at 1e-3)."""
+    exp = hc.experiment(3, load_data=False)
+    cracks = [exp.crack, Crack(0.4 + 0.3j, -0.3 - 0.1j), Crack(-0.5 - 0.5j, 0.1 - 0.6j)]
+    for (width, depth), (epochs, transfer), rtol in (
+        ((10, 3), (5, 3), 1e-12),
+        ((6, 2), (5, 3), 1e-12),
+        ((10, 3), (200, 30), 1e-7),
+    ):
+        out = {}
+        for kernel in ("c", "torch"):
+            m = hnn.HNNModel(
+                exp.problem, width=width, depth=depth, epochs=epochs, transfer_epochs=transfer,
+                kernel=kernel,
+            )  # fmt: skip
+            assert m.kernel == kernel
+            fresh = m.evaluate(cracks, seed=[7, 8, 9])
+            out[kernel] = (fresh, m.evaluate(cracks[::-1], warm_start=fresh.states[::-1], seed=1))
+        for r_c, r_t in zip(out["c"], out["torch"]):
+            np.testing.assert_allclose(r_c.strains, r_t.strains, rtol=rtol, atol=1e-3 * rtol)
+            np.testing.assert_allclose(r_c.loss, r_t.loss, rtol=rtol)
+            for s_c, s_t in zip(r_c.states, r_t.states):
+                assert s_c.adam[2] == s_t.adam[2]
+                for a, b in zip(s_c.weights + s_c.adam[1], s_t.weights + s_t.adam[1]):
+                    assert torch.allclose(a, b, rtol=rtol, atol=1e-3 * rtol * float(b.abs().max()))
+
+
+def test_kernel_choice_and_missing_compiler(tmp_path, monkeypatch):
+    """``kernel="c"`` without a compiler names it; ``"auto"`` warns and trains with torch."""
+    exp = hc.experiment(1, load_data=False)
+    with pytest.raises(ValueError, match="kernel must be"):
+        hnn.HNNModel(exp.problem, kernel="fortran")
+    with pytest.raises(ValueError, match="complex128"):
+        hnn.HNNModel(exp.problem, kernel="c", dtype=torch.complex64)
+    assert hnn.HNNModel(exp.problem, dtype=torch.complex64).kernel == "torch"
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("HOLOCRACK_CACHE", str(tmp_path / "cache"))
+    hnn.hnn_c.load.cache_clear()
+    try:
+        with pytest.raises(hnn.hnn_c.KernelUnavailable, match="no-such-cc"):
+            hnn.HNNModel(exp.problem, kernel="c")
+        with pytest.warns(UserWarning, match="torch kernel"):
+            model = hnn.HNNModel(exp.problem, epochs=2)
+        assert model.kernel == "torch"
+        assert np.all(np.isfinite(model.evaluate([exp.crack]).strains))
+        assert not list((tmp_path / "cache").glob("*"))  # no half-written library left
+    finally:
+        hnn.hnn_c.load.cache_clear()
