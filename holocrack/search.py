@@ -41,13 +41,17 @@ Decisions (where the paper is silent, or the paper and the authors' code disagre
   eq. mutation moves both tips by the same ``d1 + i d2``: a pure translation, which could
   never change a crack's length or angle, so the short-range search (mutation only) could
   not refine anything but the position.
-* **delta_M = 0.1 L** in the long range, as tab. GA_param (the authors' code: 0.2).
-  The short range mutates by ``delta_short`` (default ``0.03 L``): the paper gives no value
-  ("according to eq. mutation"); the authors' code uses the termination radius, ``0.05 x
-  2a = 0.03 L`` for all three experiments, which needs the target. We keep the number and
-  make it a plain length, so a detection of unknown data is the same algorithm. Measured
-  (GA-XFEM modified, seeds 0-4, median generations / evaluations): 0.03 L gives 35 / 182
-  on experiment I and 49 / 265 on III; 0.1 L (the long-range value) 52 / 273 and 80 / 481.
+* **delta_M = 0.1 L** in both ranges, as tab. GA_param (the short range mutates
+  "according to eq. mutation"; ``delta_short`` sets it apart). The authors' code uses 0.2 in
+  the long range and the termination radius, ``0.05 x 2a = 0.03 L``, in the short range,
+  which needs the target. Measured (GA-HNN, seeds 0-4, C kernel): with 0.03 L experiment III
+  does not converge at seeds 2 and 3 within 300 generations. The 200-epoch HNN's fitness is
+  lowest about 0.07 L from the target there (HNN ``F`` 0.002 at the crack found, 0.004-0.009
+  at the target; XFEM 6.9e-4 and 7.8e-5), and short-range steps of at most 0.03 L per
+  coordinate never reach the radius from it. With 0.1 L all ten runs of experiments I and
+  III converge (median 76 and 180 generations, 31 s and 55 s of CPU). The price is paid where
+  the model is accurate: GA-XFEM (modified) needs 52 / 273 median generations / evaluations
+  on I and 80 / 481 on III with 0.1 L, 35 / 182 and 49 / 265 with 0.03 L.
 * **Termination radius** ``radius = 0.1`` (times the target's half length ``a``): a run
   converges when some crack's tips lie within ``0.1 a`` of the target's (either tip order).
   The paper writes 0.05a; the authors' code, which made the figures, uses 0.05 x crack
@@ -141,7 +145,7 @@ class GAParameters:
     n_delta, offspring_ratio : ``N_Delta = N_R - N_O`` (1) and ``N_O/N_P`` (1).
     p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. mutation.
     f_switch, n_survivors, n_duplicates : ``F_s`` (0.007), ``N_S`` (3), ``N_D`` (2).
-    delta_short : short-range mutation magnitude / L (0.03, see the module notes).
+    delta_short : short-range mutation magnitude / L (0.1, see the module notes).
     epochs, epochs_short : model epochs, fresh (``None``: the model's default) and with
         transfer learning (50).
     f_target : ``F_t`` of eq. fitness_threshold, ``None`` for none.
@@ -161,7 +165,7 @@ class GAParameters:
     f_switch: float = 0.007
     n_survivors: int = 3
     n_duplicates: int = 2
-    delta_short: float = 0.03
+    delta_short: float = 0.1
     epochs: int | None = None
     epochs_short: int | None = 50
     f_target: float | None = None
@@ -337,8 +341,10 @@ class Run:
     ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
     ``max_generations``), ``generations`` (index of the last one), ``evaluations``,
     ``cpu_seconds``, ``wall_seconds``, ``switch_generation`` (first short-range
-    generation, ``None`` if none), ``detection_error`` (E, eq. crack_det_error, ``None``
-    without a target), ``target`` (genes or ``None``) and ``parameters`` (the GA's).
+    generation, ``None`` if none), ``detection_error`` (E, eq. crack_det_error, of the best
+    crack; ``None`` without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
+    fittest crack within the termination radius when the run stopped on it, else ``None``:
+    with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's).
     """
 
     outcome: dict
@@ -465,8 +471,10 @@ def detect(
     pop = _sorted(evaluate(initial, ["initial"] * len(initial), 0, epochs=par.epochs))
     phase, generation, switch, stop = "long", 0, None, "max_generations"
     record(0, phase, pop, 0)
+    hit = None
     while True:
-        if r is not None and any(_within(m, target, r) for m in pop):
+        hit = next((m for m in pop if r is not None and _within(m, target, r)), None)
+        if hit is not None:
             stop = "radius"
             break
         if par.f_target is not None and pop[0].key < par.f_target:
@@ -531,6 +539,7 @@ def detect(
             Crack.from_array(best.genes), target
         ),
         "target": None if target is None else target.as_array().tolist(),
+        "hit": None if hit is None else list(hit.genes),
         "parameters": asdict(par),
     }
     return Run(outcome, pd.DataFrame(gen_rows), pd.DataFrame(pop_rows))

@@ -206,7 +206,7 @@ def test_ga_hnn_short_range_uses_transfer_learning(exp1):
     pop1 = run.population[run.population.generation == 1]
     parents = pop1[pop1.origin != "mutant"][list(GENES)].to_numpy()
     for m in pop1[pop1.origin == "mutant"][list(GENES)].to_numpy():
-        assert np.min(np.max(np.abs(parents - m), axis=1)) <= 0.03 + 1e-12
+        assert np.min(np.max(np.abs(parents - m), axis=1)) <= 0.1 + 1e-12
     # the same numbers with an XFEM model and the modified strategy: no warm starts
     xf = Counting(XFEMModel(exp1.problem))
     detect(None, exp1.problem, "ga-xfem-modified", 2, model=xf, max_generations=1, f_switch=10.0)
