@@ -65,8 +65,13 @@ def load(width: int, depth: int) -> ctypes.CDLL:
     ).hexdigest()[:16]
     lib_path = _cache_dir() / f"hnn_kernel_w{width}_d{depth}_{key}.so"
     if not lib_path.exists():
-        lib_path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib_path.parent)
+        try:
+            lib_path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib_path.parent)
+        except OSError as e:
+            raise KernelUnavailable(
+                f"cannot write the kernel cache {lib_path.parent} ({e}); set HOLOCRACK_CACHE"
+            ) from None
         os.close(fd)
         cmd = [cc, *FLAGS, *defs, str(SOURCE), "-o", tmp, *LIBS]
         try:
@@ -80,7 +85,10 @@ def load(width: int, depth: int) -> ctypes.CDLL:
                 f"building {SOURCE.name} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}"
             )
         os.replace(tmp, lib_path)
-    lib = ctypes.CDLL(str(lib_path))
+    try:
+        lib = ctypes.CDLL(str(lib_path))
+    except OSError as e:
+        raise KernelUnavailable(f"cannot load {lib_path}: {e}") from None
     lib.hnn_train.restype = ctypes.c_int
     lib.hnn_train.argtypes = [ctypes.c_int] * 3 + [ctypes.c_double] * 4 + [_DP] * 7
     lib.hnn_n_params.restype = ctypes.c_int
