@@ -31,7 +31,7 @@ Speed (the reason for this module's shape):
   gradients, Adam step) is one function that ``torch.compile`` fuses;
 * on the CPU, in float64, all epochs of all cracks run in one call of the C kernel
   :mod:`holocrack.hnn_c` (the same computation, block by block of four points inside the
-  L1 cache: 0.14 s for a fresh 200-epoch evaluation on one core, against 0.62 s for the
+  L1 cache: 0.14 s for a fresh 200-epoch evaluation on one core, against 0.38 s for the
   compiled torch kernel); the torch kernel serves CUDA, complex64 and as the reference.
 
 The complex formulation (:func:`potentials`, :func:`stresses_from_potentials`,

@@ -142,6 +142,8 @@ def train(
         N, P, int(epochs), lr, betas[0], betas[1], eps,
         *(_ptr(a) for a in (params, m, v, step0, consts, bnd, loss)),
     )  # fmt: skip
+    if rc == 2:
+        raise MemoryError("hnn_train could not allocate its gradient")
     if rc != 0:
         raise ValueError("hnn_train refused its arguments")
     return loss

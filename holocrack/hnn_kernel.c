@@ -24,6 +24,7 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 
 #ifndef WIDTH
 #define WIDTH 10
@@ -259,12 +260,13 @@ int hnn_n_params(void) { return NP; }
 
 /* Train N cracks for `epochs` Adam steps each (lr, betas b1, b2, eps as torch.optim.Adam).
  * step0[k]: crack k's Adam step count before the call. loss[k]: the loss of the last
- * epoch, before its step. Returns 0, or 1 on bad arguments. */
+ * epoch, before its step. Returns 0, 1 on bad arguments, 2 when out of memory. */
 int hnn_train(int N, int P, int epochs, double lr, double b1, double b2, double eps, double *params,
               double *m, double *v, const double *step0, const double *consts, const double *bnd,
               double *loss) {
     if (P % LANES || P <= 0 || N < 0 || epochs < 0) return 1;
-    vec G[NP];
+    vec *G = aligned_alloc(sizeof(vec), NP * sizeof(vec)); /* the gradient, per lane */
+    if (!G) return 2;
     for (int k = 0; k < N; k++) {
         double *p = params + (size_t)k * NP, *mk = m + (size_t)k * NP, *vk = v + (size_t)k * NP;
         const double *c = consts + (size_t)k * 12 * P;
@@ -283,5 +285,6 @@ int hnn_train(int N, int P, int epochs, double lr, double b1, double b2, double 
             }
         }
     }
+    free(G);
     return 0;
 }
