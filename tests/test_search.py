@@ -133,6 +133,14 @@ def test_detection_converges_with_the_sawtooth(xfem_run, exp1):
     assert any(
         max(abs(p - t1), abs(m - t2)) <= r or max(abs(p - t2), abs(m - t1)) <= r for p, m in tips
     )
+    # the outcome names the fittest crack within the radius
+    hp, hm = complex(*o["hit"][:2]), complex(*o["hit"][2:])
+    assert max(abs(hp - t1), abs(hm - t2)) <= r or max(abs(hp - t2), abs(hm - t1)) <= r
+    inside = [i for i, (p, m) in enumerate(tips)
+              if max(abs(p - t1), abs(m - t2)) <= r or max(abs(p - t2), abs(m - t1)) <= r]
+    fit = last.fitness.to_numpy()
+    genes = [tuple(g) for g in last[list(GENES)].to_numpy()]
+    assert fit[genes.index(tuple(o["hit"]))] == min(fit[i] for i in inside)
     before_last = run.population[run.population.generation == o["generations"] - 1]
     tips = [(complex(*g[:2]), complex(*g[2:])) for g in before_last[list(GENES)].to_numpy()]
     assert not any(
@@ -229,6 +237,7 @@ def test_fixed_generations_without_radius_and_json_roundtrip(exp1, tmp_path):
     run = detect(None, exp1.problem, "ga-xfem", 1, target=exp1.crack, radius=None,
                  max_generations=7)
     assert run.outcome["stop"] == "max_generations" and not run.outcome["converged"]
+    assert run.outcome["hit"] is None
     assert run.generations.generation.tolist() == list(range(8))
     assert math.isfinite(run.outcome["detection_error"])
     run.save(tmp_path / "run.json")
