@@ -663,14 +663,14 @@ class HNNModel:
         sizes = [math.prod(s) for s in shapes]
 
         def flat(ts):
-            return np.ascontiguousarray(torch.cat([t.reshape(N, -1) for t in ts], 1).numpy())
+            return torch.cat([t.reshape(N, -1) for t in ts], 1).numpy()
 
         P = rc[0].shape[-1]
         consts = np.stack([t.reshape(N, P).numpy() for t in rc[:12]], 1)
         bnd = np.stack([t.numpy() for t in rc[12:]])
         arrays = [flat(params), flat(m), flat(v)]
         hnn_c.train(
-            self.units[1], len(self.units) - 2, *arrays, step0.numpy().copy(), consts, bnd,
+            self.units[1], len(self.units) - 2, *arrays, step0.numpy(), consts, bnd,
             epochs, self.lr, BETAS, ADAM_EPS,
         )  # fmt: skip
 

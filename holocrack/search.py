@@ -471,7 +471,6 @@ def detect(
     pop = _sorted(evaluate(initial, ["initial"] * len(initial), 0, epochs=par.epochs))
     phase, generation, switch, stop = "long", 0, None, "max_generations"
     record(0, phase, pop, 0)
-    hit = None
     while True:
         hit = next((m for m in pop if r is not None and _within(m, target, r)), None)
         if hit is not None:
