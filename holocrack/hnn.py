@@ -34,9 +34,9 @@ Speed (the reason for this module's shape):
   L1 cache: 0.14 s for a fresh 200-epoch evaluation on one core, against 0.38 s for the
   compiled torch kernel); the torch kernel serves CUDA, complex64 and as the reference.
 
-The complex formulation (:func:`potentials`, :func:`stresses_from_potentials`,
-:func:`displacements_from_potentials`) evaluates trained networks anywhere (sensors,
-fields, SIFs) and is the independent reference of the tests.
+The complex formulation (:func:`potentials` and :mod:`holocrack.potentials`) evaluates
+trained networks anywhere (sensors, fields, SIFs) and is the independent reference of the
+tests.
 """
 
 from __future__ import annotations
@@ -52,18 +52,16 @@ import numpy as np
 import torch
 
 from . import hnn_c
+from .potentials import displacements_from_potentials, rice_potentials, stresses_from_potentials
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses
 
 __all__ = [
     "HNNModel",
     "HNNState",
-    "warm_up",
     "boundary_points",
-    "displacements_from_potentials",
     "potentials",
-    "rice_potentials",
-    "stresses_from_potentials",
+    "warm_up",
 ]
 
 BETAS = (0.9, 0.999)
@@ -149,58 +147,19 @@ def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2):
     return [g.expand(g.shape[0], 2, P, 1)[..., 0] for g in out]
 
 
-def rice_potentials(zh: torch.Tensor, a: torch.Tensor, chi, gam, chi_c, gam_c):
-    """Crack-frame potentials and derivatives from ``chi, gamma`` (eq. rice_mod).
-
-    ``chi, gam`` are ``[g, g', g'']`` at ``zh``; ``chi_c, gam_c`` the same for the double
-    conjugates ``g_chk(zh) = conj(g(conj(zh)))`` (``[g, g']`` suffice). ``zh`` (N, P),
-    ``a`` (N, 1). Returns ``phi_hat, phi_hat', phi_hat'', omega_hat, omega_hat'``.
-    """
-    R, dR, ddR = _rice(zh, a)
-    phi = chi[0] * R + gam[0]
-    omega = chi_c[0] * R - gam_c[0]
-    dphi = chi[1] * R + chi[0] * dR + gam[1]
-    domega = chi_c[1] * R + chi_c[0] * dR - gam_c[1]
-    ddphi = chi[2] * R + 2.0 * chi[1] * dR + chi[0] * ddR + gam[2]
-    return phi, dphi, ddphi, omega, domega
-
-
 def potentials(zh: torch.Tensor, a: torch.Tensor, weights, biases):
     """Crack-frame potentials of the two networks (eq. rice_mod), see :func:`rice_potentials`.
 
     ``weights, biases`` per layer (N, 2, n_in, n_out) and (N, 2, 1, n_out), network 0
     ``chi``, network 1 ``gamma``; the double conjugates are the networks at ``conj(zh)``.
+    ``zh`` (N, P), ``a`` (N, 1).
     """
     x = torch.stack([zh, zh.conj()], dim=1).reshape(zh.shape[0], 1, -1, 1)
     g = mlp_with_derivatives(x, weights, biases, order=2)
     P = zh.shape[1]
     chi, gam = [t[:, 0, :P] for t in g], [t[:, 1, :P] for t in g]
     chi_c, gam_c = [t[:, 0, P:].conj() for t in g], [t[:, 1, P:].conj() for t in g]
-    return rice_potentials(zh, a, chi, gam, chi_c, gam_c)
-
-
-def stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega):
-    """Global stresses from crack-frame potentials (eqs. rototraslatedpotentials and km).
-
-    ``z`` global points, ``zh`` crack-frame points, ``rot = exp(-i alpha)``, ``zc`` centre;
-    all (N, P) or broadcastable. With ``phi' = phi_hat'``, ``phi'' = rot phi_hat''`` and
-    ``psi' = rot^2 (omega_hat' - phi_hat') - rot (rot zh + conj(zc)) phi_hat''``::
-
-        sxx = Re(2 phi' - conj(z) phi'' - psi'),  syy = Re(2 phi' + conj(z) phi'' + psi'),
-        sxy = Im(conj(z) phi'' + psi').
-    """
-    d2 = rot * ddphi
-    dpsi = rot * rot * (domega - dphi) - rot * (rot * zh + zc.conj()) * ddphi
-    A = z.conj() * d2 + dpsi
-    p = 2.0 * dphi.real
-    return p - A.real, p + A.real, A.imag
-
-
-def displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega):
-    """``2 mu (u_x + i u_y) = kappa phi - z conj(phi') - conj(psi)`` (eq. km), global."""
-    ph = phi / rot
-    psi = rot * omega - (rot * zh + zc.conj()) * dphi
-    return (plate.kappa * ph - z * dphi.conj() - psi.conj()) / (2.0 * plate.mu)
+    return rice_potentials(*_rice(zh, a), chi, gam, chi_c, gam_c)
 
 
 def _loss(weights, biases, zh, a, z, rot, zc, nx, ny, tx, ty):

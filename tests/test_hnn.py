@@ -10,7 +10,7 @@ import pytest
 import torch
 
 import holocrack as hc
-from holocrack import hnn
+from holocrack import hnn, potentials
 from holocrack.problem import Crack, Plate, Problem, Sensors
 
 torch.set_num_threads(1)
@@ -42,13 +42,15 @@ def _griffith(crack: Crack, z: np.ndarray, sigma: float):
     c = -sigma / 4.0
     chi = [sigma / 2 * one, zero, zero]
     gam = [c * zh, c * one, zero]
-    phi, dphi, ddphi, omega, domega = hnn.rice_potentials(zh, a, chi, gam, chi, gam)
+    phi, dphi, ddphi, omega, domega = potentials.rice_potentials(
+        *hnn._rice(zh, a), chi, gam, chi, gam
+    )
     rot = torch.tensor(
         [[complex(math.cos(crack.alpha), -math.sin(crack.alpha))]], dtype=torch.complex128
     )
     zc = torch.tensor([[crack.z_c]], dtype=torch.complex128)
     zg = _t(z)[None]
-    sxx, syy, sxy = hnn.stresses_from_potentials(zg, zh, rot, zc, dphi, ddphi, domega)
+    sxx, syy, sxy = potentials.stresses_from_potentials(zg, zh, rot, zc, dphi, ddphi, domega)
     # Westergaard (biaxial sigma) in the crack frame, minus sigma in xx (uniaxial)
     w = crack.to_local(z)
     R = np.sqrt(w - crack.a) * np.sqrt(w + crack.a)
@@ -81,7 +83,7 @@ def test_rice_map_crack_opening_displacement():
     eps = 1e-12
     zs = crack.z_c + np.exp(1j * crack.alpha) * np.concatenate([x + 1j * eps, x - 1j * eps])
     _, _, (phi, dphi, omega, zg, zh, rot, zc) = _griffith(crack, zs, sigma=1.0)
-    u = hnn.displacements_from_potentials(plate, zg, zh, rot, zc, phi, dphi, omega)[0].numpy()
+    u = potentials.displacements_from_potentials(plate, zg, zh, rot, zc, phi, dphi, omega)[0].numpy()
     jump = (u[:13] - u[13:]) * np.exp(-1j * crack.alpha)
     expect = (plate.kappa + 1) * np.sqrt(crack.a**2 - x**2) / (2 * plate.mu)
     np.testing.assert_allclose(jump.imag, expect, rtol=1e-8)
