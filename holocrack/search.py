@@ -112,6 +112,8 @@ __all__ = [
     "GAParameters",
     "Run",
     "add_detect_arguments",
+    "check_noise",
+    "check_seed",
     "detect",
     "model_name",
     "plot_detection",
@@ -122,6 +124,34 @@ __all__ = [
 STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified")
 GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
 MAX_DRAWS = 10_000
+#: The largest noise level ``m`` accepted (eq. noise_formula; 1 is 100 %).
+MAX_NOISE = 1.0
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an ``int``; ``ValueError`` naming ``name`` unless a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"{name} must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def check_noise(noise, name: str = "noise") -> float:
+    """``noise`` as a ``float``; ``ValueError`` naming ``name`` unless in ``[0, MAX_NOISE]``."""
+    if (isinstance(noise, bool) or not isinstance(noise, int | float | np.integer | np.floating)
+            or not 0.0 <= noise <= MAX_NOISE):
+        raise ValueError(f"{name} must be a noise level m in [0, {MAX_NOISE:g}] (eq. noise_formula, "
+                         f"0.05 is 5 %), got {noise!r}")
+    return float(noise)
+
+
+def _integer(name: str, value, minimum: int, optional: bool = False) -> None:
+    if optional and value is None:
+        return
+    if (isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating)
+            or not math.isfinite(value) or int(value) != value or value < minimum):
+        what = "a positive" if minimum == 1 else "a non-negative"
+        raise ValueError(f"GAParameters.{name} must be {what} integer{' (or None)' if optional else ''}, "
+                         f"got {value!r}")
 
 
 def model_name(strategy: str) -> str:
@@ -144,10 +174,11 @@ class GAParameters:
     n_initial, period : ``N_I`` (9) and the refill period ``T`` (5).
     n_delta, offspring_ratio : ``N_Delta = N_R - N_O`` (1) and ``N_O/N_P`` (1).
     p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. mutation.
-    f_switch, n_survivors, n_duplicates : ``F_s`` (0.007), ``N_S`` (3), ``N_D`` (2).
+    f_switch, n_survivors, n_duplicates : ``F_s`` (0.007; ``None``: never switch to the
+        short range), ``N_S`` (3), ``N_D`` (2).
     delta_short : short-range mutation magnitude / L (0.1, see the module notes).
-    epochs, epochs_short : model epochs, fresh (``None``: the model's default) and with
-        transfer learning (50).
+    epochs, epochs_short : model epochs (at least 1), fresh (``None``: the model's default)
+        and with transfer learning (50).
     f_target : ``F_t`` of eq. fitness_threshold, ``None`` for none.
     radius : termination radius / target half length (0.1), ``None`` for none.
     max_generations : the last generation (300; generation 0 is the initial population).
@@ -176,27 +207,24 @@ class GAParameters:
 
     def __post_init__(self) -> None:
         for name in ("n_initial", "period", "n_survivors", "n_duplicates"):
-            v = getattr(self, name)
-            if int(v) != v or v < 1:
-                raise ValueError(f"GAParameters.{name} must be a positive integer, got {v!r}")
+            _integer(name, getattr(self, name), 1)
         for name in ("n_delta", "max_generations"):
-            v = getattr(self, name)
-            if int(v) != v or v < 0:
-                raise ValueError(f"GAParameters.{name} must be a non-negative integer, got {v!r}")
-        for name in ("offspring_ratio", "delta", "delta_short"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"GAParameters.{name} must be positive, got {v!r}")
-        if not 0.0 <= self.p_mutation <= 1.0:
-            raise ValueError(f"GAParameters.p_mutation must be in [0, 1], got {self.p_mutation!r}")
-        for name in ("f_switch", "f_target", "radius"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise ValueError(f"GAParameters.{name} must be positive (or None), got {v!r}")
+            _integer(name, getattr(self, name), 0)
         for name in ("epochs", "epochs_short"):
+            _integer(name, getattr(self, name), 1, optional=True)
+        for name in ("offspring_ratio", "delta", "delta_short", "p_mutation",
+                     "f_switch", "f_target", "radius"):
             v = getattr(self, name)
-            if v is not None and (int(v) != v or v < 0):
-                raise ValueError(f"GAParameters.{name} must be a non-negative integer, got {v!r}")
+            optional = name in ("f_switch", "f_target", "radius")
+            if optional and v is None:
+                continue
+            if (isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating)
+                    or not math.isfinite(v) or v < 0 or (v == 0 and name != "p_mutation")):
+                what = "in [0, 1]" if name == "p_mutation" else "a positive number"
+                raise ValueError(f"GAParameters.{name} must be {what}"
+                                 f"{' (or None)' if optional else ''}, got {v!r}")
+        if self.p_mutation > 1.0:
+            raise ValueError(f"GAParameters.p_mutation must be in [0, 1], got {self.p_mutation!r}")
         if self.data not in ("strains", "displacements"):
             raise ValueError(
                 f"GAParameters.data must be 'strains' or 'displacements', got {self.data!r}"
@@ -222,14 +250,28 @@ class GAParameters:
 
 
 def random_cracks(n: int, search: SearchSpace, rng: np.random.Generator) -> list[Crack]:
-    """``n`` cracks with both tips uniform in the search box, redrawn below ``min_length``."""
+    """``n`` cracks with both tips uniform in the search box, redrawn below ``min_length``.
+
+    Raises ``ValueError`` when ``MAX_DRAWS`` draws give no admissible crack (a box that
+    barely holds ``min_length``).
+    """
     out: list[Crack] = []
     lo = np.array([search.x_min, search.y_min, search.x_min, search.y_min])
     hi = np.array([search.x_max, search.y_max, search.x_max, search.y_max])
+    misses = 0
     while len(out) < n:
         g = rng.uniform(lo, hi)
         if math.hypot(g[0] - g[2], g[1] - g[3]) >= search.min_length:
             out.append(Crack.from_array(g))
+            misses = 0
+        else:
+            misses += 1
+            if misses >= MAX_DRAWS:
+                raise ValueError(
+                    f"search space {search}: {MAX_DRAWS} random cracks in a row were shorter "
+                    f"than min_length = {search.min_length}; the box barely holds such a crack "
+                    f"(lower min_length or widen the box)"
+                )
     return out
 
 
@@ -390,7 +432,37 @@ def _measured(measurements, problem: Problem, data: str) -> np.ndarray:
             f"measured {data} must have shape ({problem.sensors.n}, {width}) for the problem's "
             f"sensors, got {values.shape}"
         )
+    if not np.all(np.isfinite(values)):
+        i, j = np.argwhere(~np.isfinite(values))[0]
+        raise ValueError(f"measured {data} are not finite at sensor {i}, column {j}: {values[i, j]}")
+    if not np.any(values):
+        raise ValueError(f"measured {data} are all zero: the fitness (eq. obj_function) is undefined")
     return values
+
+
+def _check_searchable(problem: Problem, par: GAParameters, two_stage: bool,
+                      target: Crack | None) -> None:
+    """Refuse, before any evaluation, a search that cannot find or tell apart any crack."""
+    plate, search = problem.plate, problem.search
+    if plate.traction == 0:
+        raise ValueError("Plate.traction is 0: an unloaded plate has zero strain for every crack, "
+                         "so the fitness is 1 for all of them and the search cannot tell them apart")
+    sides = {"x": search.x_max - search.x_min, "y": search.y_max - search.y_min}
+    deltas = {"delta": par.delta, **({"delta_short": par.delta_short} if two_stage else {})}
+    for axis, side in sides.items():
+        for name, d in deltas.items():
+            if side < d * plate.L:
+                raise ValueError(
+                    f"search space {search}: its {axis} side {side:g} is narrower than the "
+                    f"mutation step GAParameters.{name} x L = {d * plate.L:g}; admissible mutations "
+                    f"would be too rare (widen the box or lower {name})"
+                )
+    if target is not None and par.radius is not None and not search.admits(target):
+        raise ValueError(
+            f"target {target} is outside the search space {search} or shorter than its "
+            f"min_length: no admissible crack can meet the radius stop (GAParameters.radius); "
+            f"search with radius=None, or widen the search space"
+        )
 
 
 def detect(
@@ -431,17 +503,23 @@ def detect(
     callback : called with each generation's record (a dict) as it completes.
     """
     _check_strategy(strategy)
-    par = replace(parameters or GAParameters(), **overrides)
+    seed, noise = check_seed(seed), check_noise(noise)
+    try:
+        par = replace(parameters or GAParameters(), **overrides)
+    except TypeError as e:
+        raise ValueError(f"detect: unknown GA parameter ({e}); known: "
+                         f"{', '.join(GAParameters.__dataclass_fields__)}") from None
+    two_stage = strategy != "ga-xfem"
+    _check_searchable(problem, par, two_stage, target)
     c0, t0 = time.process_time(), time.perf_counter()
     init_rng, rng, noise_rng = (
-        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)
+        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
     measured = _measured(measurements, problem, par.data)
     if noise:
         measured = add_noise(measured, noise, noise_rng)
     if model is None:
         model = make_model(model_name(strategy), problem, **(model_options or {}))
-    two_stage = strategy != "ga-xfem"
     transfer = strategy == "ga-hnn" and bool(getattr(model, "supports_transfer", False))
     search, L = problem.search, problem.plate.L
     r = None if target is None or par.radius is None else par.radius * target.a
@@ -481,7 +559,7 @@ def detect(
             break
         if generation >= par.max_generations:
             break
-        n_good = sum(m.key < par.f_switch for m in pop)
+        n_good = 0 if par.f_switch is None else sum(m.key < par.f_switch for m in pop)
         if phase == "long" and two_stage and n_good >= par.n_survivors:
             if par.long_only:
                 stop = "switch"
@@ -521,6 +599,11 @@ def detect(
         record(generation, phase, pop, before)
 
     best = pop[0]
+    if not math.isfinite(best.fitness):
+        raise RuntimeError(
+            f"no crack of {evaluate.evaluations} evaluated in {generation} generations has a finite "
+            f"fitness (the model failed on every one): no detection to report"
+        )
     outcome = {
         "strategy": strategy,
         "seed": int(seed),
