@@ -7,14 +7,14 @@ from .responses import Model
 
 __all__ = ["MODELS", "make_model"]
 
-MODELS = ("hnn", "xfem", "fem")
+MODELS = ("hnn", "xfem", "fem", "trefftz")
 
 
 def make_model(name: str, problem: Problem, **options) -> Model:
-    """The forward model ``name`` (``hnn``, ``xfem`` or ``fem``) for ``problem``.
+    """The forward model ``name`` (``hnn``, ``xfem``, ``fem`` or ``trefftz``) for ``problem``.
 
     ``options`` go to the model's constructor (e.g. ``epochs`` for the HNN, ``mesh_size``
-    for XFEM).
+    for XFEM, ``degree`` for the Trefftz model).
     """
     if name == "hnn":
         from .hnn import HNNModel
@@ -28,4 +28,8 @@ def make_model(name: str, problem: Problem, **options) -> Model:
         from .fem import FEModel
 
         return FEModel(problem, **options)
+    if name == "trefftz":
+        from .trefftz import TrefftzModel
+
+        return TrefftzModel(problem, **options)
     raise ValueError(f"model must be one of {MODELS}, got {name!r}")

@@ -30,12 +30,15 @@ def rice_potentials(R, dR, ddR, chi, gam, chi_c, gam_c):
     ``R, dR, ddR`` are ``R, R' = z/R, R'' = -a^2/R^3`` at the points; ``chi, gam`` are
     ``[g, g', g'']`` there and ``chi_c, gam_c`` the same for the double conjugates
     ``g_chk`` (``[g, g']`` suffice). Returns ``phi_hat, phi_hat', phi_hat'', omega_hat,
-    omega_hat'``, each of the points' shape.
+    omega_hat'``, each of the points' shape; ``phi_hat''`` is ``None`` when ``chi, gam``
+    stop at the first derivative (what displacements need).
     """
     phi = chi[0] * R + gam[0]
     omega = chi_c[0] * R - gam_c[0]
     dphi = chi[1] * R + chi[0] * dR + gam[1]
     domega = chi_c[1] * R + chi_c[0] * dR - gam_c[1]
+    if len(chi) < 3:
+        return phi, dphi, None, omega, domega
     ddphi = chi[2] * R + 2.0 * chi[1] * dR + chi[0] * ddR + gam[2]
     return phi, dphi, ddphi, omega, domega
 

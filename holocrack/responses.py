@@ -1,7 +1,8 @@
 """The one way to evaluate a model response for a population of cracks.
 
 Every forward model (the HNN of :mod:`holocrack.hnn`, the XFEM of :mod:`holocrack.xfem`,
-the reference finite elements of :mod:`holocrack.fem`) implements :class:`Model`, so the
+the reference finite elements of :mod:`holocrack.fem`, the Trefftz model of
+:mod:`holocrack.trefftz`) implements :class:`Model`, so the
 genetic search never knows which model it drives.
 """
 
@@ -29,10 +30,14 @@ class Responses:
         (each model removes it its own documented way).
     sif : (N, 2, 2) stress intensity factors, ``sif[k, t] = (K_I, K_II)`` at tip ``t``
         (0: ``tip_plus``, 1: ``tip_minus``), in stress x sqrt(length).
-    loss : (N,) final training loss (eq. loss_simple) for the HNN; NaN for the FE models.
+    loss : (N,) final training loss (eq. loss_simple) for the HNN, the mean squared boundary
+        traction misfit for the Trefftz model; NaN for the FE models.
     states : per crack, what a later evaluation may start from (the trained HNN weights);
         ``None`` where the model has no such state.
     wall_seconds, cpu_seconds : time of the whole evaluation (all ``N`` cracks).
+    converged : (N,) False where the model's own accuracy check failed (the Trefftz fit
+        did not meet its tolerance): that crack's response is not to be trusted to it.
+        Models without such a check report True.
     """
 
     strains: np.ndarray
@@ -42,6 +47,11 @@ class Responses:
     states: list[Any] = field(default_factory=list)
     wall_seconds: float = 0.0
     cpu_seconds: float = 0.0
+    converged: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.converged is None:
+            self.converged = np.ones(len(self), dtype=bool)
 
     def __len__(self) -> int:
         return int(self.strains.shape[0])

@@ -1,0 +1,547 @@
+"""The Trefftz model: Rice's representation with polynomial ``chi, gamma`` fitted by least squares.
+
+Paper, eq. rice_mod: ``phi_hat = chi R + gamma``, ``omega_hat = chi_chk R - gamma_chk`` makes
+the crack faces traction free for *any* ``chi, gamma`` holomorphic across the crack line, so
+only the outer boundary conditions remain. The HNN fits them by training two networks with
+Adam; here ``chi`` and ``gamma`` are polynomials of degree ``K`` in the crack frame,
+
+    chi = sum_k c_k q_k(z_hat),   gamma = sum_k d_k q_k(z_hat),   c_k, d_k complex,
+
+and because ``g_chk = sum_k conj(c_k) q_chk_k`` the stresses are *R-linear* in the
+coefficients: the boundary traction misfit (eq. loss_simple, as an integral over the
+boundary) is a linear least-squares problem in the ``4 (K + 1)`` real unknowns
+``Re c_k, Im c_k, Re d_k, Im d_k`` (less the three that only add a rigid motion: ``d_0`` and
+``Im d_1``). This is the classical Trefftz method.
+
+The basis ``q_k`` is the Vandermonde-with-Arnoldi basis (Brubeck, Nakatsukasa and Trefethen,
+SIAM Review 2021): the polynomials orthonormal on the boundary nodes of each crack's frame,
+built by the Arnoldi recurrence ``h_{k+1,k} q_{k+1} = z q_k - sum_{j<=k} h_{jk} q_j`` and
+evaluated anywhere (values, first and second derivatives) by the same recurrence; the double
+conjugates ``q_chk`` follow it with ``conj(h)``. The boundary nodes are Gauss-Legendre points on
+each edge (clustered toward the plate corners, where the solution is weakly singular), and the
+rows carry the square roots of the Gauss weights, so that the residual norm is the boundary
+integral of the squared traction misfit.
+
+Degree. One QR factorisation of the column-scaled system at the largest degree, with the
+right-hand side appended, gives the residual of every smaller degree (the columns are ordered
+by degree) without cancellation. ``degree="auto"`` (default) takes the smallest degree whose
+relative boundary residual ``sqrt(loss) / traction`` is at most ``tol``; where none is, the
+degree of the smallest residual, and the crack is reported as not converged
+(:attr:`holocrack.responses.Responses.converged`), never silently.
+
+Outputs (:meth:`TrefftzModel.evaluate`): strains and displacements at the points, the rigid
+motion removed the way the reference FE removes it (zero mean displacement and zero mean
+rotation over the plate, by a quadrature of the two half plates on either side of the crack
+line, fanned from the tips with a square-root change of variable for the ``sqrt(r)`` tip
+field), ``K_I, K_II`` from ``chi`` at the tips as the HNN (``K_I - i K_II = 2 sqrt(pi a)
+chi(+-a)``), and ``loss``, the mean squared traction misfit over the boundary (the HNN's
+eq. loss_simple in expectation).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .potentials import displacements_from_potentials, rice_potentials, stresses_from_potentials
+from .problem import Crack, Problem, strain_from_stress
+from .responses import Responses
+
+__all__ = [
+    "STAGES",
+    "TOL",
+    "TrefftzModel",
+    "TrefftzState",
+    "boundary_nodes",
+]
+
+#: The degrees ``degree="auto"`` tries, in stages: one factorisation per stage, at its
+#: largest degree, for the cracks that the earlier stages left unconverged.
+STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
+#: Default tolerance on the change of the responses between the last two degrees.
+TOL = 1e-6
+#: Points on the crack segment within this distance (times ``L``) are refused.
+ON_CRACK_TOL = 1e-9
+
+
+def _n_edge(K: int) -> int:
+    """Default Gauss nodes per edge for degree ``K``: about twice the unknowns per edge, in rows."""
+    return K + 16
+
+
+def boundary_nodes(L: float, n_edge: int, traction: float):
+    """Gauss-Legendre nodes on the four edges of ``[-L, L]^2``.
+
+    Returns ``z`` (4 n_edge,) complex (order: top, bottom, left, right), outward normals
+    ``nx, ny``, arc-length weights ``w`` (summing to the perimeter ``8 L``) and the prescribed
+    tractions ``tx, ty`` (``(0, +T)`` on top, ``(0, -T)`` on the bottom, free sides).
+    """
+    x, wg = np.polynomial.legendre.leggauss(int(n_edge))
+    s, ws = x * L, wg * L
+    z = np.concatenate([s + 1j * L, s - 1j * L, -L + 1j * s, L + 1j * s])
+    nx = np.repeat([0.0, 0.0, -1.0, 1.0], n_edge)
+    ny = np.repeat([1.0, -1.0, 0.0, 0.0], n_edge)
+    ty = np.repeat([traction, -traction, 0.0, 0.0], n_edge)
+    return z, nx, ny, np.tile(ws, 4), np.zeros_like(ty), ty
+
+
+def _arnoldi(zh: np.ndarray, w: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """Polynomials orthonormal on nodes ``zh`` (N, M) with weights ``w`` (M,), degree <= K.
+
+    Returns their values ``Q`` (N, K + 1, M), the Hessenberg matrices ``H`` (N, K + 1, K)
+    of the recurrence, complex, and ``q0``, the constant of degree 0. Classical
+    Gram-Schmidt, twice per step (Brubeck et al. 2021).
+    """
+    N, M = zh.shape
+    q0 = 1.0 / math.sqrt(float(np.sum(w)))
+    Q = np.zeros((N, K + 1, M), dtype=complex)  # basis on the middle axis: contiguous slices
+    Q[:, 0] = q0
+    H = np.zeros((N, K + 1, K), dtype=complex)
+    for k in range(K):
+        v = (zh * Q[:, k])[:, :, None]
+        Qk = Q[:, : k + 1]
+        for _ in range(2):
+            h = Qk.conj() @ (w[:, None] * v)
+            v = v - np.swapaxes(Qk, 1, 2) @ h
+            H[:, : k + 1, k] += h[:, :, 0]
+        norm = np.sqrt(np.einsum("nm,m->n", (v[:, :, 0] * v[:, :, 0].conj()).real, w))
+        H[:, k + 1, k] = norm
+        Q[:, k + 1] = v[:, :, 0] / norm[:, None]
+    return Q, H, q0
+
+
+def _values(z: np.ndarray, H: np.ndarray, q0: float) -> np.ndarray:
+    """``q_k(z)`` (N, K + 1, P) at points ``z`` (N, P) by the Arnoldi recurrence
+    ``h_{k+1,k} q_{k+1} = z q_k - sum_{j<=k} h_{jk} q_j``. Pass ``conj(H)`` for ``q_chk``."""
+    N, P = z.shape
+    K = H.shape[2]
+    q = np.zeros((N, K + 1, P), dtype=complex)
+    q[:, 0] = q0
+    Ht = np.swapaxes(H, 1, 2)[:, :, None, :]  # (N, K, 1, K + 1)
+    scale = 1.0 / H[:, 1:, :].diagonal(axis1=1, axis2=2).real  # (N, K)
+    for k in range(K):
+        v = z * q[:, k] - (Ht[:, k, :, : k + 1] @ q[:, : k + 1])[:, 0]
+        q[:, k + 1] = v * scale[:, k, None]
+    return q
+
+
+def _derivative(H: np.ndarray) -> np.ndarray:
+    """``D`` (N, K + 1, K + 1) with ``q'_k = sum_j D_jk q_j``: the recurrence differentiated,
+    ``h_{k+1,k} q'_{k+1} = q_k + z q'_k - sum_{j<=k} h_{jk} q'_j``, in coefficient space
+    (``z q_i = sum_l h_{li} q_l``), so derivatives anywhere cost one matrix product."""
+    N, K1, K = H.shape
+    Hz = np.zeros((N, K1, K1), dtype=complex)
+    Hz[:, :, :K] = H
+    D = np.zeros((N, K1, K1), dtype=complex)
+    for k in range(K):
+        v = Hz @ D[:, :, k : k + 1] - D[:, :, : k + 1] @ H[:, : k + 1, k : k + 1]
+        v[:, k, 0] += 1.0
+        D[:, :, k + 1] = v[:, :, 0] / H[:, k + 1, k].real[:, None]
+    return D
+
+
+def _basis(z, H, D, q0: float, order: int, q=None) -> list[np.ndarray]:
+    """``q_k`` and its first ``order`` derivatives at ``z`` (N, P): each (N, K + 1, P).
+
+    ``D`` from :func:`_derivative`; ``q``: the values when known (the Arnoldi nodes). Pass
+    ``conj(H), conj(D)`` for the double conjugates ``q_chk``.
+    """
+    out = [_values(z, H, q0) if q is None else q]
+    Dt = np.swapaxes(D, 1, 2)
+    for _ in range(order):
+        out.append(Dt @ out[-1])
+    return out
+
+
+def _rice(zh: np.ndarray, a: np.ndarray):
+    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. rice_mod)."""
+    R = np.sqrt(zh - a) * np.sqrt(zh + a)
+    return R, zh / R, -(a * a) / (R * R * R)
+
+
+@dataclass
+class TrefftzState:
+    """A fitted crack: its Arnoldi basis and coefficients (what an evaluation needs).
+
+    ``H`` (K + 1, K) the Hessenberg matrix, ``D`` (K + 1, K + 1) the derivative matrix and
+    ``q0`` the constant of the basis (the largest degree factorised); ``c, d`` (K + 1,)
+    complex coefficients of ``chi`` and ``gamma``, zero above ``degree``, the degree
+    chosen; ``residual`` the relative boundary residual ``sqrt(loss) / traction``;
+    ``change`` the fitness between the strains at the evaluation points of this degree and
+    the one before, ``converged`` whether it met the tolerance; ``rigid`` the removed rigid
+    motion ``(c_x + i c_y, theta)``.
+    """
+
+    crack: Crack
+    H: np.ndarray
+    D: np.ndarray
+    q0: float
+    c: np.ndarray
+    d: np.ndarray
+    degree: int
+    residual: float
+    rigid: tuple[complex, float] = (0j, 0.0)
+
+
+def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
+    """``G`` with ``dG/dconj(z) = g`` for the six area integrands of the rigid motion:
+    ``phi, conj(z) phi', psi`` and ``conj(z) phi, |z|^2 phi', z psi``."""
+    zb = z.conj()
+    return [zb * phi, zb * zb / 2 * dphi, zb * psi, zb * zb / 2 * phi, z * zb * zb / 2 * dphi,
+            z * zb * psi]
+
+
+def _frames(cracks: Sequence[Crack]):
+    rot = np.array([np.exp(-1j * c.alpha) for c in cracks])[:, None]
+    zc = np.array([c.z_c for c in cracks])[:, None]
+    a = np.array([c.a for c in cracks], dtype=float)[:, None]
+    return rot, zc, a
+
+
+def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw):
+    """The least-squares matrix (N, 2M, 4(K+1)): traction of each real unknown, times sqrt(w).
+
+    Column ``4k + j``: ``j = 0, 1`` are ``Re c_k, Im c_k`` (``chi``), ``j = 2, 3`` are
+    ``Re d_k, Im d_k`` (``gamma``). Rows: ``t_x`` at the M nodes, then ``t_y``. With
+    ``A = conj(z) phi'' + psi'`` written ``A_c phi_hat'' + B_c (omega_hat' - phi_hat')``
+    (:func:`holocrack.potentials.stresses_from_potentials`) and ``p = 2 Re phi'``:
+    ``sxx = p - Re A``, ``syy = p + Re A``, ``sxy = Im A``. An imaginary unit coefficient
+    multiplies ``phi_hat`` by ``i`` and ``omega_hat`` by ``conj(i) = -i``.
+    """
+    q, dq, ddq = _basis(zh, H, D, q0, 2, q=Q)
+    qc, dqc = _basis(zh, H.conj(), D.conj(), q0, 1)
+    R, dR, ddR = (t[:, None, :] for t in _rice(zh, a))
+    Ac = (rot * (zb.conj() - rot * zh - zc.conj()))[:, None, :]
+    Bc = (rot * rot)[:, :, None]
+    P1 = dq * R + q * dR  # phi_hat' of chi = q_k
+    X = Ac * (ddq * R + 2.0 * dq * dR + q * ddR) - Bc * P1
+    Y = Bc * (dqc * R + qc * dR)
+    Xg, Yg = Ac * ddq - Bc * dq, Bc * dqc  # gamma = q_k
+    variants = (  # (p, A) per unknown: Re c, Im c, Re d, Im d
+        (2.0 * P1.real, X + Y),
+        (-2.0 * P1.imag, 1j * (X - Y)),
+        (2.0 * dq.real, Xg - Yg),
+        (-2.0 * dq.imag, 1j * (Xg + Yg)),
+    )
+    tx = np.stack([(p - A.real) * nx + A.imag * ny for p, A in variants], axis=2)
+    ty = np.stack([A.imag * nx + (p + A.real) * ny for p, A in variants], axis=2)
+    N, K1, _, M = tx.shape
+    cols = np.concatenate([tx * sw, ty * sw], axis=3).reshape(N, 4 * K1, 2 * M)
+    return np.swapaxes(cols, 1, 2)
+
+
+#: Columns that only add a rigid motion (zero stress): ``Re d_0, Im d_0, Im d_1``.
+_NULL = (2, 3, 7)
+
+
+def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int]):
+    """Residual norms of the nested problems of ``degrees`` and a solver for each.
+
+    ``A`` (N, m, 4(K+1)) ordered by degree, ``b`` (N, m). Returns the kept column indices,
+    the residual norms (N, len(degrees)) and ``R`` (the triangular factor of the scaled
+    ``[A | b]``) with the column scales.
+    """
+    keep = np.array([j for j in range(A.shape[2]) if j not in _NULL])
+    A = A[:, :, keep]
+    scale = np.linalg.norm(A, axis=1)
+    scale[scale == 0.0] = 1.0
+    X = np.concatenate([A / scale[:, None, :], b[:, :, None]], axis=2)
+    R = np.linalg.qr(X, mode="r")
+    n = A.shape[2]
+    tail = R[:, :, n] ** 2
+    res = []
+    for K in degrees:
+        p = int(np.searchsorted(keep, 4 * (K + 1)))
+        res.append(np.sqrt(np.sum(tail[:, p : n + 1], axis=1)))
+    return keep, np.stack(res, axis=1), R, scale
+
+
+def _coefficients(keep, R, scale, k: int, K: int, n_total: int) -> np.ndarray:
+    """The real unknowns (4(K+1),) of crack ``k`` at degree ``K`` from the QR factor."""
+    p = int(np.searchsorted(keep, 4 * (K + 1)))
+    n = R.shape[2] - 1
+    x = np.linalg.solve(R[k, :p, :p], R[k, :p, n]) / scale[k, :p]
+    full = np.zeros(n_total)
+    full[keep[:p]] = x
+    return full[: 4 * (K + 1)]
+
+
+def _pad(H: np.ndarray, K: int) -> np.ndarray:
+    """``H`` (k + 1, k) grown to (K + 1, K) with unit subdiagonal: the added polynomials get
+    zero coefficients, so any nonzero ``h_{j+1,j}`` will do."""
+    k = H.shape[1]
+    out = np.zeros((K + 1, K), dtype=complex)
+    out[: k + 1, :k] = H
+    out[np.arange(k + 1, K + 1), np.arange(k, K)] = 1.0
+    return out
+
+
+def _change(new: np.ndarray, old: np.ndarray) -> float:
+    """``sum |new - old|^2 / sum |new|^2``: the fitness (eq. obj_function) between two fits."""
+    return float(np.sum((new - old) ** 2) / max(np.sum(new**2), np.finfo(float).tiny))
+
+
+class TrefftzModel:
+    """Trefftz forward model of a :class:`~holocrack.problem.Problem` (implements ``Model``).
+
+    Parameters
+    ----------
+    problem : plate, sensors (evaluation points by default) and search space.
+    degree : polynomial degree ``K`` of ``chi`` and ``gamma`` (at least 2), or ``"auto"``
+        (default): the degrees of :data:`STAGES`, raised until the strains at the evaluation
+        points change by at most ``tol`` from one degree to the next (the change measured as
+        eq. obj_function's fitness between the two fits), or the boundary residual stops
+        falling, or the last degree is reached; the last two are reported as not converged.
+        A fixed degree ``K`` is checked against ``K - 4`` (``K - 1`` below 5) the same way.
+    tol : tolerance of that change (default 1e-6, i.e. about 1e-3 in relative strain).
+    n_boundary : Gauss nodes on the boundary, a quarter per edge (default ``4 (K + 16)``
+        for each stage's largest degree ``K``).
+    basis : ``"arnoldi"``, the only one (monomials lose conditioning near the corners).
+    """
+
+    supports_transfer = False
+
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        degree: int | str = "auto",
+        tol: float = TOL,
+        n_boundary: int | None = None,
+        basis: str = "arnoldi",
+    ) -> None:
+        if degree == "auto":
+            self.stages = STAGES
+        elif isinstance(degree, (int, np.integer)) and not isinstance(degree, bool) and degree >= 2:
+            K = int(degree)
+            self.stages = ((K - 4 if K > 4 else K - 1, K),)
+        else:
+            raise ValueError(f"degree must be an integer of at least 2 or 'auto', got {degree!r}")
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
+            math.isfinite(tol) and tol > 0
+        ):
+            raise ValueError(f"tol must be a positive number, got {tol!r}")
+        if basis != "arnoldi":
+            raise ValueError(f"basis must be 'arnoldi', got {basis!r}")
+        K = max(stage[-1] for stage in self.stages)
+        if n_boundary is not None and (
+            isinstance(n_boundary, bool)
+            or not isinstance(n_boundary, (int, np.integer))
+            or n_boundary % 4
+            or n_boundary < 4 * (K + 1)
+        ):
+            raise ValueError(
+                f"n_boundary must be a multiple of 4 of at least {4 * (K + 1)} for degree {K}, "
+                f"got {n_boundary!r}"
+            )
+        self.problem = problem
+        self.tol = float(tol)
+        self.n_boundary = n_boundary
+        plate = problem.plate
+        self._nodes = {
+            st[-1]: boundary_nodes(plate.L, (n_boundary or 4 * _n_edge(st[-1])) // 4,
+                                   plate.traction)
+            for st in self.stages
+        }  # fmt: skip
+
+    def _fit_stage(self, cracks: Sequence[Crack], degrees: Sequence[int]):
+        """Least-squares fits of every crack at every degree of one stage.
+
+        Returns ``fits[j][k]``, the :class:`TrefftzState` of crack ``k`` at ``degrees[j]``.
+        """
+        plate = self.problem.plate
+        K = degrees[-1]
+        zb, nx, ny, w, tx, ty = self._nodes[K]
+        rot, zc, a = _frames(cracks)
+        zh = rot * (zb[None, :] - zc)
+        Q, H, q0 = _arnoldi(zh, w, K)
+        D = _derivative(H)
+        sw = np.sqrt(w)
+        A = _columns(Q, zb[None, :], zh, a, rot, zc, H, D, q0, nx, ny, sw)
+        b = np.broadcast_to(np.concatenate([tx * sw, ty * sw]), A.shape[:2])
+        keep, res, R, scale = _solve_prefixes(A, b, degrees)
+        rel = res / math.sqrt(float(np.sum(w))) / abs(plate.traction)
+        fits = []
+        for j, Kj in enumerate(degrees):
+            row = []
+            for k, crack in enumerate(cracks):
+                x = _coefficients(keep, R, scale, k, Kj, A.shape[2])
+                x = np.concatenate([x, np.zeros(A.shape[2] - x.size)]).reshape(K + 1, 4)
+                c, d = x[:, 0] + 1j * x[:, 1], x[:, 2] + 1j * x[:, 3]
+                row.append(TrefftzState(crack, H[k], D[k], q0, c, d, Kj, float(rel[k, j])))
+            fits.append(row)
+        return fits
+
+    def fit(self, cracks: Sequence[Crack], points: np.ndarray) -> list[TrefftzState]:
+        """The fitted state of every crack, its degree chosen on the strains at ``points``.
+
+        Per stage, the degrees are raised until the change (the fitness between the strains
+        of two consecutive degrees) is at most ``tol`` (converged) or the boundary residual
+        falls by less than a tenth (stalled: no later stage can help); a crack with neither
+        goes on to the next stage.
+        """
+        chosen: list[TrefftzState] = [None] * len(cracks)  # type: ignore[list-item]
+        pending = list(range(len(cracks)))
+        for stage in self.stages:
+            if not pending:
+                break
+            fits = self._fit_stage([cracks[i] for i in pending], stage)
+            z = np.broadcast_to(points[None, :], (len(pending), points.size))
+            eps = [self._strains(f, z) for f in fits]
+            left = []
+            for k, i in enumerate(pending):
+                for j in range(1, len(stage)):
+                    st = fits[j][k]
+                    st.change = _change(eps[j][k], eps[j - 1][k])
+                    st.converged = st.change <= self.tol
+                    if st.converged or st.residual > 0.9 * fits[j - 1][k].residual:
+                        break
+                else:
+                    left.append(i)
+                chosen[i] = st
+            pending = left
+        return chosen
+
+    def _potentials(self, states: Sequence[TrefftzState], z: np.ndarray, order: int = 2):
+        """Frames and crack-frame potentials of fitted cracks at global points ``z`` (N, P).
+
+        ``order=1`` skips ``phi_hat''`` (returned as ``None``): what displacements need.
+        """
+        rot, zc, a = _frames([s.crack for s in states])
+        zh = rot * (z - zc)
+        H, D, c, d = _stacked(states)
+        q = _basis(zh, H, D, states[0].q0, order)
+        qc = _basis(zh, H.conj(), D.conj(), states[0].q0, 1)
+        chi = [np.einsum("nk,nkp->np", c, t) for t in q]
+        gam = [np.einsum("nk,nkp->np", d, t) for t in q]
+        chi_c = [np.einsum("nk,nkp->np", c.conj(), t) for t in qc]
+        gam_c = [np.einsum("nk,nkp->np", d.conj(), t) for t in qc]
+        pot = rice_potentials(*_rice(zh, a), chi, gam, chi_c, gam_c)
+        return zh, rot, zc, pot
+
+    def _strains(self, states: Sequence[TrefftzState], z: np.ndarray) -> np.ndarray:
+        """Strains (N, P, 3) of fitted cracks at global points ``z`` (N, P)."""
+        plate = self.problem.plate
+        zh, rot, zc, (_, dphi, ddphi, _, domega) = self._potentials(states, z)
+        sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
+        return np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1)
+
+    def _rigid_motion(self, states: Sequence[TrefftzState]) -> list[tuple[complex, float]]:
+        """Mean translation and rotation of each fitted field over the plate (as the FE).
+
+        The area integrals of ``u`` and ``Im(conj(z) u)`` (eq. km: ``2 mu u = kappa phi -
+        z conj(phi') - conj(psi)``) become contour integrals by ``int_D g dA = (1/2i)
+        oint G dz`` with ``dG/dconj(z) = g`` (Green), over the outer boundary (Gauss nodes)
+        and both crack faces, where only the jumps of ``phi, phi', psi`` count: ``[R] = 2i
+        sqrt(a^2 - x^2)``, ``[R'] = -2i x / sqrt(a^2 - x^2)``, integrated in ``x = a
+        cos(theta)`` so that the tip singularities cancel.
+        """
+        plate = self.problem.plate
+        K = max(s.degree for s in states)
+        zb, nx, ny, w, _, _ = boundary_nodes(plate.L, _n_edge(K), plate.traction)
+        zg = np.broadcast_to(zb[None, :], (len(states), zb.size))
+        zh, rot, zc, (phi_h, dphi, _, omega, _) = self._potentials(states, zg, order=1)
+        psi = rot * omega - (rot * zh + zc.conj()) * dphi
+        dz = 1j * (nx + 1j * ny) * w
+        integrals = [np.sum(g * dz, axis=1) for g in _green_terms(zg, phi_h / rot, dphi, psi)]
+        th, wt = np.polynomial.legendre.leggauss(K + 16)
+        th, wt = (th + 1.0) * np.pi / 2.0, wt * np.pi / 2.0
+        a = np.array([s.crack.a for s in states])[:, None]
+        x = (a * np.cos(th)).astype(complex)
+        sn2 = (a * np.sin(th)) ** 2  # sqrt(a^2 - x^2) times dx/dtheta
+        H, D, c, _ = _stacked(states)
+        q, dq = _basis(x, H, D, states[0].q0, 1)
+        (qc,) = _basis(x, H.conj(), D.conj(), states[0].q0, 0)
+        chi, dchi = (np.einsum("nk,nkp->np", c, t) for t in (q, dq))
+        chi_c = np.einsum("nk,nkp->np", c.conj(), qc)
+        jphi = 2j * chi * sn2
+        jdphi = 2j * dchi * sn2 - 2j * chi * x
+        jpsi = 2j * rot * chi_c * sn2 - (rot * x + zc.conj()) * jdphi
+        faces = _green_terms(zc + x / rot, jphi / rot, jdphi, jpsi)
+        integrals = [
+            (v + np.sum(g * wt, axis=1) / rot[:, 0]) / 2j for v, g in zip(integrals, faces)
+        ]
+        kappa, mu = plate.kappa, plate.mu
+        mean_u = (kappa * integrals[0] - integrals[1].conj() - integrals[2].conj()) / (2 * mu)
+        mean_zu = (kappa * integrals[3] - integrals[4].conj() - integrals[5].conj()) / (2 * mu)
+        t = mean_u / (4.0 * plate.L**2)
+        theta = mean_zu.imag / (8.0 * plate.L**4 / 3.0)
+        return [(complex(tk), float(thk)) for tk, thk in zip(t, theta)]
+
+    def evaluate(
+        self,
+        cracks: Sequence[Crack],
+        *,
+        points: np.ndarray | None = None,
+        warm_start: Sequence[Any] | None = None,
+        epochs: int | None = None,
+        seed: int | Sequence[int] = 0,
+    ) -> Responses:
+        """Fit every crack and return strains, displacements and SIFs at ``points``.
+
+        ``points`` complex (default: the sensors), also where the degree is judged.
+        Deterministic and not trained: ``warm_start`` and ``seed`` are ignored, ``epochs``
+        is refused. ``Responses.converged[k]`` is False where crack ``k``'s fit did not meet
+        ``tol`` (its state says by how much); ``loss`` is the mean squared boundary traction
+        misfit.
+        """
+        t0, c0 = time.perf_counter(), time.process_time()
+        cracks = list(cracks)
+        if not cracks:
+            raise ValueError("evaluate needs at least one crack")
+        if epochs is not None:
+            raise ValueError("the Trefftz model is not trained: epochs does not apply")
+        plate = self.problem.plate
+        z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        for k, c in enumerate(cracks):
+            self.problem.check_crack(c, f"cracks[{k}]")
+            dist = c.distance(z)
+            if np.any(dist <= ON_CRACK_TOL * plate.L):
+                i = int(np.argmin(dist))
+                raise ValueError(f"point {i} at {z[i]} lies on crack {k} ({c}); fields jump there")
+        states = self.fit(cracks, z)
+        zg = np.broadcast_to(z[None, :], (len(cracks), z.size))
+        zh, rot, zc, (phi, dphi, ddphi, omega, domega) = self._potentials(states, zg)
+        sxx, syy, sxy = stresses_from_potentials(zg, zh, rot, zc, dphi, ddphi, domega)
+        strains = np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1)
+        u = displacements_from_potentials(plate, zg, zh, rot, zc, phi, dphi, omega)
+        for k, (s, rigid) in enumerate(zip(states, self._rigid_motion(states))):
+            s.rigid = rigid
+            u[k] -= rigid[0] + 1j * rigid[1] * z
+        residual = np.array([s.residual for s in states])
+        return Responses(
+            strains=strains,
+            displacements=np.stack([u.real, u.imag], axis=-1),
+            sif=_sif(states),
+            loss=(residual * plate.traction) ** 2,
+            states=list(states),
+            wall_seconds=time.perf_counter() - t0,
+            cpu_seconds=time.process_time() - c0,
+            converged=np.array([s.converged for s in states]),
+        )
+
+
+def _stacked(states: Sequence[TrefftzState]):
+    """``H`` (N, K + 1, K), ``D`` (N, K + 1, K + 1) and the coefficients ``c, d`` (N, K + 1)
+    of fitted cracks, padded to the largest ``K``."""
+    K = max(s.H.shape[1] for s in states)
+    H = np.stack([_pad(s.H, K) for s in states])
+    D = np.stack([np.pad(s.D, (0, K + 1 - s.D.shape[0])) for s in states])
+    c = np.stack([np.pad(s.c, (0, K + 1 - s.c.size)) for s in states])
+    d = np.stack([np.pad(s.d, (0, K + 1 - s.d.size)) for s in states])
+    return H, D, c, d
+
+
+def _sif(states: Sequence[TrefftzState]) -> np.ndarray:
+    """``(K_I, K_II)`` at ``tip_plus`` and ``tip_minus``, (N, 2, 2): ``K_I - i K_II =
+    2 sqrt(pi a) chi(+-a)``, each in its tip's frame (as :meth:`holocrack.hnn.HNNModel.sif`)."""
+    a = np.array([s.crack.a for s in states])
+    H, D, c, _ = _stacked(states)
+    q = _basis(np.stack([a, -a], axis=1).astype(complex), H, D, states[0].q0, 0)[0]
+    K = 2.0 * np.sqrt(np.pi * a)[:, None] * np.einsum("nk,nkp->np", c, q)
+    return np.stack([K.real, -K.imag], axis=-1)
