@@ -42,6 +42,8 @@ def _forward(args: argparse.Namespace) -> int:
         options.update(kernel=args.kernel, compile=args.compile)
     if args.model == "xfem" and args.mesh_size is not None:
         options["mesh_size"] = args.mesh_size
+    if args.model == "trefftz" and args.degree is not None:
+        options["degree"] = args.degree
     try:
         model = make_model(args.model, exp.problem, **options)
         exp.problem.check_crack(crack, "--crack")
@@ -72,6 +74,7 @@ def _forward(args: argparse.Namespace) -> int:
         "K_I": [float(r.sif[0, 0, 0]), float(r.sif[0, 1, 0])],
         "K_II": [float(r.sif[0, 0, 1]), float(r.sif[0, 1, 1])],
         "loss": None if np.isnan(r.loss[0]) else float(r.loss[0]),
+        "converged": bool(r.converged[0]),
         "wall_seconds": wall,
         "cpu_seconds": cpu,
     }
@@ -93,7 +96,9 @@ def _forward(args: argparse.Namespace) -> int:
     print(f"K_I  (tip+, tip-): {out['K_I'][0]:.5f} {out['K_I'][1]:.5f}")
     print(f"K_II (tip+, tip-): {out['K_II'][0]:.5f} {out['K_II'][1]:.5f}")
     if out["loss"] is not None:
-        print(f"training loss: {out['loss']:.3e}")
+        print(f"loss (boundary traction misfit, eq. loss_simple): {out['loss']:.3e}")
+    if not out["converged"]:
+        print("warning: the model's accuracy check failed for this crack (not converged)")
     if "fitness_vs_reference" in out:
         print(f"F vs shipped reference (eq. obj_function): {out['fitness_vs_reference']:.3e}")
     print(f"wall {wall:.2f} s, CPU {cpu:.2f} s")
@@ -101,9 +106,11 @@ def _forward(args: argparse.Namespace) -> int:
 
 
 def _reference(args: argparse.Namespace) -> int:
+    from .cases import make_case_data
     from .fem import make_reference
 
     make_reference(args.out)
+    make_case_data(None if args.out is None else f"{args.out}/cases")
     return 0
 
 
@@ -125,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--model", choices=MODELS, default="hnn")
     p.add_argument("--epochs", type=int, help="HNN training epochs (default 200)")
     p.add_argument("--mesh-size", type=float, help="XFEM element size in units of L (default 0.06)")
+    p.add_argument("--degree", type=int,
+                   help="Trefftz polynomial degree (default: automatic, until converged)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--kernel", choices=("auto", "c", "torch"), default="auto",
@@ -140,7 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     add_detect_arguments(p)
     p.set_defaults(func=run_detect)
 
-    p = sub.add_parser("reference", help="regenerate the shipped reference FE data")
+    p = sub.add_parser(
+        "reference", help="regenerate the shipped reference FE data (experiments and cases)"
+    )
     p.add_argument("--out", help="output folder (default: the package's data folder)")
     p.set_defaults(func=_reference)
 

@@ -1,4 +1,4 @@
-"""Crack detection by genetic optimization: GA-XFEM, GA-XFEM (modified) and GA-HNN.
+"""Crack detection by genetic optimization: GA-XFEM, GA-XFEM (modified), GA-HNN, GA-Trefftz.
 
 Paper, section "Crack detection problem". The genes of a crack are its tips
 ``p = {z+, z-}`` (eq. optimization_equation), both inside the convex search space ``P``,
@@ -18,6 +18,9 @@ Strategies
     (eq. fitness_switch), then the short-range search of fig. NJT_algorithm: every one of
     the ``N_S`` best cracks gets ``N_D`` mutated duplicates, trained by transfer learning from
     the parent's networks; the ``N_S`` best of inputs and duplicates go on.
+``ga-trefftz`` (beyond the paper)
+    The two-stage search of GA-HNN with the Trefftz model (:mod:`holocrack.trefftz`),
+    deterministic, so there is nothing to transfer: as GA-XFEM (modified) with another model.
 
 One long-range generation (population of ``N`` evaluated cracks, sorted by fitness)
 -----------------------------------------------------------------------------------
@@ -121,7 +124,7 @@ __all__ = [
     "run_detect",
 ]
 
-STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified")
+STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified", "ga-trefftz")
 GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
 MAX_DRAWS = 10_000
 #: The largest noise level ``m`` accepted (eq. noise_formula; 1 is 100 %).
@@ -155,9 +158,9 @@ def _integer(name: str, value, minimum: int, optional: bool = False) -> None:
 
 
 def model_name(strategy: str) -> str:
-    """The forward model a strategy uses by default: ``hnn`` or ``xfem``."""
+    """The forward model a strategy uses by default: ``hnn``, ``xfem`` or ``trefftz``."""
     _check_strategy(strategy)
-    return "hnn" if strategy == "ga-hnn" else "xfem"
+    return {"ga-hnn": "hnn", "ga-trefftz": "trefftz"}.get(strategy, "xfem")
 
 
 def _check_strategy(strategy: str) -> None:
@@ -329,6 +332,7 @@ class _Evaluator:
         self.model, self.measured, self.data, self.rng = model, measured, data, rng
         self.cache: dict[tuple, tuple[float, Any, int]] = {}
         self.evaluations = 0
+        self.unconverged = 0  # evaluations whose model flagged its own accuracy check
 
     def __call__(
         self,
@@ -359,6 +363,7 @@ class _Evaluator:
                 state = resp.states[j] if resp.states else None
                 self.cache[key] = (float(F[j]), state, generation)
             self.evaluations += len(todo)
+            self.unconverged += int(np.sum(~np.asarray(resp.converged, dtype=bool)))
         return [
             _Member(key, self.cache[key][0], self.cache[key][1], self.cache[key][2], origin)
             for key, origin in zip(keys, origins, strict=True)
@@ -382,7 +387,8 @@ class Run:
     ``outcome``: strategy, seed, noise, best crack (``x_plus, y_plus, x_minus, y_minus``),
     ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
     ``max_generations``), ``generations`` (index of the last one), ``evaluations``,
-    ``cpu_seconds``, ``wall_seconds``, ``switch_generation`` (first short-range
+    ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
+    check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``, ``wall_seconds``, ``switch_generation`` (first short-range
     generation, ``None`` if none), ``detection_error`` (E, eq. crack_det_error, of the best
     crack; ``None`` without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
     fittest crack within the termination radius when the run stopped on it, else ``None``:
@@ -614,6 +620,7 @@ def detect(
         "stop": stop,
         "generations": generation,
         "evaluations": evaluate.evaluations,
+        "unconverged_evaluations": evaluate.unconverged,
         "cpu_seconds": time.process_time() - c0,
         "wall_seconds": time.perf_counter() - t0,
         "switch_generation": switch,
