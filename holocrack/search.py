@@ -388,9 +388,10 @@ class Run:
     ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
     ``max_generations``), ``generations`` (index of the last one), ``evaluations``,
     ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
-    check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``, ``wall_seconds``, ``switch_generation`` (first short-range
-    generation, ``None`` if none), ``detection_error`` (E, eq. crack_det_error, of the best
-    crack; ``None`` without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
+    check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``,
+    ``wall_seconds``, ``switch_generation`` (first short-range generation, ``None`` if
+    none), ``detection_error`` (E, eq. crack_det_error, of the best crack; ``None``
+    without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
     fittest crack within the termination radius when the run stopped on it, else ``None``:
     with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's).
     """
