@@ -17,7 +17,7 @@ $(STAMP): environment-pip.txt
 	touch $(STAMP)
 
 test: $(STAMP)  ## run the test suite
-	$(PY) -m ruff check holocrack tests
+	$(PY) -m ruff check holocrack tests notebooks
 	$(PY) -m pytest -q tests
 
 bench: $(STAMP)  ## print the timing tables
@@ -27,7 +27,7 @@ reference: $(STAMP)  ## regenerate the shipped reference FE data of experiments 
 	$(PY) -m holocrack reference
 
 figures: $(STAMP)  ## execute every notebook (PROFILE=paper|quick; FRESH=1 recomputes every run)
-	$(PY) -m holocrack.figures --profile $(PROFILE) --out book/results $(if $(filter 1,$(FRESH)),--fresh)
+	$(PY) -m holocrack.companion --profile $(PROFILE) --out book/results $(if $(filter 1,$(FRESH)),--fresh)
 
 book: $(STAMP)  ## build the HTML book from the executed notebooks (executes them when missing)
 	@test -f book/results/differences.ipynb || $(MAKE) figures
@@ -38,7 +38,7 @@ lab: $(STAMP)  ## JupyterLab on the notebooks
 	$(VENV)/bin/jupyter lab notebooks
 
 lint: $(STAMP)
-	$(PY) -m ruff check holocrack tests
+	$(PY) -m ruff check holocrack tests notebooks
 
 clean:
 	rm -rf book/_build .pytest_cache

@@ -1,0 +1,134 @@
+"""The paper's own values, and the rows of each results page's table "paper beside ours".
+
+:data:`PAPER_NUMBERS` are the numbers the paper states (figure texts of Secs. 4.1-4.3);
+:data:`COMPARISONS` says, per notebook, which of our numbers stands beside which of the
+paper's. Only what the paper gives is compared, so no table has an empty "paper" cell.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+__all__ = ["AUTHORS_CODE", "COMPARISONS", "PAPER_NUMBERS", "PAPER_VALUES", "Row", "paper_vs_ours"]
+
+#: The numbers the paper states: name -> (value, unit, where in the paper).
+PAPER_NUMBERS: dict[str, tuple[float, str, str]] = {
+    "sensors_exp1": (10, "sensors", "Sec. 3.4, Fig. 4a"),
+    "sensors_exp2": (16, "sensors", "Sec. 3.4, Fig. 4b"),
+    "sensors_exp3": (10, "sensors", "Sec. 3.4, Fig. 4c"),
+    "a_over_L": (0.3, "", "Sec. 3.4"),
+    "angle_exp3": (30, "deg", "Sec. 3.4, Fig. 4c"),
+    "offset_exp3": (0.2, "", "Sec. 3.4: d = L/5"),
+    "optimal_epochs": (200, "epochs", "Sec. 4.1, Fig. 5"),
+    "min_any_converging_epochs": (50, "epochs", "Sec. 4.1: no convergence below 50 epochs"),
+    "xfem_stagnation_generation": (15, "generation", "Sec. 4.1, Fig. 6"),
+    "last_generation": (55, "generation", "Fig. 7f"),
+    "first_refill_generation": (6, "generation", "Sec. 4.1, Fig. 7"),
+    "hnn_median_cpu_exp1": (527, "s", "Sec. 4.2, Fig. 8"),
+    "hnn_median_cpu_exp3": (1339, "s", "Sec. 4.2, Fig. 8"),
+    "xfem_over_hnn_cpu_exp1": (23, "x", "Sec. 4.2, Fig. 8"),
+    "xfem_over_hnn_cpu_exp3": (7, "x", "Sec. 4.2, Fig. 8"),
+    "xfem_median_cpu_exp1": (23 * 527, "s", "implied: 23 x 527 s, Sec. 4.2"),
+    "xfem_median_cpu_exp3": (7 * 1339, "s", "implied: 7 x 1339 s, Sec. 4.2"),
+    "noise15_hnn_increase": (210, "%", "Sec. 4.3, Fig. 10"),
+    "noise15_xfem_increase": (270, "%", "Sec. 4.3, Fig. 10"),
+}
+
+#: Every value the paper itself gives that the book's prose may quote as typed text
+#: (parameters of Tab. 1 and 2, the experiments of Fig. 4, the results of Secs. 4.1-4.3,
+#: the paper's year of Waisman et al.). The number test allows these and nothing else.
+PAPER_VALUES: frozenset[float] = frozenset({
+    0, 1, 2, 3, 5, 6, 7, 9, 10, 15, 16, 20, 23, 30, 50, 54, 55, 100, 200, 210, 270, 300,
+    527, 1339, 2010, 0.002, 0.007, 0.01, 0.05, 0.06, 0.1, 0.2, 0.3, 0.4, 0.5, 0.8,
+})
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a page's table: ``quantity``, the paper's value (a number of
+    :data:`PAPER_NUMBERS` by ``key``, or the paper's words in ``paper_text``), ours
+    (``key`` of the page's numbers, or a statement computed on the page), the unit."""
+
+    quantity: str
+    key: str
+    unit: str = ""
+    fmt: str = ".3g"
+    paper_text: str = ""
+
+
+#: Per notebook, the rows of its table (the notebook's numbers give "ours").
+COMPARISONS: dict[str, tuple[Row, ...]] = {
+    "experiments": (
+        Row("sensors, experiment I", "sensors_exp1", "", ".0f"),
+        Row("sensors, experiment II", "sensors_exp2", "", ".0f"),
+        Row("sensors, experiment III", "sensors_exp3", "", ".0f"),
+        Row("crack half length a / L", "a_over_L", "", ".2f"),
+        Row("crack angle, experiment III", "angle_exp3", "deg", ".0f"),
+        Row("crack centre offset d / L, experiment III", "offset_exp3", "", ".2f"),
+    ),
+    "accuracy": (
+        Row("HNN / XFEM relative strain error at the sensors, exp. I", "hnn_over_xfem_sensor_error_exp1",
+            "x", ".1f", "about 1 (comparable accuracy)"),
+        Row("HNN / XFEM relative strain error at the sensors, exp. III",
+            "hnn_over_xfem_sensor_error_exp3", "x", ".1f", "about 1 (comparable accuracy)"),
+        Row("HNN / XFEM relative strain error over the plate, exp. I",
+            "hnn_over_xfem_field_error_exp1", "x", ".1f", "about 1 (comparable accuracy)"),
+    ),
+    "epochs": (
+        Row("optimal number of epochs", "optimal_epochs", "epochs", ".0f"),
+        Row("fewest epochs at which some run converges", "min_any_converging_epochs", "epochs", ".0f"),
+        Row("mean long-range CPU time below the optimum", "cpu_below_optimum", "s", ".1f",
+            "rises sharply below 100 epochs"),
+    ),
+    "fitness": (
+        Row("GA-XFEM's best fitness within 2x of its final value", "xfem_stagnation_generation",
+            "generation", ".0f"),
+    ),
+    "snapshots": (
+        Row("last generation of the run", "last_generation", "generation", ".0f"),
+        Row("first refill of the population", "first_refill_generation", "generation", ".0f"),
+        Row("switch to the short range", "switch_generation", "generation", ".0f",
+            "before generation 20"),
+    ),
+    "efficiency": (
+        Row("GA-HNN median CPU time, experiment I", "hnn_median_cpu_exp1", "s", ".0f"),
+        Row("GA-HNN median CPU time, experiment III", "hnn_median_cpu_exp3", "s", ".0f"),
+        Row("GA-XFEM median CPU time, experiment I", "xfem_median_cpu_exp1", "s", ".0f"),
+        Row("GA-XFEM median CPU time, experiment III", "xfem_median_cpu_exp3", "s", ".0f"),
+        Row("GA-XFEM / GA-HNN CPU time, experiment I", "xfem_over_hnn_cpu_exp1", "x", ".2f"),
+        Row("GA-XFEM / GA-HNN CPU time, experiment III", "xfem_over_hnn_cpu_exp3", "x", ".2f"),
+        Row("median CPU time, order (I, II, III)", "cpu_order", "",
+            paper_text="GA-HNN < modified < GA-XFEM"),
+        Row("median generations, order, experiment I", "generations_order_exp1", "",
+            paper_text="GA-HNN < modified < GA-XFEM"),
+        Row("median generations, order, experiments II, III", "generations_order_exp23", "",
+            paper_text="GA-HNN = modified < GA-XFEM"),
+    ),
+    "noise": (
+        Row("GA-HNN error increase at 15 % noise", "noise15_hnn_increase", "%", ".0f"),
+        Row("GA-XFEM error increase at 15 % noise", "noise15_xfem_increase", "%", ".0f"),
+        Row("less affected by noise", "noise_ranking", "", paper_text="GA-HNN, at every level"),
+    ),
+}
+
+
+#: Values of the authors' code (github.com/jonashund/holomorphic_crack_detection) where it
+#: differs from the paper's text: mutation magnitude in the long and the short range (/L),
+#: the termination radius as a fraction of the crack length 2a.
+AUTHORS_CODE: dict[str, float] = {"delta_long": 0.2, "delta_short": 0.03, "radius_factor": 0.05}
+
+
+def paper_vs_ours(numbers_dir: str | Path) -> pd.DataFrame:
+    """Every number of :data:`PAPER_NUMBERS` beside ours from ``<numbers_dir>/*_numbers.json``
+    (quantity, paper, ours, unit, where); a number no notebook computed is left out."""
+    ours: dict = {}
+    for path in sorted(Path(numbers_dir).glob("*_numbers.json")):
+        ours.update(json.loads(path.read_text()))
+    rows = [{"quantity": key, "paper": value, "ours": float(ours[key]), "unit": unit, "where": where}
+            for key, (value, unit, where) in PAPER_NUMBERS.items()
+            if isinstance(ours.get(key), (int, float)) and ours[key] == ours[key]]
+    return pd.DataFrame(rows)

@@ -1,0 +1,85 @@
+"""One plotting style: rcParams, colours, the plate and a crack, and the figure files."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ..problem import Crack, Problem
+
+__all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "save", "style"]
+
+#: One colour per strategy, and the paper's colours of Fig. 7 (population snapshots).
+COLORS = {
+    "ga-hnn": "#0072b2",
+    "ga-xfem": "#d55e00",
+    "ga-xfem-modified": "#e69f00",
+    "target": "#7fc8f8",
+    "fittest": "#f2b705",
+    "population": "#9a9a9a",
+    "sensor": "#d62728",
+}
+#: Display names of the strategies.
+LABELS = {"ga-hnn": "GA-HNN", "ga-xfem": "GA-XFEM", "ga-xfem-modified": "GA-XFEM (modified)"}
+
+
+def style() -> None:
+    """The one plotting style of every figure (matplotlib rcParams); SVG text as paths."""
+    import matplotlib as mpl
+
+    mpl.rcParams.update({
+        "figure.dpi": 110,
+        "savefig.dpi": 200,
+        "savefig.bbox": "tight",
+        "svg.fonttype": "path",
+        "svg.hashsalt": "holocrack",
+        "font.size": 9,
+        "axes.titlesize": 9,
+        "axes.labelsize": 9,
+        "legend.fontsize": 8,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "axes.spines.top": False,
+        "axes.spines.right": False,
+        "image.cmap": "viridis",
+    })
+
+
+def draw_plate(ax, problem: Problem, *, sensors: bool = True, search: bool = True) -> None:
+    """Plate outline, the search space (red dashed box) and the sensors (red crosses)."""
+    L, s = problem.plate.L, problem.search
+    ax.plot([-L, L, L, -L, -L], [-L, -L, L, L, -L], "k-", lw=1.2, zorder=1)
+    if search:
+        ax.plot([s.x_min, s.x_max, s.x_max, s.x_min, s.x_min],
+                [s.y_min, s.y_min, s.y_max, s.y_max, s.y_min], "--", color=COLORS["sensor"],
+                lw=0.9, zorder=1)
+    if sensors:
+        z = problem.sensors.z
+        ax.plot(z.real, z.imag, "x", color=COLORS["sensor"], ms=6, mew=1.5, zorder=4)
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.08 * L, 1.08 * L)
+    ax.set_ylim(-1.08 * L, 1.08 * L)
+    ax.grid(False)
+    for spine in ax.spines.values():
+        spine.set_visible(False)
+
+
+def draw_crack(ax, crack: Crack | Sequence[float], color: str, lw: float = 2.0,
+               zorder: int = 3, **kw: Any) -> None:
+    """A crack (a :class:`Crack` or the genes ``x+, y+, x-, y-``) as a segment."""
+    c = crack if isinstance(crack, Crack) else Crack.from_array(crack)
+    ax.plot([c.tip_plus.real, c.tip_minus.real], [c.tip_plus.imag, c.tip_minus.imag], "-",
+            color=color, lw=lw, solid_capstyle="round", zorder=zorder, **kw)
+
+
+def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> None:
+    """Write ``<out>/<name>.png`` and ``.pdf`` (and ``.csv``, the data behind the figure)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out / f"{name}.png")
+    fig.savefig(out / f"{name}.pdf")
+    if data is not None:
+        data.to_csv(out / f"{name}.csv", index=False)

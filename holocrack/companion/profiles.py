@@ -1,0 +1,122 @@
+"""Each figure's parameters: the paper's scale and a small scale for the tests.
+
+:data:`PAPER` holds the defaults of every notebook's parameter cell, :data:`QUICK` what
+replaces them at the small profile (well under a minute a notebook); :func:`settings`
+resolves a notebook's parameter cell against a profile. :func:`store_dir` and
+:func:`figures_dir` are where a profile keeps its runs and writes its figures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+__all__ = ["NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
+
+#: The repository root (the folder holding ``holocrack/``, ``notebooks/``, ``book/``).
+ROOT = Path(__file__).resolve().parents[2]
+
+#: The profiles a notebook runs at.
+PROFILES = ("paper", "quick")
+
+#: The notebooks, in the book's order (``notebooks/<name>.ipynb``).
+NOTEBOOKS = (
+    "experiments",
+    "accuracy",
+    "epochs",
+    "fitness",
+    "snapshots",
+    "efficiency",
+    "noise",
+    "differences",
+)
+
+_HNN_PAPER = {"kernel": "c"}
+_HNN_QUICK = {"epochs": 20, "n_boundary": 100}
+_XFEM = {"mesh_size": 0.06}
+
+#: Each figure's parameters at the paper's scale (the notebooks' parameter-cell defaults).
+PAPER: dict[str, dict[str, Any]] = {
+    "experiments": {"experiments": [1, 2, 3]},
+    "accuracy": {"experiments": [1, 2, 3], "mesh_size": 0.06, "hnn": {}, "seed": 0},
+    "epochs": {
+        "experiment": 1,
+        "epochs": [25, 50, 100, 150, 200, 300, 400],
+        "runs": 5,
+        "hnn": _HNN_PAPER,
+        "ga": {"long_only": True, "max_generations": 100},
+    },
+    "fitness": {"experiment": 1, "seed": 0, "hnn": _HNN_PAPER, "xfem": _XFEM, "ga": {}},
+    "snapshots": {
+        "experiment": 1,
+        "seed": 0,
+        "generations": [0, 1, 5, 20],
+        "hnn": _HNN_PAPER,
+        "ga": {},
+    },
+    "efficiency": {
+        "experiments": [1, 2, 3],
+        "runs": 5,
+        "hnn": _HNN_PAPER,
+        "xfem": _XFEM,
+        "ga": {},
+    },
+    "noise": {
+        "experiment": 2,
+        "levels": [0.0, 0.05, 0.10, 0.15],
+        "runs": 10,
+        "generations": 50,
+        "hnn": _HNN_PAPER,
+        "xfem": _XFEM,
+    },
+    "differences": {},
+}
+
+_GA_QUICK = {"max_generations": 6, "f_switch": 0.05}
+#: The small profile: what replaces a paper value that the reader left at its default.
+QUICK: dict[str, dict[str, Any]] = {
+    "experiments": {},
+    "accuracy": {"hnn": {"epochs": 50}},
+    "epochs": {"epochs": [10, 30], "runs": 1, "hnn": _HNN_QUICK, "ga": {**_GA_QUICK, "long_only": True}},
+    "fitness": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
+    "snapshots": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
+    "efficiency": {"runs": 1, "hnn": _HNN_QUICK, "ga": _GA_QUICK},
+    "noise": {"levels": [0.0, 0.15], "runs": 1, "generations": 3, "hnn": _HNN_QUICK},
+    "differences": {},
+}
+
+
+def settings(figure: str, profile: str = "paper", **given: Any) -> SimpleNamespace:
+    """A notebook's parameters resolved against ``profile`` (``"paper"`` or ``"quick"``).
+
+    ``given`` are the values of the notebook's parameter cell, whose defaults are
+    :data:`PAPER` ``[figure]``. At the quick profile a value still equal to its paper default
+    is replaced by the quick one; a value the reader changed is kept at every profile.
+    """
+    if figure not in PAPER:
+        raise ValueError(f"figure must be one of {tuple(PAPER)}, got {figure!r}")
+    if profile not in PROFILES:
+        raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")
+    paper = PAPER[figure]
+    unknown = sorted(set(given) - set(paper))
+    if unknown:
+        raise ValueError(f"{figure}: unknown parameters {unknown}; known: {sorted(paper)}")
+    out = {k: given.get(k, v) for k, v in paper.items()}
+    if profile == "quick":
+        for k, v in QUICK[figure].items():
+            if out[k] == paper[k]:
+                out[k] = v
+    return SimpleNamespace(**out)
+
+
+def store_dir(profile: str, store: str | Path | None = None) -> Path:
+    """The run store: ``store`` when given, else ``results/<profile>`` (committed for paper)."""
+    return Path(store) if store is not None else ROOT / "results" / profile
+
+
+def figures_dir(profile: str, out: str | Path | None = None) -> Path:
+    """The figures folder: ``out`` when given, else ``figures/<profile>`` (created)."""
+    path = Path(out) if out is not None else ROOT / "figures" / profile
+    path.mkdir(parents=True, exist_ok=True)
+    return path

@@ -1,0 +1,78 @@
+"""The numbers a page quotes: written to JSON, glued for the book, tabled beside the paper's.
+
+Every number the prose of a page shows is glued here (myst-nb ``glue``) by the notebook that
+computed it and pasted by ``{glue:text}`` roles, so no number is typed by hand. Nothing is
+printed: the page shows the table of :func:`comparison` and its figure, and stdout stays free
+of ``key = value`` dumps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import pandas as pd
+
+from .paper import COMPARISONS, PAPER_NUMBERS
+
+__all__ = ["comparison", "comparison_frame", "publish"]
+
+
+def _clean(value) -> float:
+    """A plain float (``None`` is NaN), as JSON and glue write it."""
+    return float(value) if value is not None else math.nan
+
+
+def publish(name: str, numbers: Mapping[str, float], out: Path,
+            texts: Mapping[str, str] | None = None) -> dict[str, float]:
+    """Write ``<out>/<name>_numbers.json`` and glue every number and text under its key.
+
+    ``texts`` are statements computed on the page (a verdict, an ordering); they are glued
+    and written to the JSON beside the numbers. Returns the numbers as plain floats.
+    """
+    from myst_nb import glue
+
+    clean = {k: _clean(v) for k, v in numbers.items()}
+    words = dict(texts or {})
+    Path(out).mkdir(parents=True, exist_ok=True)
+    (Path(out) / f"{name}_numbers.json").write_text(json.dumps({**clean, **words}, indent=1) + "\n")
+    for key, value in {**clean, **words}.items():
+        glue(key, value, display=False)
+    return clean
+
+
+def _paper_value(key: str, fmt: str) -> str:
+    """The paper's value of ``key`` from :data:`PAPER_NUMBERS`, formatted."""
+    return format(PAPER_NUMBERS[key][0], fmt)
+
+
+def comparison_frame(figure: str, numbers: Mapping[str, float],
+                     texts: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """The rows of :data:`COMPARISONS` ``[figure]`` as text: quantity, paper, ours, unit.
+
+    A row's "ours" is ``numbers[key]`` formatted, or ``texts[key]``; its "paper" is the
+    paper's number of the same key or the paper's words. A row whose value is missing is an
+    error, so the table has no empty cell.
+    """
+    texts = texts or {}
+    rows = []
+    for row in COMPARISONS[figure]:
+        if row.key in texts:
+            ours = texts[row.key]
+        elif math.isfinite(_clean(numbers[row.key])):
+            ours = format(_clean(numbers[row.key]), row.fmt)
+        else:
+            ours = "none"
+        paper = row.paper_text or _paper_value(row.key, row.fmt)
+        rows.append({"quantity": row.quantity, "paper": paper, "ours": ours, "unit": row.unit})
+    return pd.DataFrame(rows)
+
+
+def comparison(figure: str, numbers: Mapping[str, float], texts: Mapping[str, str] | None = None):
+    """:func:`comparison_frame` styled for the page (no index, left-aligned text)."""
+    frame = comparison_frame(figure, numbers, texts)
+    return (frame.style.hide(axis="index")
+            .set_properties(**{"text-align": "left"})
+            .set_table_styles([{"selector": "th", "props": [("text-align", "left")]}]))

@@ -1,0 +1,85 @@
+"""The study definitions: which :class:`~holocrack.study.RunSpec` each figure needs.
+
+The strategies a figure compares are module constants (:data:`EFFICIENCY_STRATEGIES`,
+:data:`NOISE_STRATEGIES`) and a keyword of the spec functions, so a new strategy joins a
+study by one entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ..search import model_name
+from ..study import RunSpec
+
+__all__ = [
+    "EFFICIENCY_STRATEGIES",
+    "NOISE_STRATEGIES",
+    "efficiency_specs",
+    "epoch_specs",
+    "model_options",
+    "noise_specs",
+    "single_spec",
+]
+
+#: The strategies of Figs. 8 and 9 (CPU time and generations), in the legend's order.
+EFFICIENCY_STRATEGIES: tuple[str, ...] = ("ga-hnn", "ga-xfem", "ga-xfem-modified")
+#: The strategies of Fig. 10 (noise sensitivity).
+NOISE_STRATEGIES: tuple[str, ...] = ("ga-hnn", "ga-xfem")
+
+
+def single_spec(
+    strategy: str, experiment: int, seed: int, model: dict, ga: dict, noise: float = 0.0
+) -> RunSpec:
+    """One run: ``strategy`` on ``experiment`` at ``seed``, model options and GA overrides."""
+    return RunSpec(strategy=strategy, seed=int(seed), experiment=int(experiment),
+                   noise=float(noise), ga=dict(ga), model=dict(model))
+
+
+def model_options(strategy: str, models: dict[str, dict]) -> dict:
+    """The options of the forward model of ``strategy`` (:func:`~holocrack.search.model_name`)
+    from ``models``, keyed by model name (``{"hnn": {...}, "xfem": {...}}``); ``{}`` if absent."""
+    return dict(models.get(model_name(strategy), {}))
+
+
+def epoch_specs(
+    experiment: int, epochs: Sequence[int], runs: int, hnn: dict, ga: dict
+) -> list[RunSpec]:
+    """Fig. 5 of the paper: GA-HNN runs at each fresh-training epoch count.
+
+    Seeds ``0 .. runs-1`` at every epoch value, so each value sees the same ``runs``
+    initial populations (the population is drawn from the seed alone).
+    """
+    return [
+        single_spec("ga-hnn", experiment, s, {**hnn, "epochs": int(e)}, ga)
+        for e in epochs for s in range(runs)
+    ]
+
+
+def efficiency_specs(
+    experiments: Sequence[int], runs: int, models: dict[str, dict], ga: dict,
+    strategies: Sequence[str] = EFFICIENCY_STRATEGIES,
+) -> list[RunSpec]:
+    """Figs. 8 and 9 of the paper: ``runs`` seeds per experiment and strategy, the same
+    seeds (initial populations) for every strategy; ``models``: options by model name."""
+    return [
+        single_spec(strategy, n, s, model_options(strategy, models), ga)
+        for n in experiments
+        for strategy in strategies
+        for s in range(runs)
+    ]
+
+
+def noise_specs(
+    experiment: int, levels: Sequence[float], runs: int, generations: int,
+    models: dict[str, dict], strategies: Sequence[str] = NOISE_STRATEGIES,
+) -> list[RunSpec]:
+    """Fig. 10 of the paper: a fixed number of generations (the radius criterion off),
+    ``runs`` seeds per noise level ``m`` and strategy; ``models``: options by model name."""
+    ga = {"radius": None, "max_generations": int(generations)}
+    return [
+        single_spec(strategy, experiment, s, model_options(strategy, models), ga, m)
+        for strategy in strategies
+        for m in levels
+        for s in range(runs)
+    ]
