@@ -1,7 +1,8 @@
-"""``make bench``: timing tables (printed figures, not pass/fail tests).
+"""``make bench``: timing and accuracy tables (printed figures, not pass/fail tests).
 
-CPU seconds (``time.process_time``) on one torch thread, as the paper's single-CPU
-comparison; the best of a few repetitions, so that a busy machine disturbs them less.
+CPU seconds (``time.process_time``) on one thread, as the paper's single-CPU comparison; the
+best of a few repetitions, so that a busy machine disturbs them less. Ratios are taken
+between rows of the same run. Every row is built here; the physics modules only compute.
 """
 
 from __future__ import annotations
@@ -9,15 +10,21 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Callable
 
+import numpy as np
 import torch
 
 from .experiments import experiment
+from .objective import fitness
+from .problem import Crack
 
-__all__ = ["hnn_rows", "run_bench"]
+__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "run_bench"]
+
+Row = tuple[str, float, str]
 
 
-def _best(fn, reps: int) -> float:
+def _best(fn: Callable[[], object], reps: int) -> float:
     best = math.inf
     for _ in range(reps):
         c = time.process_time()
@@ -26,66 +33,108 @@ def _best(fn, reps: int) -> float:
     return best
 
 
-def _kernel_rows(model, sizes: tuple[int, ...], reps: int) -> list[tuple[str, float, str]]:
-    exp = experiment(1, load_data=False)
-    rows = []
-    states = None
-    for n in sizes:
-        cracks = [exp.crack] * n
-        r = model.evaluate(cracks, seed=list(range(n)))  # builds (or loads) the kernel
-        if n == 9:
-            states = r.states
-        t = _best(lambda c=cracks: model.evaluate(c, seed=list(range(len(c)))), reps) / n
-        rows.append((f"hnn {model.kernel} kernel, fresh 200 epochs, population {n}", t, "s/eval"))
-    if states is not None:
-        cracks = [exp.crack] * 9
-        t = _best(lambda: model.evaluate(cracks, warm_start=states, seed=list(range(9))), reps) / 9
-        rows.append((f"hnn {model.kernel} kernel, transferred 50 epochs, population 9", t, "s/eval"))
-    return rows
+def _per_eval(model, cracks: list[Crack], reps: int, **kw) -> float:
+    """CPU seconds per crack of ``model.evaluate(cracks)``, after one untimed call."""
+    model.evaluate(cracks, **kw)
+    return _best(lambda: model.evaluate(cracks, **kw), reps) / len(cracks)
 
 
-def hnn_rows(
-    reps: int = 3, sizes: tuple[int, ...] = (1, 9, 27), torch_kernel: bool = True
-) -> list[tuple[str, float, str]]:
-    """Amortised CPU seconds per HNN evaluation, float64: fresh 200 epochs at populations
-    ``sizes`` and transferred 50 epochs at 9 with the C kernel; with ``torch_kernel`` the
-    same at 9 with the compiled torch kernel, for comparison (kernels built before timing)."""
+def _hnn_rows(reps: int) -> list[Row]:
     from .hnn import HNNModel
 
-    problem = experiment(1, load_data=False).problem
-    rows = _kernel_rows(HNNModel(problem, kernel="c"), sizes, reps)
-    if torch_kernel:
-        rows += _kernel_rows(HNNModel(problem, kernel="torch", compile=True), (9,), reps)
+    exp = experiment(1, load_data=False)
+    rows: list[Row] = []
+    for kernel, sizes in (("c", (1, 9, 27)), ("torch", (9,))):
+        model = HNNModel(exp.problem, kernel=kernel, compile=kernel == "torch")
+        for n in sizes:
+            t = _per_eval(model, [exp.crack] * n, reps, seed=list(range(n)))
+            rows.append((f"hnn {kernel} kernel, fresh 200 epochs, population {n}", 1e3 * t, "ms"))
+        states = model.evaluate([exp.crack] * 9, seed=list(range(9))).states
+        t = _per_eval(model, [exp.crack] * 9, reps, warm_start=states, seed=list(range(9)))
+        rows.append((f"hnn {kernel} kernel, transferred 50 epochs, population 9", 1e3 * t, "ms"))
     return rows
 
 
-def detection_rows(seed: int = 0) -> list[tuple[str, float, str]]:
+def _trefftz_rows(reps: int) -> list[Row]:
+    from .search import random_cracks
+    from .trefftz import TrefftzModel
+
+    exp = experiment(1, load_data=False)
+    model = TrefftzModel(exp.problem)
+    rand = random_cracks(9, exp.problem.search, np.random.default_rng(0))
+    return [
+        ("trefftz, population 9 (experiment I's crack)",
+         1e3 * _per_eval(model, [exp.crack] * 9, reps), "ms"),
+        ("trefftz, population 9 (random admissible cracks, seed 0)",
+         1e3 * _per_eval(model, rand, reps), "ms"),
+    ]  # fmt: skip
+
+
+def cost_rows(quick: bool = False) -> list[Row]:
+    """CPU milliseconds per evaluation of every forward model, and the HNN/Trefftz ratio."""
+    from .fem import solve
+    from .xfem import XFEMModel
+
+    reps = 2 if quick else 3
+    exp = experiment(1, load_data=False)
+    rows = _hnn_rows(reps) + _trefftz_rows(reps)
+    for h in (0.12, 0.06, 0.03):
+        t = _per_eval(XFEMModel(exp.problem, mesh_size=h), [exp.crack] * 3, reps)
+        rows.append((f"xfem, h = {h}L (experiment I's crack)", 1e3 * t, "ms"))
+    if not quick:
+        sol = solve(exp.problem.plate, exp.crack)
+        rows.append(("reference fe solve (mesh, assemble, solve, SIFs), experiment I",
+                     1e3 * sol.seconds, f"ms wall, {sol.n_dofs} dofs"))  # fmt: skip
+    value = dict((name, v) for name, v, _ in rows)
+    ratio = value["hnn c kernel, fresh 200 epochs, population 9"] / value[
+        "trefftz, population 9 (experiment I's crack)"
+    ]
+    rows.append(("ratio: hnn fresh (c, population 9) / trefftz (population 9)", ratio, "x"))
+    return rows
+
+
+def accuracy_rows() -> list[Row]:
+    """F (eq. obj_function) at the true cracks against the shipped reference FE."""
+    from .models import make_model
+
+    rows: list[Row] = []
+    for n in (1, 2, 3):
+        exp = experiment(n)
+        for name, options in (("hnn", {}), ("xfem", {"mesh_size": 0.06}), ("trefftz", {})):
+            r = make_model(name, exp.problem, **options).evaluate([exp.crack])
+            F = float(fitness(r.strains[0], exp.problem.sensors.strains))
+            label = {"hnn": "hnn 200 epochs, seed 0", "xfem": "xfem h = 0.06L"}.get(name, name)
+            rows.append((f"experiment {exp.name}: {label}", F, "F vs reference FE"))
+    return rows
+
+
+def detection_rows(seed: int = 0) -> list[Row]:
     """One full experiment-I detection per strategy: CPU seconds, generations, evaluations."""
     from .search import STRATEGIES, detect
 
     exp = experiment(1)
-    rows = []
+    rows: list[Row] = []
     for strategy in STRATEGIES:
-        run = detect(None, exp.problem, strategy, seed=seed, target=exp.crack)
-        o = run.outcome
+        o = detect(None, exp.problem, strategy, seed=seed, target=exp.crack).outcome
         rows += [
             (f"{strategy} detection, experiment I, seed {seed}: CPU", o["cpu_seconds"], "s"),
             (f"{strategy}: generations / evaluations / converged",
              float(o["generations"]), f"gen, {o['evaluations']} eval, {o['converged']}"),
-        ]
+        ]  # fmt: skip
     return rows
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    """Print every table; ``--quick`` skips the full detections."""
-    from . import fem, xfem
-
+    """Print every table; ``--quick`` takes fewer repetitions and skips the FE and detections."""
     torch.set_num_threads(1)
-    sections = [("HNN forward model", hnn_rows), ("XFEM", xfem.bench_rows)]
+    sections = [
+        ("Forward models: CPU per evaluation", lambda: cost_rows(args.quick)),
+        ("Forward models: accuracy at the true cracks", accuracy_rows),
+    ]
     if not args.quick:
-        sections += [("Reference FE", fem.bench_rows), ("Detections", detection_rows)]
+        sections.append(("Detections", detection_rows))
     for title, fn in sections:
         print(f"\n## {title}", flush=True)
         for name, value, unit in fn():
-            print(f"{name:<78} {value:12.4g} {unit}", flush=True)
+            print(f"{name:<72} {value:12.4g} {unit}", flush=True)
     return 0

@@ -45,7 +45,7 @@ from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
 from .mesh import CrackMesh, mesh_plate
-from .problem import Crack, Plate, Problem
+from .problem import ON_CRACK_TOL, Crack, Plate, Problem
 from .responses import Responses
 
 __all__ = [
@@ -54,7 +54,6 @@ __all__ = [
     "H_TIP",
     "FEModel",
     "FESolution",
-    "bench_rows",
     "field_grid",
     "make_reference",
     "reference_record",
@@ -70,8 +69,6 @@ H_BOUNDARY = 0.01
 H_TIP = 5e-5
 #: Default size growth per unit distance from the tips (dimensionless).
 GRADING = 0.1
-#: Points closer than this (relative to ``L``) to the crack are "on the crack".
-ON_CRACK_TOL = 1e-9
 #: Fine field grid of the shipped reference data: points per side.
 GRID_POINTS = 161
 
@@ -395,10 +392,7 @@ class FEModel:
         z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"crack {k}")
-            d = c.distance(z)
-            if np.any(d <= ON_CRACK_TOL * self.problem.plate.L):
-                i = int(np.argmin(d))
-                raise ValueError(f"point {i} at {z[i]} lies on crack {k} {c}")
+            self.problem.check_off_crack(c, None if points is None else z, f"crack {k}")
         n = len(cracks)
         strains, disp, sif = np.zeros((n, z.size, 3)), np.zeros((n, z.size, 2)), np.zeros((n, 2, 2))
         for k, c in enumerate(cracks):
@@ -505,14 +499,3 @@ def make_reference(out_dir: str | os.PathLike | None = None) -> None:
         atomic_write_text(out / f"experiment{n}.json", text + "\n")
         _atomic_write_npz(out / f"experiment{n}_field.npz", **field_grid(sol))
 
-
-def bench_rows() -> list[tuple[str, float, str]]:
-    """Timing rows for ``make bench``: one reference solve of experiment I, default mesh."""
-    from .experiments import true_crack
-
-    sol = solve(Plate(), true_crack(1))
-    return [
-        ("fem: reference solve, experiment I, default mesh (mesh+assemble+solve+SIF)",
-         sol.seconds, "s"),
-        ("fem: degrees of freedom, default mesh", float(sol.n_dofs), "dofs"),
-    ]

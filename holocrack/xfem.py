@@ -60,12 +60,30 @@ from scipy.sparse.linalg import splu
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses
 
-__all__ = ["XFEMModel", "XFEMSolution", "bench_rows", "williams_aux"]
+__all__ = ["XFEMModel", "XFEMSolution", "williams_aux"]
 
 #: enrichment functions, in slot order: Heaviside, then the near-tip basis
 N_FUN = 7  # H, Re W, Im W, Re W s+, Im W s+, Re W s-, Im W s-
 TIP_FUNS = ((1, 2, 3, 4), (1, 2, 5, 6))  # functions of the nodes enriched by tip + / tip -
 GEOM_TOL = 1e-9  # geometric tolerance, in units of h
+#: Largest element size (units of L): at least 8 elements per side of the plate.
+MAX_MESH_SIZE = 0.25
+#: Memory of a solve ~ BYTES_PER_DOF * N * log2(N) for N dofs (measured: 0.02L 48 MB, 0.01L 231 MB).
+BYTES_PER_DOF = 190.0
+
+
+def memory_estimate(mesh_size: float) -> float:
+    """Bytes the sparse factorisation of one XFEM solve needs at ``mesh_size`` (units of L)."""
+    n = max(2, round(2.0 / mesh_size))
+    dofs = 2 * (n + 1) ** 2
+    return BYTES_PER_DOF * dofs * math.log2(dofs)
+
+
+def _available_memory() -> float:
+    """Bytes of memory available to this process now."""
+    import psutil
+
+    return float(psutil.virtual_memory().available)
 
 
 @functools.cache
@@ -610,8 +628,17 @@ class XFEMModel:
         blend_order: int = 7,
         area_tol: float = 1e-4,
     ):
-        if not (mesh_size > 0.0 and math.isfinite(mesh_size)):
-            raise ValueError(f"mesh_size must be positive, got {mesh_size!r}")
+        if (isinstance(mesh_size, bool) or not isinstance(mesh_size, int | float)
+                or not 0.0 < mesh_size <= MAX_MESH_SIZE):
+            raise ValueError(f"XFEM mesh_size must be in (0, {MAX_MESH_SIZE}] (units of L, at least "
+                             f"{round(2 / MAX_MESH_SIZE)} elements per side), got {mesh_size!r}")
+        need, have = memory_estimate(mesh_size), _available_memory()
+        if need > have:
+            n = round(2.0 / mesh_size)
+            raise ValueError(
+                f"XFEM mesh_size {mesh_size!r}: {n} x {n} elements need about {need / 2**30:.1f} GiB "
+                f"for the sparse solve, more than the {have / 2**30:.1f} GiB available"
+            )
         if not tip_radius >= 0.0:
             raise ValueError(f"tip_radius must be >= 0, got {tip_radius!r}")
         if not j_radius > 0.0:
@@ -797,6 +824,8 @@ class XFEMModel:
         strains, disp = np.zeros((N, z.size, 3)), np.zeros((N, z.size, 2))
         sif = np.zeros((N, 2, 2))
         for k, crack in enumerate(cracks):
+            self.problem.check_off_crack(crack, None if points is None else z, f"crack {k}")
+        for k, crack in enumerate(cracks):
             sol = self.solve(crack)
             disp[k], strains[k] = sol.fields(z)
             sif[k] = sol.sif()
@@ -810,23 +839,3 @@ class XFEMModel:
             cpu_seconds=time.process_time() - c0,
         )
 
-
-def bench_rows() -> list[tuple[str, float, str]]:
-    """``make bench`` rows: XFEM CPU ms per evaluation (experiment I crack: solve, sensors, SIFs).
-
-    CPU (process) time, best of three batches, so that a loaded machine disturbs it less.
-    """
-    from .experiments import experiment
-
-    exp = experiment(1, load_data=False)
-    rows = []
-    for h, reps in ((0.06, 10), (0.03, 4)):
-        model = XFEMModel(exp.problem, mesh_size=h)
-        model.evaluate([exp.crack])
-        best = math.inf
-        for _ in range(3):
-            t = time.process_time()
-            model.evaluate([exp.crack] * reps)
-            best = min(best, (time.process_time() - t) / reps)
-        rows.append((f"xfem evaluate (CPU), h = {h}L", 1e3 * best, "ms"))
-    return rows
