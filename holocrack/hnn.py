@@ -110,7 +110,7 @@ def _rice(zh: torch.Tensor, a: torch.Tensor):
     return R, zh / R, -(a * a) / (R * R * R)
 
 
-def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2):
+def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2, hidden: bool = False):
     """Complex MLP value and first/second input derivatives by forward propagation.
 
     Parameters
@@ -118,10 +118,11 @@ def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2):
     x : (N, 1, P, 1) complex inputs (broadcast over the network axis).
     weights, biases : per layer, (N, 2, n_in, n_out) and (N, 2, 1, n_out).
     order : highest derivative computed (0, 1 or 2).
+    hidden : return the last hidden layer's features instead of the output.
 
     Returns
     -------
-    list of ``order + 1`` tensors (N, 2, P): ``g, g', g''``.
+    list of ``order + 1`` tensors (N, 2, P): ``g, g', g''``; with ``hidden``, (N, 2, P, width).
     """
     h = x
     dh = ddh = None
@@ -135,6 +136,9 @@ def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2):
             ds = dh @ W if order >= 1 else None
             dds = ddh @ W if order >= 2 else None
         if i == last:
+            if hidden:
+                P, width = x.shape[2], h.shape[-1]
+                return [g.expand(g.shape[0], 2, P, width) for g in [h, dh, ddh][: order + 1]]
             h, dh, ddh = s, ds, dds
             break
         h = torch.exp(s)
@@ -421,6 +425,11 @@ class HNNModel:
     compile : fuse the torch kernel's epoch with ``torch.compile`` (default: on, unless the
         environment sets ``HOLOCRACK_COMPILE=0``). The first evaluation compiles, with a
         symbolic population size (one to two minutes, cached on disk for later processes).
+    output : ``"adam"`` (default, the paper: every layer trained by Adam) or ``"lstsq"``:
+        after the Adam epochs, the output layers of ``chi`` and ``gamma`` (the weights on the
+        last hidden features and the bias) are replaced by the linear least-squares fit of
+        the boundary tractions (:meth:`solve_output_layer`), the Trefftz method
+        (:mod:`holocrack.trefftz`) over the trained features.
     """
 
     supports_transfer = True
@@ -442,7 +451,11 @@ class HNNModel:
         device: str | torch.device = "cpu",
         kernel: str = "auto",
         compile: bool | None = None,
+        output: str = "adam",
     ) -> None:
+        if output not in ("adam", "lstsq"):
+            raise ValueError(f"output must be 'adam' or 'lstsq', got {output!r}")
+        self.output = output
         if n_boundary % 4 or n_boundary <= 0:
             raise ValueError(f"n_boundary must be a positive multiple of 4, got {n_boundary}")
         if dtype not in (torch.complex128, torch.complex64):
@@ -639,6 +652,55 @@ class HNNModel:
 
         return tuple(unflat(a) for a in arrays)
 
+    def solve_output_layer(self, cracks: Sequence[Crack], weights, biases):
+        """Output layers of ``chi`` and ``gamma`` by least squares over the hidden features.
+
+        With the hidden layers fixed, ``chi = sum_j c_j h_j + c_0`` and ``gamma = sum_j d_j
+        g_j + d_0`` are linear in the output weights, and the boundary traction misfit is a
+        linear least-squares problem (:func:`holocrack.trefftz.traction_columns`), solved on
+        Gauss nodes of the boundary (its integral, not the training points). ``gamma``'s
+        bias only adds a rigid motion and stays. Returns the new ``weights, biases``.
+        """
+        from .trefftz import boundary_nodes, traction_columns
+
+        plate = self.problem.plate
+        width = self.units[-2]
+        zb, nx, ny, w, tx, ty = boundary_nodes(plate.L, 4 * width + 16, plate.traction)
+        rot, zc, a = (t.cpu().numpy().astype(complex) for t in _crack_frames(
+            cracks, torch.device("cpu"), torch.complex128))  # fmt: skip
+        zh = rot * (zb[None, :] - zc)
+        W = [t.detach().cpu().to(torch.complex128) for t in weights]
+        B = [t.detach().cpu().to(torch.complex128) for t in biases]
+        feats = []
+        for pts, order in ((zh, 2), (zh.conj(), 1)):
+            x = torch.from_numpy(pts).reshape(len(cracks), 1, -1, 1)
+            with torch.no_grad():
+                feats.append([t.numpy() for t in mlp_with_derivatives(x, W, B, order, True)])
+        (h, dh, ddh), (hc, dhc) = feats  # (N, 2, M, width); at conj(zh): conjugate (check)
+        one, zero = np.ones_like(h[..., :1]), np.zeros_like(h[..., :1])
+
+        def basis(net: int):
+            parts = (h, dh, ddh, hc.conj(), dhc.conj())
+            return [np.swapaxes(np.concatenate([p[:, net], (one if k in (0, 3) else zero)[:, net]],
+                                               -1), 1, 2) for k, p in enumerate(parts)]  # fmt: skip
+
+        sw = np.sqrt(w)
+        chi_cols, gam_cols = traction_columns(basis(0), basis(1), zb[None, :], zh, a, rot, zc,
+                                              nx, ny, sw)  # fmt: skip
+        N, M2, J, _ = chi_cols.shape
+        A = np.concatenate([chi_cols.reshape(N, M2, 2 * J), gam_cols[:, :, :-1].reshape(
+            N, M2, 2 * (J - 1))], axis=2)  # fmt: skip
+        b = np.concatenate([tx * sw, ty * sw])
+        for k in range(N):
+            scale = np.linalg.norm(A[k], axis=0)
+            x = np.linalg.lstsq(A[k] / scale, b, rcond=None)[0] / scale
+            c = x[: 2 * J : 2] + 1j * x[1 : 2 * J : 2]
+            d = x[2 * J :: 2] + 1j * x[2 * J + 1 :: 2]
+            W[-1][k, 0, :, 0], B[-1][k, 0, 0, 0] = torch.from_numpy(c[:-1]), complex(c[-1])
+            W[-1][k, 1, :, 0] = torch.from_numpy(d)
+        dev, cdt = weights[0].device, weights[0].dtype
+        return [t.to(dev, cdt) for t in W], [t.to(dev, cdt) for t in B]
+
     # -- evaluation -------------------------------------------------------------------------
     def fields(self, cracks: Sequence[Crack], states: Sequence[HNNState], points: np.ndarray):
         """Stresses, strains and displacements of trained networks at complex ``points``.
@@ -740,6 +802,10 @@ class HNNModel:
                 [cracks[k] for k in idx], [seeds[k] for k in idx], [warm[k] for k in idx]
             )
             W, B, loss, (m, v, step) = self._train(weights, biases, consts, n_ep, adams)
+            if self.output == "lstsq":
+                W, B = self.solve_output_layer([cracks[k] for k in idx], W, B)
+                with torch.no_grad():
+                    loss = _loss(W, B, *consts)
             for j, k in enumerate(idx):
                 states[k] = HNNState(
                     [w[j].cpu().to(torch.complex128) for w in W],

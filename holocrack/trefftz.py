@@ -58,6 +58,7 @@ __all__ = [
     "TrefftzModel",
     "TrefftzState",
     "boundary_nodes",
+    "traction_columns",
 ]
 
 #: The degrees ``degree="auto"`` tries, in stages: one factorisation per stage, at its
@@ -203,36 +204,47 @@ def _frames(cracks: Sequence[Crack]):
     return rot, zc, a
 
 
-def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw):
-    """The least-squares matrix (N, 2M, 4(K+1)): traction of each real unknown, times sqrt(w).
+def traction_columns(chi_basis, gamma_basis, zb, zh, a, rot, zc, nx, ny, sw):
+    """Boundary tractions (times ``sqrt(w)``) of every real unknown of Rice's representation.
 
-    Column ``4k + j``: ``j = 0, 1`` are ``Re c_k, Im c_k`` (``chi``), ``j = 2, 3`` are
-    ``Re d_k, Im d_k`` (``gamma``). Rows: ``t_x`` at the M nodes, then ``t_y``. With
-    ``A = conj(z) phi'' + psi'`` written ``A_c phi_hat'' + B_c (omega_hat' - phi_hat')``
-    (:func:`holocrack.potentials.stresses_from_potentials`) and ``p = 2 Re phi'``:
-    ``sxx = p - Re A``, ``syy = p + Re A``, ``sxy = Im A``. An imaginary unit coefficient
-    multiplies ``phi_hat`` by ``i`` and ``omega_hat`` by ``conj(i) = -i``.
+    ``chi = sum_j c_j f_j`` and ``gamma = sum_j d_j g_j`` (eq. rice_mod) with complex
+    ``c_j, d_j``: the stresses are R-linear in them, since ``chi_chk = sum_j conj(c_j)
+    f_chk_j``. ``chi_basis`` is ``(f, f', f'', f_chk, f_chk')`` at the crack-frame nodes
+    ``zh`` (N, M), each (N, J, M), and ``gamma_basis`` the same for ``g``. Returns the
+    columns of ``Re c_j, Im c_j`` and of ``Re d_j, Im d_j``, each (N, 2M, J, 2): rows ``t_x``
+    at the M nodes, then ``t_y``. With ``A = conj(z) phi'' + psi' = A_c phi_hat'' + B_c
+    (omega_hat' - phi_hat')`` (:func:`holocrack.potentials.stresses_from_potentials`) and
+    ``p = 2 Re phi'``: ``sxx = p - Re A``, ``syy = p + Re A``, ``sxy = Im A``; an imaginary
+    unit coefficient multiplies ``phi_hat`` by ``i`` and ``omega_hat`` by ``conj(i) = -i``.
     """
-    q, dq, ddq = _basis(zh, H, D, q0, 2, q=Q)
-    qc, dqc = _basis(zh, H.conj(), D.conj(), q0, 1)
+    f, df, ddf, fc, dfc = chi_basis
+    _, dg, ddg, _, dgc = gamma_basis
     R, dR, ddR = (t[:, None, :] for t in _rice(zh, a))
     Ac = (rot * (zb.conj() - rot * zh - zc.conj()))[:, None, :]
     Bc = (rot * rot)[:, :, None]
-    P1 = dq * R + q * dR  # phi_hat' of chi = q_k
-    X = Ac * (ddq * R + 2.0 * dq * dR + q * ddR) - Bc * P1
-    Y = Bc * (dqc * R + qc * dR)
-    Xg, Yg = Ac * ddq - Bc * dq, Bc * dqc  # gamma = q_k
-    variants = (  # (p, A) per unknown: Re c, Im c, Re d, Im d
-        (2.0 * P1.real, X + Y),
-        (-2.0 * P1.imag, 1j * (X - Y)),
-        (2.0 * dq.real, Xg - Yg),
-        (-2.0 * dq.imag, 1j * (Xg + Yg)),
-    )
-    tx = np.stack([(p - A.real) * nx + A.imag * ny for p, A in variants], axis=2)
-    ty = np.stack([A.imag * nx + (p + A.real) * ny for p, A in variants], axis=2)
-    N, K1, _, M = tx.shape
-    cols = np.concatenate([tx * sw, ty * sw], axis=3).reshape(N, 4 * K1, 2 * M)
-    return np.swapaxes(cols, 1, 2)
+    P1 = df * R + f * dR  # phi_hat' of chi = f_j
+    X = Ac * (ddf * R + 2.0 * df * dR + f * ddR) - Bc * P1
+    Y = Bc * (dfc * R + fc * dR)
+    Xg, Yg = Ac * ddg - Bc * dg, Bc * dgc  # gamma = g_j
+
+    def columns(variants):
+        tx = np.stack([(p - A.real) * nx + A.imag * ny for p, A in variants], axis=-1)
+        ty = np.stack([A.imag * nx + (p + A.real) * ny for p, A in variants], axis=-1)
+        return np.swapaxes(np.concatenate([tx * sw[:, None], ty * sw[:, None]], axis=2), 1, 2)
+
+    chi_cols = columns(((2.0 * P1.real, X + Y), (-2.0 * P1.imag, 1j * (X - Y))))
+    gamma_cols = columns(((2.0 * dg.real, Xg - Yg), (-2.0 * dg.imag, 1j * (Xg + Yg))))
+    return chi_cols, gamma_cols
+
+
+def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw):
+    """The Trefftz least-squares matrix (N, 2M, 4(K+1)), columns ordered by degree: ``4k + j``
+    for ``j = 0..3`` the unknowns ``Re c_k, Im c_k, Re d_k, Im d_k`` (:func:`traction_columns`
+    with the Arnoldi basis for both ``chi`` and ``gamma``)."""
+    basis = (*_basis(zh, H, D, q0, 2, q=Q), *_basis(zh, H.conj(), D.conj(), q0, 1))
+    chi_cols, gamma_cols = traction_columns(basis, basis, zb, zh, a, rot, zc, nx, ny, sw)
+    N, M2, K1, _ = chi_cols.shape
+    return np.concatenate([chi_cols, gamma_cols], axis=3).reshape(N, M2, 4 * K1)
 
 
 #: Columns that only add a rigid motion (zero stress): ``Re d_0, Im d_0, Im d_1``.

@@ -397,3 +397,20 @@ def test_kernel_choice_and_missing_compiler(tmp_path, monkeypatch):
         assert not list((tmp_path / "cache").glob("*"))  # no half-written library left
     finally:
         hnn.hnn_c.load.cache_clear()
+
+
+def test_least_squares_output_layer_rescues_the_short_training():
+    """output="lstsq": after 50 Adam epochs the output layers solved by least squares over
+    the trained hidden features: F at experiment I's true crack 100 times smaller (measured
+    6.4e-5 against 9.7e-3, seeds 0-2), K_I within 0.2 % of the reference FE's 1.0904."""
+    exp = hc.experiment(1)
+    runs = {
+        out: hnn.HNNModel(exp.problem, epochs=50, output=out).evaluate([exp.crack] * 3, seed=[0, 1, 2])
+        for out in ("adam", "lstsq")
+    }
+    F = {k: np.median(hc.fitness(r.strains, exp.problem.sensors.strains)) for k, r in runs.items()}
+    assert F["lstsq"] < 1e-4 < 5e-3 < F["adam"]
+    np.testing.assert_allclose(runs["lstsq"].sif[:, :, 0], 1.0904, rtol=2e-3)
+    assert np.all(runs["lstsq"].loss < runs["adam"].loss)
+    with pytest.raises(ValueError, match="output must be 'adam' or 'lstsq', got 'svd'"):
+        hnn.HNNModel(exp.problem, output="svd")
