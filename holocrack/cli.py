@@ -13,7 +13,18 @@ from .experiments import experiment
 from .models import MODELS, make_model
 from .problem import Crack
 
-__all__ = ["main"]
+__all__ = ["FORWARD_OPTIONS", "main"]
+
+#: The model options of ``forward`` and the models they apply to (given for another, an error).
+FORWARD_OPTIONS = {
+    "epochs": ("hnn",),
+    "kernel": ("hnn",),
+    "compile": ("hnn",),
+    "mesh_size": ("xfem",),
+    "degree": ("trefftz",),
+}
+#: ``--seed`` of ``forward`` is a torch seed: ``[0, 2^64)``.
+SEED_LIMIT = 2**64
 
 
 def _crack(text: str) -> Crack:
@@ -29,9 +40,30 @@ def _crack(text: str) -> Crack:
         raise argparse.ArgumentTypeError(f"--crack: {e}") from None
 
 
+def _forward_error(args: argparse.Namespace) -> str | None:
+    """What is wrong with the options of ``forward`` (``None``: nothing)."""
+    for name, models in FORWARD_OPTIONS.items():
+        if getattr(args, name, None) not in (None, False) and args.model not in models:
+            return (f"--{name.replace('_', '-')} applies to --model {' or '.join(models)}, "
+                    f"not to --model {args.model}")
+    if args.threads < 1:
+        return f"--threads must be at least 1, got {args.threads}"
+    if not 0 <= args.seed < SEED_LIMIT:
+        return f"--seed must be an integer in [0, 2^64), got {args.seed}"
+    if args.epochs is not None and args.epochs < 1:
+        return f"--epochs must be at least 1, got {args.epochs}"
+    return None
+
+
 def _forward(args: argparse.Namespace) -> int:
     import torch
 
+    from .hnn_c import KernelUnavailable
+
+    error = _forward_error(args)
+    if error is not None:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     torch.set_num_threads(args.threads)
     exp = experiment(args.experiment)
     crack = args.crack or exp.crack
@@ -39,15 +71,16 @@ def _forward(args: argparse.Namespace) -> int:
     if args.model == "hnn" and args.epochs is not None:
         options["epochs"] = args.epochs
     if args.model == "hnn":
-        options.update(kernel=args.kernel, compile=args.compile)
+        options.update(kernel=args.kernel or "auto", compile=args.compile)
     if args.model == "xfem" and args.mesh_size is not None:
         options["mesh_size"] = args.mesh_size
     if args.model == "trefftz" and args.degree is not None:
         options["degree"] = args.degree
     try:
-        model = make_model(args.model, exp.problem, **options)
         exp.problem.check_crack(crack, "--crack")
-    except ValueError as e:
+        exp.problem.check_off_crack(crack, name="--crack")
+        model = make_model(args.model, exp.problem, **options)
+    except (ValueError, KernelUnavailable) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     t0, c0 = time.perf_counter(), time.process_time()
@@ -136,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="Trefftz polynomial degree (default: automatic, until converged)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--kernel", choices=("auto", "c", "torch"), default="auto",
+    p.add_argument("--kernel", choices=("auto", "c", "torch"),
                    help="HNN training kernel (default auto: the C kernel where it builds)")
     p.add_argument("--compile", action="store_true",
                    help="with --kernel torch: fuse the epoch with torch.compile")
@@ -160,4 +193,10 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_bench)
 
     args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except OSError as e:  # an output that cannot be written (reference --out, ...)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"holocrack {args.command}: error: {where}cannot write ({e.strerror or e})",
+              file=sys.stderr)
+        return 1

@@ -87,8 +87,7 @@ def experiment(n: int, plate: Plate | None = None, load_data: bool = True) -> Ex
         sensors = read_sensors(path)
         if not np.allclose(sensors.z, z):
             raise ValueError(f"{path}: sensor positions differ from experiment {n}'s layout")
-    search = SearchSpace.square(0.8 * plate.L, 0.1 * plate.L)
-    problem = Problem(plate, sensors, search)
+    problem = Problem(plate, sensors, SearchSpace.default(plate.L))
     crack = true_crack(n, plate.L)
     problem.check_in_search(crack, f"experiment {n} crack")
     return Experiment(n, problem, crack)

@@ -6,13 +6,14 @@ import csv
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .problem import Sensors
 
-__all__ = ["atomic_write_text", "read_sensors", "write_sensors"]
+__all__ = ["atomic_write_text", "check_output", "read_sensors", "read_text", "write_sensors"]
 
 REQUIRED = ("x", "y", "eps_xx", "eps_yy", "gamma_xy")
 DISPLACEMENT = ("u_x", "u_y")
@@ -45,18 +46,56 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
         raise
 
 
+def check_output(path: str | os.PathLike, option: str, types: Sequence[str] | None = None) -> Path:
+    """``path`` as a file that can be written, checked before anything is computed.
+
+    Raises ``ValueError`` naming ``option`` for a directory, a missing or unwritable folder,
+    or (with ``types``, extensions without the dot) an unknown file type.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{option} {path}: is a directory; expected a file name")
+    if types is not None and p.suffix.lower().lstrip(".") not in types:
+        raise ValueError(f"{option} {path}: unknown file type {p.suffix or '(no extension)'!r}; "
+                         f"expected one of {', '.join('.' + t for t in types)}")
+    if not p.parent.is_dir():
+        raise ValueError(f"{option} {path}: the folder {p.parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".check")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise ValueError(f"{option} {path}: cannot write in {p.parent} ({e.strerror})") from None
+    return p
+
+
+def read_text(path: Path, what: str) -> str:
+    """The UTF-8 text of ``path`` (a byte-order mark is dropped).
+
+    Raises ``ValueError`` naming the file and ``what`` it should hold when it cannot be read
+    or is not UTF-8.
+    """
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read {what} ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(
+            f"{path}: {what} is not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset "
+            f"{e.start}); save the file as UTF-8"
+        ) from None
+
+
 def read_sensors(path) -> Sensors:
     """Sensors from a CSV with a header naming at least ``x, y, eps_xx, eps_yy, gamma_xy``.
 
     ``u_x, u_y`` columns, when present, give the measured displacements; other columns
     (``id``) are ignored. Raises ``ValueError`` naming the file, the line and the field for a
-    missing column, a malformed or non-finite number, or all-zero strains.
+    missing column, a malformed or non-finite number, a sensor position given twice, or
+    all-zero strains.
     """
     path = Path(str(path))
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read sensor data ({e.strerror})") from None
+    text = read_text(path, "sensor data")
     rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
     if not rows:
         raise ValueError(f"{path}: empty file, expected a header with {', '.join(REQUIRED)}")
@@ -71,6 +110,7 @@ def read_sensors(path) -> Sensors:
     cols = REQUIRED + (DISPLACEMENT if has_u else ())
     index = {c: header.index(c) for c in cols}
     values = []
+    at: dict[tuple[float, float], int] = {}  # sensor position -> its line
     lines = [i + 1 for i, line in enumerate(text.splitlines()) if line.strip()]
     for lineno, row in zip(lines[1:], rows[1:]):
         if len(row) != len(header):
@@ -87,6 +127,13 @@ def read_sensors(path) -> Sensors:
             if not math.isfinite(v):
                 raise ValueError(f"{path}, line {lineno}, field {c}: {raw!r} is not finite")
             rec.append(v)
+        position = (rec[0], rec[1])
+        if position in at:
+            raise ValueError(
+                f"{path}, line {lineno}: a sensor at ({rec[0]!r}, {rec[1]!r}) is already on line "
+                f"{at[position]}; each sensor position once"
+            )
+        at[position] = lineno
         values.append(rec)
     if not values:
         raise ValueError(f"{path}: no sensor rows after the header")

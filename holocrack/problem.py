@@ -27,10 +27,20 @@ __all__ = [
     "Problem",
     "SearchSpace",
     "Sensors",
+    "ON_CRACK_TOL",
+    "SEARCH_HALF",
+    "SEARCH_MIN_LENGTH",
     "strain_from_stress",
 ]
 
 PLANES = ("stress", "strain")
+#: Points closer than this to a crack (times ``L``) are on it: the fields jump across a crack,
+#: so no model has a value there (the one rule of every model and entrance).
+ON_CRACK_TOL = 1e-9
+#: The paper's search space: the box ``[-0.8L, 0.8L]^2`` ...
+SEARCH_HALF = 0.8
+#: ... and the minimum crack length ``0.1L`` (section "Numerical experiments").
+SEARCH_MIN_LENGTH = 0.1
 
 
 def _finite(name: str, *values: float) -> None:
@@ -222,10 +232,22 @@ class SearchSpace:
         if not (self.x_min < self.x_max and self.y_min < self.y_max):
             raise ValueError(f"SearchSpace is empty: {self}")
         _positive("SearchSpace.min_length", self.min_length)
+        diagonal = math.hypot(self.x_max - self.x_min, self.y_max - self.y_min)
+        if diagonal < self.min_length:
+            raise ValueError(
+                f"SearchSpace holds no crack of min_length {self.min_length}: the box's diagonal "
+                f"is {diagonal:g}"
+            )
 
     @classmethod
     def square(cls, half: float, min_length: float) -> SearchSpace:
         return cls(-half, half, -half, half, min_length)
+
+    @classmethod
+    def default(cls, L: float) -> SearchSpace:
+        """The paper's search space for a plate of half side ``L`` (``SEARCH_HALF``,
+        ``SEARCH_MIN_LENGTH``)."""
+        return cls.square(SEARCH_HALF * L, SEARCH_MIN_LENGTH * L)
 
     def contains_point(self, z: np.ndarray) -> np.ndarray:
         z = np.asarray(z)
@@ -310,9 +332,7 @@ class Problem:
                 f"{self.plate.L}]^2"
             )
         if self.search is None:
-            object.__setattr__(
-                self, "search", SearchSpace.square(0.8 * self.plate.L, 0.1 * self.plate.L)
-            )
+            object.__setattr__(self, "search", SearchSpace.default(self.plate.L))
 
     def check_crack(self, crack: Crack, name: str = "crack") -> None:
         """Raise ``ValueError`` unless the crack lies strictly inside the plate."""
@@ -320,6 +340,25 @@ class Problem:
         for tip in (crack.tip_plus, crack.tip_minus):
             if not (abs(tip.real) < L and abs(tip.imag) < L):
                 raise ValueError(f"{name} tip {tip} is not strictly inside the plate [-{L}, {L}]^2")
+
+    def on_crack(self, crack: Crack, points: np.ndarray | None = None) -> np.ndarray:
+        """True for the points (default: the sensors) within ``ON_CRACK_TOL * L`` of the crack."""
+        z = self.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        return crack.distance(z) <= ON_CRACK_TOL * self.plate.L
+
+    def check_off_crack(self, crack: Crack, points: np.ndarray | None = None,
+                        name: str = "crack") -> None:
+        """Raise ``ValueError`` if a point (default: a sensor) lies on the crack
+        (:meth:`on_crack`): the strains jump across a crack, so no model has a value there."""
+        z = self.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        on = self.on_crack(crack, z)
+        if np.any(on):
+            i = int(np.argmax(on))
+            what = "sensor" if points is None else "point"
+            raise ValueError(
+                f"{what} {i} at ({z[i].real:g}, {z[i].imag:g}) lies on the {name} {crack}: the "
+                f"strains jump across a crack, so no model has a value there"
+            )
 
     def check_in_search(self, crack: Crack, name: str = "crack") -> None:
         """Raise ``ValueError`` unless the crack is admissible in the search space."""

@@ -13,8 +13,10 @@ The problem JSON (every section and key optional; defaults are the paper's exper
     }
 
 Lengths are in the plate's units (``L`` is the half side); ``traction`` defaults to ``lam``
-and the search space to ``[-0.8L, 0.8L]^2`` with minimum crack length ``0.1L``. Unknown
-sections or keys are errors (a typo must not silently fall back to a default).
+and the search space to the paper's (:meth:`~holocrack.problem.SearchSpace.default`,
+``[-0.8L, 0.8L]^2`` with minimum crack length ``0.1L``). Unknown sections or keys, and a key
+given twice, are errors (a typo must not silently fall back to a default). The file is UTF-8
+(a byte-order mark is allowed).
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ import json
 import math
 from pathlib import Path
 
-from .io import atomic_write_text, read_sensors
+import numpy as np
+
+from .io import atomic_write_text, read_sensors, read_text
 from .problem import Crack, Plate, Problem, SearchSpace
 
 __all__ = ["load_case", "read_problem", "write_problem"]
@@ -49,6 +53,20 @@ def _point(path: Path, where: str, value) -> complex:
     return complex(_number(path, f"{where}[0]", value[0]), _number(path, f"{where}[1]", value[1]))
 
 
+def _no_duplicates(path: Path):
+    """A ``json.loads`` ``object_pairs_hook`` that refuses a key given twice."""
+
+    def hook(pairs: list[tuple[str, object]]) -> dict:
+        seen: dict = {}
+        for k, v in pairs:
+            if k in seen:
+                raise ValueError(f"{path}: key {k!r} is given twice in one object")
+            seen[k] = v
+        return seen
+
+    return hook
+
+
 def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
     """Plate, search space and (when given) target crack from a problem JSON file.
 
@@ -56,10 +74,9 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
     mistyped fields, and values the constructors reject.
     """
     path = Path(str(path))
+    text = read_text(path, "the problem")
     try:
-        doc = json.loads(path.read_text())
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read the problem ({e.strerror})") from None
+        doc = json.loads(text, object_pairs_hook=_no_duplicates(path))
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}, line {e.lineno}: not valid JSON ({e.msg})") from None
     if not isinstance(doc, dict):
@@ -89,8 +106,7 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
         plate = Plate(L=L, lam=lam, mu=mu, plane=plane, traction=traction)
     except ValueError as e:
         raise ValueError(f"{path}, field plate/material/load: {e}") from None
-    box = {"x_min": -0.8 * L, "x_max": 0.8 * L, "y_min": -0.8 * L, "y_max": 0.8 * L,
-           "min_length": 0.1 * L}
+    box = SearchSpace.default(L).to_dict()
     for key, value in get["search"].items():
         box[key] = _number(path, f"search.{key}", value)
     try:
@@ -136,13 +152,15 @@ def write_problem(path, plate: Plate, search: SearchSpace, target: Crack | None 
 def load_case(data, problem) -> tuple[Problem, Crack | None]:
     """The :class:`Problem` of a sensor CSV (``data``) and a problem JSON, and its target.
 
-    A sensor outside the plate raises ``ValueError`` naming the CSV, its line and field.
+    A sensor outside the plate, or on the target crack, raises ``ValueError`` naming the CSV,
+    its line (and field).
     """
     plate, search, target = read_problem(problem)
     sensors = read_sensors(data)
     L = plate.L
     path = Path(str(data))
-    lines = [i + 1 for i, line in enumerate(path.read_text().splitlines()) if line.strip()][1:]
+    lines = [i + 1 for i, line in enumerate(read_text(path, "sensor data").splitlines())
+             if line.strip()][1:]
     for k, z in enumerate(sensors.z):
         for field, v in (("x", z.real), ("y", z.imag)):
             if abs(v) > L:
@@ -150,4 +168,11 @@ def load_case(data, problem) -> tuple[Problem, Crack | None]:
                     f"{path}, line {lines[k]}, field {field}: sensor at {float(v)!r} lies "
                     f"outside the plate [-{L}, {L}] of {problem}"
                 )
-    return Problem(plate, sensors, search), target
+    case = Problem(plate, sensors, search)
+    if target is not None:
+        try:
+            case.check_off_crack(target, name=f"target crack of {problem}")
+        except ValueError as e:
+            k = int(np.argmax(case.on_crack(target)))
+            raise ValueError(f"{path}, line {lines[k]}: {e}") from None
+    return case, target

@@ -104,7 +104,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .io import atomic_write_text
+from .io import atomic_write_text, check_output
 from .models import make_model
 from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Problem, SearchSpace, Sensors
@@ -120,6 +120,7 @@ __all__ = [
     "detect",
     "model_name",
     "plot_detection",
+    "plot_types",
     "random_cracks",
     "run_detect",
 ]
@@ -638,6 +639,13 @@ def detect(
 # -- plotting and the command line ------------------------------------------------------------
 
 
+def plot_types() -> tuple[str, ...]:
+    """The file types (extensions) :func:`plot_detection` can write."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
+
+
 def plot_detection(path, run: Run, problem: Problem, target: Crack | None = None) -> None:
     """Draw the plate, search space, sensors, the detected crack and the target to ``path``."""
     import matplotlib
@@ -714,6 +722,14 @@ def run_detect(args: argparse.Namespace) -> int:
         return 2
 
     try:
+        check_seed(args.seed, "--seed")
+        check_noise(args.noise, "--noise")
+        if args.max_generations is not None and args.max_generations < 0:
+            return fail(f"--max-generations must be at least 0, got {args.max_generations}")
+        if args.plot is not None:
+            check_output(args.plot, "--plot", plot_types())
+        if args.records is not None:
+            check_output(args.records, "--records")
         if args.experiment is not None:
             if args.problem is not None:
                 return fail("--problem goes with --data, not with --experiment")
@@ -736,14 +752,32 @@ def run_detect(args: argparse.Namespace) -> int:
     try:
         run = detect(None, problem, args.strategy, args.seed, target=target, noise=args.noise,
                      parameters=par, callback=update)
-    finally:
+    except (ValueError, RuntimeError) as e:
         bar.close()
-    if args.records:
-        run.save(args.records)
-    if args.plot:
-        plot_detection(args.plot, run, problem, target)
+        return fail(str(e))
+    bar.close()
+    _print_outcome(run, args.json)
+    rc = 0
+    for option, path, write in (
+        ("--records", args.records, lambda: run.save(args.records)),
+        ("--plot", args.plot, lambda: plot_detection(args.plot, run, problem, target)),
+    ):
+        if path is None:
+            continue
+        try:
+            write()
+        except (OSError, ValueError) as e:
+            rc = 1
+            print(f"holocrack detect: error: {option} {path}: cannot write "
+                  f"({getattr(e, 'strerror', None) or e}); the result above is complete",
+                  file=sys.stderr)
+    return rc
+
+
+def _print_outcome(run: Run, as_json: bool) -> None:
+    """The outcome of a detection on stdout: JSON, or the table of ``detect``."""
     o = run.outcome
-    if args.json:
+    if as_json:
         print(json.dumps({k: v for k, v in o.items() if k != "parameters"}, indent=2))
     else:
         b = run.best
@@ -759,5 +793,4 @@ def run_detect(args: argparse.Namespace) -> int:
         print(f"CPU seconds   {o['cpu_seconds']:.1f}")
         if o["detection_error"] is not None:
             print(f"error E       {o['detection_error']:.4f}")
-    return 0
 

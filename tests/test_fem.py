@@ -186,7 +186,7 @@ def test_model_protocol_and_symmetry():
 def test_errors():
     problem = Problem(Plate(), Sensors(sensor_positions(1)))
     model = FEModel(problem, **COARSE)
-    with pytest.raises(ValueError, match="lies on crack"):
+    with pytest.raises(ValueError, match="sensor 1 at .* lies on the crack 0"):
         model.evaluate([Crack(0.5 + 0.8j, -0.5 + 0.8j)])
     with pytest.raises(ValueError, match="not strictly inside"):
         model.evaluate([Crack(1.0 + 0.1j, 0.5 + 0.1j)])

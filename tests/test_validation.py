@@ -1,0 +1,225 @@
+"""Bad input at every entrance gives a clear message (never a traceback, a hang or a silent
+wrong answer): the command line, the problem JSON, the sensor CSV and the Python API."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import holocrack as hc
+from holocrack import cli, search
+from holocrack.io import read_sensors, write_sensors
+from holocrack.problem import Plate, Problem, SearchSpace
+from holocrack.problem_io import load_case, read_problem, write_problem
+from holocrack.search import GAParameters, detect
+from holocrack.xfem import XFEMModel
+
+E1 = hc.experiment(1)
+
+
+def _cli(capsys, *argv: str) -> tuple[int, str, str]:
+    rc = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return rc, out, err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--model", "xfem", "--mesh-size", "0.7"], "XFEM mesh_size must be in (0, 0.25]"),
+    (["--model", "xfem", "--mesh-size", "1e6"], "XFEM mesh_size must be in (0, 0.25]"),
+    (["--model", "xfem", "--mesh-size", "0"], "XFEM mesh_size must be in (0, 0.25]"),
+    (["--model", "xfem", "--mesh-size", "0.0005"], "GiB for the sparse solve, more than the"),
+    (["--model", "xfem", "--epochs", "5"], "--epochs applies to --model hnn, not to --model xfem"),
+    (["--model", "hnn", "--mesh-size", "0.1"], "--mesh-size applies to --model xfem, not to"),
+    (["--model", "xfem", "--kernel", "c"], "--kernel applies to --model hnn"),
+    (["--model", "fem", "--compile"], "--compile applies to --model hnn"),
+    (["--seed", "99999999999999999999999"], "--seed must be an integer in [0, 2^64)"),
+    (["--seed", "-1"], "--seed must be an integer in [0, 2^64), got -1"),
+    (["--threads", "0"], "--threads must be at least 1, got 0"),
+    (["--epochs", "0"], "--epochs must be at least 1, got 0"),
+    (["--model", "xfem", "--crack=-0.8,0.8,0.4,0.8"], "sensor 0 at (-0.8, 0.8) lies on the --crack"),
+    (["--model", "fem", "--crack=-0.8,0.8,0.4,0.8"], "sensor 0 at (-0.8, 0.8) lies on the --crack"),
+    (["--model", "hnn", "--crack=-0.8,0.8,0.4,0.8"], "sensor 0 at (-0.8, 0.8) lies on the --crack"),
+])
+def test_forward_refuses(capsys, argv, message):
+    rc, out, err = _cli(capsys, "forward", "--experiment", "1", *argv)
+    assert rc == 2 and out == ""
+    assert message in err
+
+
+def test_forward_without_a_c_compiler_says_so(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("HOLOCRACK_CACHE", str(tmp_path / "cache"))
+    from holocrack import hnn_c
+
+    hnn_c.load.cache_clear()
+    try:
+        rc, _, err = _cli(capsys, "forward", "--experiment", "1", "--kernel", "c", "--epochs", "1")
+    finally:
+        hnn_c.load.cache_clear()
+    assert rc == 2 and "error:" in err and "no-such-cc" in err
+
+
+def test_reference_to_an_unwritable_folder(capsys, tmp_path):
+    (tmp_path / "f").write_text("")
+    rc, _, err = _cli(capsys, "reference", "--out", str(tmp_path / "f" / "out"))
+    assert rc == 1 and err.startswith("holocrack reference: error: ") and "cannot write" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--noise", "nan"], "--noise must be a noise level m in [0, 1] (eq. noise_formula, 0.05 is 5 %), "
+                         "got nan"),
+    (["--noise", "-0.05"], "--noise must be a noise level m in [0, 1]"),
+    (["--noise", "5"], "--noise must be a noise level m in [0, 1]"),
+    (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+    (["--max-generations", "-2"], "--max-generations must be at least 0, got -2"),
+    (["--plot", "{tmp}"], "--plot {tmp}: is a directory; expected a file name"),
+    (["--plot", "{tmp}/no/x.png"], "--plot {tmp}/no/x.png: the folder {tmp}/no does not exist"),
+    (["--plot", "{tmp}/x.xyz"], "--plot {tmp}/x.xyz: unknown file type '.xyz'; expected one of"),
+    (["--plot", "{tmp}/x"], "--plot {tmp}/x: unknown file type '(no extension)'"),
+    (["--plot", "/proc/x.png"], "--plot /proc/x.png: cannot write in /proc"),
+    (["--records", "{tmp}"], "--records {tmp}: is a directory; expected a file name"),
+    (["--records", "{tmp}/f/r.json"], "--records {tmp}/f/r.json: the folder {tmp}/f does not exist"),
+])
+def test_detect_refuses_before_searching(capsys, tmp_path, argv, message):
+    (tmp_path / "f").write_text("")
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    rc, out, err = _cli(capsys, "detect", "--experiment", "1", *argv)
+    assert rc == 2 and out == ""
+    assert err.startswith("holocrack detect: error: ") and message.format(tmp=tmp_path) in err
+
+
+def test_a_failed_write_after_the_search_keeps_the_result(capsys, tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(search, "plot_detection", broken)
+    records = tmp_path / "run.json"
+    rc, out, err = _cli(capsys, "detect", "--experiment", "1", "--strategy", "ga-xfem",
+                        "--max-generations", "1", "--json", "--plot", str(tmp_path / "p.png"),
+                        "--records", str(records))
+    assert rc == 1
+    assert json.loads(out)["generations"] == 1  # the result is printed
+    assert records.is_file()  # the other output is written
+    assert (f"--plot {tmp_path / 'p.png'}: cannot write (No space left on device); the result "
+            f"above is complete") in err
+
+
+# -- the problem JSON and the sensor CSV ------------------------------------------------------
+
+
+@pytest.mark.parametrize("text, message", [
+    ('{"plate": {"L": 1.0, "L": 2.0}}', "key 'L' is given twice in one object"),
+    ('{"search": {"min_length": 0.1}, "search": {}}', "key 'search' is given twice"),
+    ('{"search": {"x_min": -0.1, "x_max": 0.1, "y_min": -0.1, "y_max": 0.1, "min_length": 0.5}}',
+     "SearchSpace holds no crack of min_length 0.5: the box's diagonal is 0.282843"),
+])
+def test_problem_json_refuses(tmp_path, text, message):
+    path = tmp_path / "p.json"
+    path.write_text(text)
+    with pytest.raises(ValueError) as e:
+        read_problem(path)
+    assert str(e.value).startswith(f"{path}") and message in str(e.value)
+
+
+def test_non_utf8_and_bom(tmp_path):
+    write_sensors(tmp_path / "s.csv", E1.problem.sensors)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + (tmp_path / "s.csv").read_bytes())
+    np.testing.assert_array_equal(read_sensors(bom).strains, E1.problem.sensors.strains)
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("id,x,y,eps_xx,eps_yy,gamma_xy # \u00e9\n".encode("latin-1"))
+    with pytest.raises(ValueError) as e:
+        read_sensors(latin)
+    assert str(e.value).startswith(f"{latin}: sensor data is not UTF-8 text (byte 0xe9 at offset")
+    (tmp_path / "p.json").write_bytes(b'{"plate": {"L": 1.0}} \xff')
+    with pytest.raises(ValueError, match="p.json: the problem is not UTF-8 text"):
+        read_problem(tmp_path / "p.json")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda lines: lines + [lines[3]], "line 12: a sensor at (0.0, 0.8) is already on line 4"),
+    (lambda lines: lines + ["11,0.0,0.8,0.1,0.2,0.3,0.0,0.0"], "line 12: a sensor at (0.0, 0.8) is already "
+                                                      "on line 4"),
+])
+def test_duplicated_or_conflicting_sensors_are_refused(tmp_path, edit, message):
+    write_sensors(tmp_path / "s.csv", E1.problem.sensors)
+    lines = (tmp_path / "s.csv").read_text().splitlines()
+    (tmp_path / "s.csv").write_text("\n".join(edit(lines)) + "\n")
+    with pytest.raises(ValueError) as e:
+        read_sensors(tmp_path / "s.csv")
+    assert str(e.value) == f"{tmp_path / 's.csv'}, {message}; each sensor position once"
+
+
+def test_a_sensor_on_the_target_crack_is_refused(tmp_path):
+    target = hc.Crack(complex(-0.4, 0.8), complex(0.3, 0.8))
+    write_sensors(tmp_path / "s.csv", E1.problem.sensors)
+    write_problem(tmp_path / "p.json", E1.problem.plate, E1.problem.search, target)
+    with pytest.raises(ValueError) as e:
+        load_case(tmp_path / "s.csv", tmp_path / "p.json")
+    assert str(e.value).startswith(f"{tmp_path / 's.csv'}, line 3: sensor 1 at (-0.4, 0.8) lies on "
+                                   f"the target crack of {tmp_path / 'p.json'}")
+
+
+# -- the Python API ---------------------------------------------------------------------------
+
+FAST = {"max_generations": 1}
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"measurements": np.full((10, 3), np.nan)}, "measured strains are not finite at sensor 0, column 0"),
+    ({"measurements": np.zeros((10, 3))}, "measured strains are all zero"),
+    ({"noise": float("nan")}, "noise must be a noise level m in [0, 1]"),
+    ({"noise": -0.05}, "noise must be a noise level m in [0, 1]"),
+    ({"seed": 1.7}, "seed must be a non-negative integer, got 1.7"),
+    ({"seed": -1}, "seed must be a non-negative integer, got -1"),
+    ({"seed": True}, "seed must be a non-negative integer, got True"),
+    ({"epochs": 0}, "GAParameters.epochs must be a positive integer (or None), got 0"),
+    ({"n_initial": None}, "GAParameters.n_initial must be a positive integer, got None"),
+    ({"delta": "0.1"}, "GAParameters.delta must be a positive number, got '0.1'"),
+    ({"radius_": 1}, "detect: unknown GA parameter"),
+    ({"search": SearchSpace(-0.5, 0.5, 0.0, 1e-6, 0.1)},
+     "its y side 1e-06 is narrower than the mutation step GAParameters.delta x L = 0.1"),
+    ({"search": SearchSpace(-0.05, 0.05, -0.05, 0.05, 0.1414), "target": None},
+     "random cracks in a row were shorter than min_length = 0.1414"),
+    ({"plate": Plate(traction=0.0)}, "Plate.traction is 0: an unloaded plate has zero strain"),
+    ({"target": hc.Crack(0.95 + 0j, 0.5 + 0j)}, "no admissible crack can meet the radius stop"),
+    ({"target": hc.Crack(0.01 + 0j, -0.01 + 0j)}, "or shorter than its min_length"),
+])
+def test_detect_refuses_before_evaluating(change, message):
+    change = dict(change)
+    p = E1.problem
+    problem = Problem(change.pop("plate", p.plate), p.sensors,
+                      change.pop("search", SearchSpace(-0.8, 0.8, -0.8, 0.8, 0.1)))
+    kwargs = {"target": E1.crack, "strategy": "ga-xfem", **FAST, **change}
+    measurements = kwargs.pop("measurements", None)
+    with pytest.raises(ValueError) as e:
+        detect(measurements, problem, **kwargs)
+    assert message in str(e.value)
+
+
+def test_f_switch_none_never_switches():
+    run = detect(None, E1.problem, "ga-xfem-modified", 0, target=E1.crack, max_generations=2,
+                 f_switch=None)
+    assert run.outcome["switch_generation"] is None
+    assert (run.generations["phase"] == "long").all()
+
+
+def test_the_api_refuses_a_point_on_the_crack_for_every_model():
+    z = np.array([0.1 + 0.0j, 0.5 + 0.5j])
+    model = XFEMModel(E1.problem)
+    with pytest.raises(ValueError, match=r"point 0 at \(0.1, 0\) lies on the crack 0"):
+        model.evaluate([E1.crack], points=z)
+    p = replace(E1.problem, sensors=hc.Sensors(np.array([0.2 + 0.0j, 0.5 + 0.5j])))
+    with pytest.raises(ValueError, match=r"sensor 0 at \(0.2, 0\) lies on the crack 0"):
+        XFEMModel(p).evaluate([E1.crack])
+
+
+def test_ga_parameters_reject_bad_values():
+    with pytest.raises(ValueError, match="GAParameters.epochs_short must be a positive integer"):
+        GAParameters(epochs_short=0)
+    with pytest.raises(ValueError, match=r"GAParameters.p_mutation must be in \[0, 1\], got 1.5"):
+        GAParameters(p_mutation=1.5)
