@@ -10,6 +10,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,7 @@ import pytest
 
 from holocrack import companion as hc
 from holocrack.companion import runner
+from holocrack.companion.numbering import REFS
 
 #: figure files each notebook writes (PNG, PDF and CSV)
 FIGURES = {
@@ -48,6 +50,58 @@ GLUED_IN_PROSE = {
 RENAMED = {"experiment_number": "experiment"}
 #: parameters of the notebooks that are not figure settings
 PLUMBING = {"profile", "store", "figures_dir", "processes"}
+
+
+#: what loads a resource: the attribute of a tag that names it
+_LOADS = re.compile(r"<(?:script|img|iframe|source|audio|video|embed)\b[^>]*?\ssrc=\"([^\"]*)\""
+                    r"|<link\b[^>]*?\shref=\"([^\"]*)\"", re.I)
+_CSS_LOADS = re.compile(r"@import\s+(?:url\()?[\"']?([^\"')\s;]+)|url\(\s*[\"']?([^\"')\s]+)", re.I)
+_INLINE_SCRIPT = re.compile(r"<script\b(?![^>]*\ssrc=)([^>]*)>(.*?)</script>", re.I | re.S)
+_REMOTE = re.compile(r"^(?:[a-z][a-z0-9+.-]*:)?//", re.I)
+
+
+def remote_loads(html: str) -> list[str]:
+    """The remote resources a page loads: script, image, frame and media sources, linked
+    style sheets, icons and fonts with an absolute URL, and URLs in executable inline
+    scripts (a script that may inject a remote one)."""
+    found = [a or b for a, b in _LOADS.findall(html)]
+    remote = [u for u in found if _REMOTE.match(u.strip())]
+    for attrs, body in _INLINE_SCRIPT.findall(html):
+        kind = re.search(r"type=\"([^\"]*)\"", attrs)
+        if kind is None or "javascript" in kind.group(1) or "module" in kind.group(1):
+            remote += re.findall(r"(?:https?:)?//[\w.-]+\.[a-z]{2,}[^\s\"'<>]*", body)
+    return remote
+
+
+def remote_css_loads(css: str) -> list[str]:
+    """The remote URLs a style sheet imports or loads (fonts, images)."""
+    return [u for pair in _CSS_LOADS.findall(css) for u in pair if u and _REMOTE.match(u)]
+
+
+def test_remote_loads_are_found():
+    assert remote_loads('<script src="https://cdn.example.org/mathjax.js"></script>') \
+        == ["https://cdn.example.org/mathjax.js"]
+    assert remote_loads('<link rel="stylesheet" href="//fonts.example.com/a.css">') \
+        == ["//fonts.example.com/a.css"]
+    assert remote_loads('<script>const U = "https://unpkg.com/thebe@0.8.2/lib/index.js"</script>')
+    assert remote_loads('<script src="_static/mathjax/MathJax.js"></script>'
+                        '<a href="https://example.org">a link loads nothing</a>'
+                        '<script type="text/x-thebe-config">{repo: "x"}</script>') == []
+    assert remote_css_loads("@font-face {src: url('https://fonts.example.com/f.woff2')}") \
+        == ["https://fonts.example.com/f.woff2"]
+    assert remote_css_loads('@import "../basic.css"; a {background: url(img.png)}') == []
+
+
+#: the paper's label names that are no English words (``rice_mod``, ``GA_param``, ...)
+LATEX_LABELS = sorted({k.split(":", 1)[1] for k in REFS
+                       if "_" in k or k.split(":", 1)[1] in ("linearelasticity", "hyperparam")},
+                      key=len, reverse=True)
+
+
+def _prose(html: str) -> str:
+    """The text of a page a reader reads: tags, code and scripts removed."""
+    html = re.sub(r"<(script|style|pre|code)\b.*?</\1>", " ", html, flags=re.S | re.I)
+    return re.sub(r"<[^>]+>", " ", html)
 
 
 @pytest.fixture(scope="module")
@@ -145,4 +199,33 @@ def test_book_builds_without_warnings(companion):
                  *(f"results/{n}" for n in hc.NOTEBOOKS)):
         assert (html / f"{page}.html").is_file(), page
     assert len(list((html / "_images").glob("*.png"))) >= 9
-    assert (html / "_images" / "ga_xfem.svg").is_file()
+    for svg in ("ga_xfem", "short_range", "body_with_crack"):
+        path = html / "_images" / f"{svg}.svg"
+        assert path.is_file() and "<text" not in path.read_text(), svg  # text drawn as paths
+    _check_offline(html)
+    _check_paper_numbering(html)
+
+
+def _check_offline(html: Path) -> None:
+    """No page loads a remote resource, no style sheet either; MathJax is local."""
+    for page in html.rglob("*.html"):
+        assert remote_loads(page.read_text()) == [], page
+    for css in html.rglob("*.css"):
+        assert remote_css_loads(css.read_text()) == [], css
+    theory = (html / "theory.html").read_text()
+    assert '<script async="async" src="_static/mathjax/MathJax.js?config=' in theory \
+        or 'src="_static/mathjax/MathJax.js?config=' in theory
+    assert (html / "_static" / "mathjax" / "MathJax.js").is_file()
+    assert (html / "_static" / "mathjax" / "fonts" / "HTML-CSS" / "STIX-Web").is_dir()
+
+
+def _check_paper_numbering(html: Path) -> None:
+    """No label name of the paper's LaTeX in the prose of any page; equations carry the
+    paper's numbers (eq. (6) is Rice's representation on the theory page)."""
+    pattern = re.compile(r"\b(" + "|".join(map(re.escape, LATEX_LABELS)) + r")\b")
+    for page in html.rglob("*.html"):
+        if page.name in ("genindex.html", "py-modindex.html", "search.html"):
+            continue
+        assert pattern.findall(_prose(page.read_text())) == [], page
+    theory = _prose((html / "theory.html").read_text())
+    assert "(6)" in theory and "Fig. 1" in theory

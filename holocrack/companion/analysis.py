@@ -24,7 +24,6 @@ from .verdicts import order
 __all__ = [
     "accuracy",
     "accuracy_numbers",
-    "crack_table",
     "efficiency_orders",
     "noise_ranking",
     "experiment_numbers",
@@ -171,6 +170,8 @@ def fitness_numbers(run_hnn: Run, run_xfem: Run) -> dict[str, float]:
         "hnn_switch_generation": o_h["switch_generation"],
         "hnn_switch_fitness": _fitness_before(run_hnn, o_h["switch_generation"]),
         "hnn_final_fitness": o_h["best_fitness"],
+        "hnn_switch_over_final": _fitness_before(run_hnn, o_h["switch_generation"])
+        / o_h["best_fitness"],
         "xfem_generations": o_x["generations"],
         "xfem_final_fitness": o_x["best_fitness"],
         "xfem_stagnation_generation": stagnation(run_xfem.generations),
@@ -260,19 +261,6 @@ def experiment_numbers(experiments: list[int]) -> dict[str, float]:
         numbers["angle_exp3"] = math.degrees(c3.alpha)
         numbers["offset_exp3"] = c3.z_c.real / experiment(3).problem.plate.L
     return numbers
-
-
-def crack_table(experiments: list[int]) -> pd.DataFrame:
-    """One row an experiment: its sensors, the target crack's tips, ``a/L`` and angle."""
-    rows = []
-    for n in experiments:
-        exp = experiment(n)
-        c = exp.crack
-        rows.append({"experiment": exp.name, "sensors": exp.problem.sensors.n,
-                     "x+": c.tip_plus.real, "y+": c.tip_plus.imag,
-                     "x-": c.tip_minus.real, "y-": c.tip_minus.imag, "a/L": c.a,
-                     "angle (deg)": math.degrees(c.alpha)})
-    return pd.DataFrame(rows).set_index("experiment").round(4)
 
 
 def sensor_table(experiments: list[int]) -> pd.DataFrame:

@@ -75,4 +75,6 @@ def comparison(figure: str, numbers: Mapping[str, float], texts: Mapping[str, st
     frame = comparison_frame(figure, numbers, texts)
     return (frame.style.hide(axis="index")
             .set_properties(**{"text-align": "left"})
-            .set_table_styles([{"selector": "th", "props": [("text-align", "left")]}]))
+            .set_table_styles([{"selector": "th", "props": [("text-align", "left"),
+                                                            ("padding", "0.2em 0.8em")]},
+                               {"selector": "td", "props": [("padding", "0.2em 0.8em")]}]))
