@@ -44,6 +44,7 @@ import skfem
 from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
+from .fracture import interaction_density, sif_from_interaction
 from .mesh import CrackMesh, mesh_plate
 from .problem import ON_CRACK_TOL, Crack, Plate, Problem
 from .responses import Responses
@@ -201,37 +202,14 @@ def _locate(m: skfem.MeshTri, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return elem, lam_b
 
 
-def _aux_fields(zl: np.ndarray, kappa: float, mu: float, mode: int):
-    """Williams near-tip field of unit ``K_I`` (mode 1) or ``K_II`` (mode 2), tip frame.
-
-    From the KM potentials (eq. km) of a semi-infinite traction-free crack along the negative
-    ``x_1`` axis: ``phi = C z^(1/2)``, ``psi' = B z^(-1/2)``, ``C = (K_I - i K_II)/sqrt(2 pi)``,
-    ``B = C/4 + i K_II/sqrt(2 pi)``. Returns local ``(sigma (2, 2, ...), du/dx_1 (2, ...))``.
-    """
-    s = 1.0 / math.sqrt(2.0 * math.pi)
-    C = s if mode == 1 else -1j * s
-    B = C / 4.0 + (0.0 if mode == 1 else 1j * s)
-    rz = np.sqrt(zl)
-    dphi = C / (2.0 * rz)
-    ddphi = -C / (4.0 * rz * zl)
-    dpsi = B / rz
-    tr = 4.0 * dphi.real
-    dev = 2.0 * (np.conj(zl) * ddphi + dpsi)  # syy - sxx + 2i sxy
-    sxx, syy, sxy = (tr - dev.real) / 2.0, (tr + dev.real) / 2.0, dev.imag / 2.0
-    du1 = (kappa * dphi - np.conj(dphi) - zl * np.conj(ddphi) - np.conj(dpsi)) / (2.0 * mu)
-    return np.array([[sxx, sxy], [sxy, syy]]), np.array([du1.real, du1.imag])
-
-
 def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap: float):
     """(K_I, K_II) at both tips by the interaction integral over an annulus around each tip.
 
-    ``I = int_A [sigma_ij u^aux_i,1 + sigma^aux_ij u_i,1 - sigma^aux_kl eps_kl delta_1j] q_,j dA``
-    with ``q`` a smooth ramp from 1 (``r < r_in``) to 0 (``r > r_out``); ``K = E' I / 2``,
-    ``E' = 8 mu / (kappa + 1)``. ``r_out = 0.8 min(a, gap)``, ``r_in = r_out / 4``.
+    The domain form of :mod:`holocrack.fracture` with ``q`` a smooth ramp from 1
+    (``r < r_in``) to 0 (``r > r_out``), ``r_out = 0.8 min(a, gap)``, ``r_in = r_out / 4``.
     """
     m = basis.mesh
-    mu, kappa, lt = plate.mu, plate.kappa, plate.lam_tilde
-    e_prime = 8.0 * mu / (kappa + 1.0)
+    mu, lt = plate.mu, plate.lam_tilde
     r_out = 0.8 * min(crack.a, gap)
     r_in = 0.25 * r_out
     centroids = m.p[:, m.t].mean(axis=1)
@@ -256,14 +234,10 @@ def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap:
         dq = np.where((sarg > 0) & (sarg < 1), -0.5 * np.pi * np.sin(np.pi * sarg), 0.0)
         dq = dq / (r_out - r_in)
         qj = np.array([dq * zl.real / r, dq * zl.imag / r])  # dq/dx_j, local
+        sig = np.array([sigl[0, 0], sigl[1, 1], sigl[0, 1]])  # Voigt (s11, s22, s12)
         for mode in (1, 2):
-            sa, dua = _aux_fields(zl, kappa, mu, mode)
-            integrand = (
-                np.einsum("ijeq,ieq,jeq->eq", sigl, dua, qj)
-                + np.einsum("ijeq,ieq,jeq->eq", sa, Gl[:, 0], qj)
-                - np.einsum("kleq,kleq->eq", sa, epsl) * qj[0]
-            )
-            out[k, mode - 1] = 0.5 * e_prime * float(np.sum(integrand * cb.dx))
+            density = interaction_density(plate, sig, Gl[:, 0], zl.real, zl.imag, qj, mode)
+            out[k, mode - 1] = sif_from_interaction(plate, np.sum(density * cb.dx))
     return out
 
 

@@ -57,10 +57,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .problem import Crack, Problem, strain_from_stress
+from .fracture import interaction_density, sif_from_interaction
+from .problem import Crack, Problem
 from .responses import Responses
 
-__all__ = ["XFEMModel", "XFEMSolution", "williams_aux"]
+__all__ = ["XFEMModel", "XFEMSolution"]
 
 #: enrichment functions, in slot order: Heaviside, then the near-tip basis
 N_FUN = 7  # H, Re W, Im W, Re W s+, Im W s+, Re W s-, Im W s-
@@ -157,40 +158,6 @@ def _area(poly: list[tuple[float, float]]) -> float:
         (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % len(poly)]
         s += x0 * y1 - x1 * y0
     return 0.5 * s
-
-
-def williams_aux(r: np.ndarray, theta: np.ndarray, mu: float, kappa: float, mode: int):
-    """Williams' leading near-tip field for ``K = 1`` of ``mode`` 1 or 2, in the tip frame.
-
-    Parameters: polar coordinates ``r`` (length), ``theta`` in ``(-pi, pi]`` from the crack
-    extension (crack faces at ``+-pi``); shear modulus ``mu`` and Kolosov constant ``kappa``.
-
-    Returns ``(sigma, du_dx1, u)``: stresses ``(s11, s22, s12)`` (3, P), the derivatives
-    ``(du1/dx1, du2/dx1)`` (2, P) and displacements ``(u1, u2)`` (2, P).
-    """
-    sr = np.sqrt(r)
-    c = 1.0 / np.sqrt(2.0 * np.pi * r)
-    ch, sh = np.cos(theta / 2.0), np.sin(theta / 2.0)
-    c3, s3 = np.cos(1.5 * theta), np.sin(1.5 * theta)
-    ct, st = np.cos(theta), np.sin(theta)
-    C = 1.0 / (2.0 * mu * math.sqrt(2.0 * math.pi))
-    if mode == 1:
-        sig = c * np.stack([ch * (1.0 - sh * s3), ch * (1.0 + sh * s3), ch * sh * c3])
-        g = C * np.stack([ch * (kappa - ct), sh * (kappa - ct)])
-        dg = C * np.stack(
-            [-0.5 * sh * (kappa - ct) + ch * st, 0.5 * ch * (kappa - ct) + sh * st]
-        )
-    elif mode == 2:
-        sig = c * np.stack([-sh * (2.0 + ch * c3), sh * ch * c3, ch * (1.0 - sh * s3)])
-        g = C * np.stack([sh * (kappa + 2.0 + ct), -ch * (kappa - 2.0 + ct)])
-        dg = C * np.stack(
-            [0.5 * ch * (kappa + 2.0 + ct) - sh * st, 0.5 * sh * (kappa - 2.0 + ct) + ch * st]
-        )
-    else:
-        raise ValueError(f"mode must be 1 or 2, got {mode!r}")
-    # d/dx1 = cos(theta) d/dr - sin(theta)/r d/dtheta, with u = sqrt(r) g(theta)
-    du = (ct * g / 2.0 - st * dg) / sr
-    return sig, du, sr * g
 
 
 class _Geometry:
@@ -539,9 +506,8 @@ class XFEMSolution:
     def sif(self) -> np.ndarray:
         """``(K_I, K_II)`` at ``(tip_plus, tip_minus)``, shape (2, 2), by the interaction integral.
 
-        Domain form ``I = int (sigma_ij du^aux_i/dx_1 + sigma^aux_ij du_i/dx_1 - sigma:eps^aux
-        delta_1j) dq/dx_j dA`` over the elements where the nodal weight ``q`` (1 within
-        ``j_radius h`` of the tip, else 0) varies; ``K = E' I / 2`` for each auxiliary mode.
+        The domain form of :mod:`holocrack.fracture` over the elements where the nodal weight
+        ``q`` (1 within ``j_radius h`` of the tip, else 0) varies.
         """
         geo, m = self.geo, self.model
         plate = m.plate
@@ -566,16 +532,9 @@ class XFEMSolution:
             xh, yh = geo._local(x, y)
             yh = np.where(side != 0, np.copysign(np.abs(yh), side), yh)
             x1, x2 = sgn * (xh - sgn * geo.a), sgn * yh
-            r, th = np.hypot(x1, x2), np.arctan2(x2, x1)
             for mode in (1, 2):
-                sa, dua, _ = williams_aux(r, th, plate.mu, plate.kappa, mode)
-                ea = np.stack(strain_from_stress(plate, *sa))
-                wint = sig[0] * ea[0] + sig[1] * ea[1] + sig[2] * ea[2]
-                t1 = sig[0] * dua[0] + sig[2] * dua[1] + sa[0] * duL[:, 0, 0] + sa[2] * duL[:, 1, 0]
-                t1 = t1 - wint
-                t2 = sig[2] * dua[0] + sig[1] * dua[1] + sa[2] * duL[:, 0, 0] + sa[1] * duL[:, 1, 0]
-                integral = np.sum(w * (t1 * gqL[:, 0] + t2 * gqL[:, 1]))
-                out[t, mode - 1] = plate.E_prime * integral / 2.0
+                density = interaction_density(plate, sig, duL[:, :, 0].T, x1, x2, gqL.T, mode)
+                out[t, mode - 1] = sif_from_interaction(plate, np.sum(w * density))
         return out
 
 

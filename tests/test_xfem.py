@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from holocrack.experiments import data_path, experiment
+from holocrack.fracture import williams_aux
 from holocrack.models import make_model
 from holocrack.objective import fitness
 from holocrack.problem import Crack, Plate, Problem, Sensors, strain_from_stress
-from holocrack.xfem import XFEMModel, williams_aux
+from holocrack.xfem import XFEMModel
 
 EXP1 = experiment(1, load_data=False)
 HAVE_REFERENCE = data_path(1).is_file() and data_path(3).is_file()
