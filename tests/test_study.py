@@ -9,12 +9,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from holocrack.experiments import experiment
 from holocrack.io import write_sensors
 from holocrack.problem_io import write_problem
-from holocrack.study import RunSpec, outcomes, run_key, run_study
+from holocrack.search import detect
+from holocrack.study import RunSpec, load_spec_case, outcomes, run_key, run_study
 
 SPECS = [RunSpec("ga-xfem", seed, ga={"max_generations": 4}) for seed in range(3)]
 TIMING = ("cpu_seconds", "wall_seconds")
@@ -107,3 +109,29 @@ def test_resume_after_kill_and_process_count(reference, tmp_path):
     assert len(list(tmp_path.glob("*.json"))) == 3
     for a, b in zip(ref, runs, strict=True):
         _same(a, b)
+
+
+PAPER_STORE = Path(__file__).resolve().parents[1] / "results" / "paper"
+#: The stored GA-XFEM run with the fewest evaluations (129) of the committed paper store.
+STORED = RunSpec("ga-xfem", 4, experiment=3, model={"mesh_size": 0.06})
+
+
+def test_a_stored_paper_run_is_read_back_untouched_and_recomputes_to_round_off(capsys):
+    path = PAPER_STORE / f"{run_key(STORED)}.json"
+    stamp = path.stat().st_mtime_ns
+    (stored,) = run_study([STORED], PAPER_STORE, progress=False)
+    assert path.stat().st_mtime_ns == stamp and not list(PAPER_STORE.glob("*.corrupt*"))
+    assert "1 of 1 stored runs, provenance unknown" in capsys.readouterr().err
+    problem, target = load_spec_case(STORED)
+    run = detect(None, problem, STORED.strategy, STORED.seed, target=target,
+                 model_options=STORED.model)
+    for k, v in stored.outcome.items():
+        if k in TIMING or k == "key":
+            continue
+        if isinstance(v, float | list):
+            assert run.outcome[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+        else:
+            assert run.outcome[k] == v, k
+    cols = ["generation", "x_plus", "y_plus", "x_minus", "y_minus", "fitness"]
+    np.testing.assert_allclose(run.population[cols].to_numpy(), stored.population[cols].to_numpy(),
+                               rtol=1e-12, atol=1e-15)
