@@ -94,7 +94,7 @@ def cost_rows(quick: bool = False) -> list[Row]:
 
 
 def accuracy_rows() -> list[Row]:
-    """F (eq. obj_function) at the true cracks against the shipped reference FE."""
+    """F (eq. (13)) at the true cracks against the shipped reference FE."""
     from .models import make_model
 
     rows: list[Row] = []

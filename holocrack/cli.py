@@ -129,11 +129,11 @@ def _forward(args: argparse.Namespace) -> int:
     print(f"K_I  (tip+, tip-): {out['K_I'][0]:.5f} {out['K_I'][1]:.5f}")
     print(f"K_II (tip+, tip-): {out['K_II'][0]:.5f} {out['K_II'][1]:.5f}")
     if out["loss"] is not None:
-        print(f"loss (boundary traction misfit, eq. loss_simple): {out['loss']:.3e}")
+        print(f"loss (boundary traction misfit, eq. (9)): {out['loss']:.3e}")
     if not out["converged"]:
         print("warning: the model's accuracy check failed for this crack (not converged)")
     if "fitness_vs_reference" in out:
-        print(f"F vs shipped reference (eq. obj_function): {out['fitness_vs_reference']:.3e}")
+        print(f"F vs shipped reference (eq. (13)): {out['fitness_vs_reference']:.3e}")
     print(f"wall {wall:.2f} s, CPU {cpu:.2f} s")
     return 0
 

@@ -1,4 +1,4 @@
-"""The three numerical experiments of the paper (section "Numerical experiments", fig. num_exp).
+"""The three numerical experiments of the paper (section "Numerical experiments", Fig. 4).
 
 * I: central horizontal crack, ``a/L = 0.3``, 10 sensors at ``y = +-0.8L``,
   ``x in {-0.8, -0.4, 0, 0.4, 0.8} L``;

@@ -2,8 +2,8 @@
 
 A crack-conforming, graded gmsh mesh (:mod:`holocrack.mesh`, the crack faces duplicated) carries
 second-order Lagrange triangles (scikit-fem ``ElementTriP2``) for the plane elasticity of eq.
-linearelasticity: plane stress or plane strain through ``lam_tilde``, traction ``(0, +T)`` on
-the top edge and ``(0, -T)`` on the bottom edge, free sides and free crack faces (eq. BC).
+(1): plane stress or plane strain through ``lam_tilde``, traction ``(0, +T)`` on
+the top edge and ``(0, -T)`` on the bottom edge, free sides and free crack faces (eq. (2)).
 
 Rigid-body motion. The load is self-equilibrated, so the three statically determinate
 supports used for the solve (``u_x = u_y = 0`` at the bottom-left corner, ``u_y = 0`` at the
@@ -252,7 +252,7 @@ def solve(
     sensors: np.ndarray | None = None,
     h_sensor: float | None = None,
 ) -> FESolution:
-    """Solve the cracked plate (eqs. linearelasticity, BC) with P2 finite elements.
+    """Solve the cracked plate (eqs. (1), (2)) with P2 finite elements.
 
     Parameters
     ----------

@@ -3,16 +3,16 @@
 Paper sections "Complex representation", "Solid with internal crack" and "Solution using
 holomorphic neural networks". For each crack two complex MLPs ``chi`` and ``gamma`` (units
 ``[1, 10, 10, 10, 1]``, complex weights and biases, ``exp`` after each hidden layer) define the
-potentials in the crack frame (eq. rice_mod)::
+potentials in the crack frame (eq. (6))::
 
     phi_hat(z) = chi(z) R(z) + gamma(z),    omega_hat(z) = chi_chk(z) R(z) - gamma_chk(z),
     R(z) = sqrt(z - a) sqrt(z + a)          (principal branches, cut on the crack),
     g_chk(z) = conj(g(conj(z)))             (double conjugation),
 
-which are roto-translated to the global ``phi, psi`` (eq. rototraslatedpotentials, eq. z_hat)
-and turned into stresses and displacements by the Kolosov-Muskhelishvili formulae (eq. km).
+which are roto-translated to the global ``phi, psi`` (eq. (7), eq. (8))
+and turned into stresses and displacements by the Kolosov-Muskhelishvili formulae (eq. (3)).
 Any ``chi, gamma`` give traction-free crack faces, so the networks learn only the outer
-boundary conditions (eq. loss_simple, traction misfit on ``N_sigma`` random boundary points).
+boundary conditions (eq. (9), traction misfit on ``N_sigma`` random boundary points).
 
 Speed (the reason for this module's shape):
 
@@ -105,7 +105,7 @@ def _boundary_normals_targets(z: np.ndarray, L: float, traction: float):
 
 
 def _rice(zh: torch.Tensor, a: torch.Tensor):
-    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. rice_mod)."""
+    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. (6))."""
     R = torch.sqrt(zh - a) * torch.sqrt(zh + a)
     return R, zh / R, -(a * a) / (R * R * R)
 
@@ -152,7 +152,7 @@ def mlp_with_derivatives(x: torch.Tensor, weights, biases, order: int = 2, hidde
 
 
 def potentials(zh: torch.Tensor, a: torch.Tensor, weights, biases):
-    """Crack-frame potentials of the two networks (eq. rice_mod), see :func:`rice_potentials`.
+    """Crack-frame potentials of the two networks (eq. (6)), see :func:`rice_potentials`.
 
     ``weights, biases`` per layer (N, 2, n_in, n_out) and (N, 2, 1, n_out), network 0
     ``chi``, network 1 ``gamma``; the double conjugates are the networks at ``conj(zh)``.
@@ -167,7 +167,7 @@ def potentials(zh: torch.Tensor, a: torch.Tensor, weights, biases):
 
 
 def _loss(weights, biases, zh, a, z, rot, zc, nx, ny, tx, ty):
-    """Per-crack mean squared traction misfit on the boundary points (eq. loss_simple), (N,)."""
+    """Per-crack mean squared traction misfit on the boundary points (eq. (9)), (N,)."""
     _, dphi, ddphi, _, domega = potentials(zh, a, weights, biases)
     sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
     rx = sxx * nx + sxy * ny - tx
@@ -200,12 +200,12 @@ def _cjmul(ar, ai, br, bi):
 
 
 def _loss_and_grad(params: list[torch.Tensor], consts: tuple):
-    """Per-crack loss (eq. loss_simple) and its gradient, by hand: the training kernel.
+    """Per-crack loss (eq. (9)) and its gradient, by hand: the training kernel.
 
     Forward: the two networks and their first and second derivatives by forward-mode
     propagation (``d exp(s) = exp(s) ds``) for two streams, the boundary points ``z``
     (value, ``'``, ``''``) and their conjugates (value, ``'``, for the double conjugates of
-    eq. rice_mod); then the Rice form, the KM stresses and the traction misfit. Backward:
+    eq. (6)); then the Rice form, the KM stresses and the traction misfit. Backward:
     reverse mode through the same steps, written out (holomorphic maps pass adjoints
     through the conjugate derivative, ``s_bar = conj(h) h_bar + ...``), so no autograd
     graph is built and ``torch.compile`` fuses the whole epoch. Real arithmetic, points on
@@ -259,7 +259,7 @@ def _loss_and_grad(params: list[torch.Tensor], consts: tuple):
     k1 = (y[4][0][:, 0, 0], -y[4][1][:, 0, 0])
     m1 = (y[4][0][:, 1, 0], -y[4][1][:, 1, 0])  # gamma_chk'
     R, dR, ddR, Ac, Bc = (Rr, Ri), (dRr, dRi), (ddRr, ddRi), (Ar, Ai), (Br, Bi)
-    # ---- head: eq. rice_mod, eq. km, traction residual
+    # ---- head: eq. (6), eq. (3), traction residual
     t1, t2 = _cmul(*c1, *R), _cmul(*c0, *dR)
     dp = (t1[0] + t2[0] + q1[0], t1[1] + t2[1] + q1[1])
     t3, t4, t5 = _cmul(*c2, *R), _cmul(*c1, *dR), _cmul(*c0, *ddR)
@@ -340,7 +340,7 @@ def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
     """What :func:`_loss_and_grad` needs, computed once per evaluation, as real tensors.
 
     With ``phi'' = rot phi_hat''`` and ``psi' = rot^2 (omega_hat' - phi_hat') -
-    rot (rot zh + conj(zc)) phi_hat''`` (eq. rototraslatedpotentials):
+    rot (rot zh + conj(zc)) phi_hat''`` (eq. (7)):
     ``conj(z) phi'' + psi' = A phi_hat'' + B (omega_hat' - phi_hat')`` with
     ``A = rot (conj(z) - rot zh - conj(zc))`` and ``B = rot^2``.
     """
@@ -372,7 +372,7 @@ def _epoch(params, m, v, c1, c2, lr, consts):
 
 
 def _crack_frames(cracks: Sequence[Crack], device: torch.device, dtype: torch.dtype):
-    """``exp(-i alpha)``, ``z_c`` and ``a`` of each crack (eq. z_hat), each (N, 1)."""
+    """``exp(-i alpha)``, ``z_c`` and ``a`` of each crack (eq. (8)), each (N, 1)."""
     alpha = torch.tensor([c.alpha for c in cracks], dtype=torch.float64)
     rot = torch.polar(torch.ones_like(alpha), -alpha).to(device, dtype)[:, None]
     zc = torch.tensor([c.z_c for c in cracks], dtype=torch.complex128).to(device, dtype)[:, None]
@@ -409,7 +409,7 @@ class HNNModel:
     problem : plate, sensors (evaluation points by default) and search space.
     width, depth : hidden units per layer and hidden layers (paper: 10, 3).
     epochs : fresh-training epochs (paper: 200); ``transfer_epochs`` when warm-started (50).
-    lr : Adam learning rate (tab. hyperparam: 1e-2).
+    lr : Adam learning rate (Tab. 2: 1e-2).
     n_boundary : ``N_sigma`` training points on the outer boundary, a quarter per edge (300).
     beta, m_e : initialisation of Calafa et al. 2024, sec. 3.2.4 (0.5, 3).
     transfer_adam : whether a warm start also resumes the parent's Adam moments and step

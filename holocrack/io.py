@@ -140,7 +140,7 @@ def read_sensors(path) -> Sensors:
     a = np.array(values)
     strains = a[:, 2:5]
     if not np.any(strains):
-        raise ValueError(f"{path}: all strains are zero; the fitness (eq. obj_function) is undefined")
+        raise ValueError(f"{path}: all strains are zero; the fitness (eq. (13)) is undefined")
     return Sensors(a[:, 0] + 1j * a[:, 1], strains, a[:, 5:7] if has_u else None)
 
 

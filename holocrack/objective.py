@@ -10,7 +10,7 @@ __all__ = ["add_noise", "detection_error", "fitness"]
 
 
 def fitness(model: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """Relative squared misfit (eq. obj_function).
+    """Relative squared misfit (eq. (13)).
 
     ``F = sum_n ||eps(p, z_n) - eps_n||^2 / sum_n ||eps_n||^2``
 
@@ -31,14 +31,14 @@ def fitness(model: np.ndarray, measured: np.ndarray) -> np.ndarray:
         )
     den = float(np.sum(measured**2))
     if den == 0.0:
-        raise ValueError("measured values are all zero: the fitness (eq. obj_function) is undefined")
+        raise ValueError("measured values are all zero: the fitness (eq. (13)) is undefined")
     return np.sum((model - measured) ** 2, axis=(-2, -1)) / den
 
 
 def add_noise(measured: np.ndarray, m: float, rng: np.random.Generator) -> np.ndarray:
     """Gaussian noise of level ``m`` scaled by each component's RMS over the sensors.
 
-    Eq. noise_formula: ``eps_n = eps_n^ref + Y m sqrt(mean_n (eps_n^ref)^2)``, ``Y ~ N(0, 1)``
+    Eq. (19): ``eps_n = eps_n^ref + Y m sqrt(mean_n (eps_n^ref)^2)``, ``Y ~ N(0, 1)``
     drawn independently per sensor and component. ``m = 0.05`` is 5 % noise.
     """
     measured = np.asarray(measured, dtype=float)
@@ -47,7 +47,7 @@ def add_noise(measured: np.ndarray, m: float, rng: np.random.Generator) -> np.nd
 
 
 def detection_error(found: Crack, target: Crack) -> float:
-    """Crack detection error (eq. crack_det_error), the smaller over the two tip orders.
+    """Crack detection error (eq. (20)), the smaller over the two tip orders.
 
     ``E = |z+_T - z+_F| + |z-_T - z-_F|`` (length units).
     """

@@ -1,15 +1,15 @@
 """Rice's representation and the Kolosov-Muskhelishvili formulae, for numpy and torch alike.
 
 Paper, sections "Complex representation" and "Solid with internal crack". In the crack frame
-``z_hat = rot (z - z_c)``, ``rot = exp(-i alpha)`` (eq. z_hat), two functions ``chi`` and
-``gamma``, holomorphic across the crack line, give the potentials (eq. rice_mod)::
+``z_hat = rot (z - z_c)``, ``rot = exp(-i alpha)`` (eq. (8)), two functions ``chi`` and
+``gamma``, holomorphic across the crack line, give the potentials (eq. (6))::
 
     phi_hat = chi R + gamma,    omega_hat = chi_chk R - gamma_chk,
     R(z) = sqrt(z - a) sqrt(z + a),    g_chk(z) = conj(g(conj(z))),
 
 whose crack faces are traction free for any ``chi, gamma``. They are roto-translated to the
-global ``phi, psi`` (eq. rototraslatedpotentials) and give stresses and displacements by
-eq. km. Both forward models built on the representation use these functions: the HNN
+global ``phi, psi`` (eq. (7)) and give stresses and displacements by
+eq. (3). Both forward models built on the representation use these functions: the HNN
 (:mod:`holocrack.hnn`, ``chi, gamma`` two small networks, torch tensors) and the Trefftz
 model (:mod:`holocrack.trefftz`, ``chi, gamma`` polynomials fitted by least squares, numpy).
 Only arithmetic, ``.conj()`` and ``.real``/``.imag`` are used, so either array type works.
@@ -25,7 +25,7 @@ __all__ = [
 
 
 def rice_potentials(R, dR, ddR, chi, gam, chi_c, gam_c):
-    """Crack-frame potentials and derivatives from ``chi, gamma`` (eq. rice_mod).
+    """Crack-frame potentials and derivatives from ``chi, gamma`` (eq. (6)).
 
     ``R, dR, ddR`` are ``R, R' = z/R, R'' = -a^2/R^3`` at the points; ``chi, gam`` are
     ``[g, g', g'']`` there and ``chi_c, gam_c`` the same for the double conjugates
@@ -44,7 +44,7 @@ def rice_potentials(R, dR, ddR, chi, gam, chi_c, gam_c):
 
 
 def stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega):
-    """Global stresses from crack-frame potentials (eqs. rototraslatedpotentials and km).
+    """Global stresses from crack-frame potentials (eqs. (7) and (3)).
 
     ``z`` global points, ``zh`` crack-frame points, ``rot = exp(-i alpha)``, ``zc`` centre;
     all broadcastable. With ``phi' = phi_hat'``, ``phi'' = rot phi_hat''`` and
@@ -63,7 +63,7 @@ def stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega):
 
 
 def displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega):
-    """``u_x + i u_y`` from ``2 mu u = kappa phi - z conj(phi') - conj(psi)`` (eq. km), global.
+    """``u_x + i u_y`` from ``2 mu u = kappa phi - z conj(phi') - conj(psi)`` (eq. (3)), global.
 
     ``plate`` gives ``kappa`` and ``mu``; the rest as :func:`stresses_from_potentials`.
     Defined up to the rigid motion that the potentials leave free.

@@ -63,7 +63,7 @@ class Crack:
 
         a = |z+ - z-| / 2,   z_c = (z+ + z-) / 2,   alpha = arg(z+ - z-)
 
-    so the crack-local frame (eq. z_hat) has ``z+`` at ``x_hat = +a`` and ``z-`` at ``-a``.
+    so the crack-local frame (eq. (8)) has ``z+`` at ``x_hat = +a`` and ``z-`` at ``-a``.
     """
 
     tip_plus: complex
@@ -116,7 +116,7 @@ class Crack:
         return math.atan2(d.imag, d.real)
 
     def to_local(self, z: np.ndarray) -> np.ndarray:
-        """Crack-local coordinate ``z_hat = exp(-i alpha) (z - z_c)`` (eq. z_hat)."""
+        """Crack-local coordinate ``z_hat = exp(-i alpha) (z - z_c)`` (eq. (8))."""
         return np.exp(-1j * self.alpha) * (np.asarray(z) - self.z_c)
 
     def distance(self, z: np.ndarray) -> np.ndarray:
@@ -161,7 +161,7 @@ class Plate:
     def lam_tilde(self) -> float:
         """In-plane first Lame parameter: ``lam`` (plane strain), ``2 lam mu/(lam+2mu)`` (stress).
 
-        Paper, eq. linearelasticity.
+        Paper, eq. (1).
         """
         if self.plane == "strain":
             return self.lam
@@ -169,7 +169,7 @@ class Plate:
 
     @property
     def kappa(self) -> float:
-        """Kolosov constant ``(lam_tilde + 3 mu) / (lam_tilde + mu)`` (eq. km)."""
+        """Kolosov constant ``(lam_tilde + 3 mu) / (lam_tilde + mu)`` (eq. (3))."""
         return (self.lam_tilde + 3.0 * self.mu) / (self.lam_tilde + self.mu)
 
     @property
@@ -207,7 +207,7 @@ def strain_from_stress(plate: Plate, sxx: np.ndarray, syy: np.ndarray, sxy: np.n
     """In-plane strains from in-plane stresses by the plate's compliance.
 
     ``eps = (sigma - lam_tilde / (2 (lam_tilde + mu)) tr(sigma) I) / (2 mu)`` inverts
-    eq. linearelasticity in plane stress and plane strain alike. Works on numpy arrays and
+    eq. (1) in plane stress and plane strain alike. Works on numpy arrays and
     torch tensors. Returns ``(eps_xx, eps_yy, gamma_xy)`` with engineering shear.
     """
     c = plate.lam_tilde / (2.0 * (plate.lam_tilde + plate.mu))
@@ -219,7 +219,7 @@ def strain_from_stress(plate: Plate, sxx: np.ndarray, syy: np.ndarray, sxy: np.n
 @dataclass(frozen=True)
 class SearchSpace:
     """Convex box ``P = [x_min, x_max] x [y_min, y_max]`` for the crack tips (paper eq.
-    optimization_equation) and the minimum admissible crack length ``min_length``."""
+    (12)) and the minimum admissible crack length ``min_length``."""
 
     x_min: float
     x_max: float

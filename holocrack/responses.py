@@ -30,7 +30,7 @@ class Responses:
         (each model removes it its own documented way).
     sif : (N, 2, 2) stress intensity factors, ``sif[k, t] = (K_I, K_II)`` at tip ``t``
         (0: ``tip_plus``, 1: ``tip_minus``), in stress x sqrt(length).
-    loss : (N,) final training loss (eq. loss_simple) for the HNN, the mean squared boundary
+    loss : (N,) final training loss (eq. (9)) for the HNN, the mean squared boundary
         traction misfit for the Trefftz model; NaN for the FE models.
     states : per crack, what a later evaluation may start from (the trained HNN weights);
         ``None`` where the model has no such state.

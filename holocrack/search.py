@@ -1,21 +1,21 @@
 """Crack detection by genetic optimization: GA-XFEM, GA-XFEM (modified), GA-HNN, GA-Trefftz.
 
 Paper, section "Crack detection problem". The genes of a crack are its tips
-``p = {z+, z-}`` (eq. optimization_equation), both inside the convex search space ``P``,
-crack length at least ``P.min_length``; the fitness is eq. obj_function on the sensor
+``p = {z+, z-}`` (eq. (12)), both inside the convex search space ``P``,
+crack length at least ``P.min_length``; the fitness is eq. (13) on the sensor
 strains (or displacements). The search calls only the :class:`~holocrack.responses.Model`
 protocol, so the same code drives the HNN, the XFEM and the reference FE.
 
 Strategies
 ----------
 ``ga-xfem``
-    The reference GA of Waisman et al. 2010 (fig. waisman_algorithm), one stage: long-range
+    The reference GA of Waisman et al. 2010 (Fig. 2), one stage: long-range
     generations until a termination criterion holds.
 ``ga-xfem-modified``
     The two-stage search of GA-HNN with the XFEM model and no transfer learning.
 ``ga-hnn``
     Long-range generations with fresh HNNs until ``N_S`` cracks have ``F < F_s``
-    (eq. fitness_switch), then the short-range search of fig. NJT_algorithm: every one of
+    (eq. (18)), then the short-range search of Fig. 3: every one of
     the ``N_S`` best cracks gets ``N_D`` mutated duplicates, trained by transfer learning from
     the parent's networks; the ``N_S`` best of inputs and duplicates go on.
 ``ga-trefftz`` (beyond the paper)
@@ -27,11 +27,11 @@ One long-range generation (population of ``N`` evaluated cracks, sorted by fitne
 ``N' = N - N_Delta`` cracks survive into the next one: the ``N_P = ceil(N' / (1 + N_O/N_P))``
 fittest are kept as parents with their fitness (and trained weights) and the ``N_R = N - N_P``
 others are removed; ``N_O = N' - N_P`` offspring come from arithmetic crossover of random
-distinct parent pairs (eq. crossover, one ``beta ~ U[0, 1]`` per child for both tips) and
-are then mutated with probability ``P_M`` (eq. mutation). With tab. GA_param
+distinct parent pairs (eq. (16), one ``beta ~ U[0, 1]`` per child for both tips) and
+are then mutated with probability ``P_M`` (eq. (17)). With Tab. 1
 (``N_I = 9``, ``N_Delta = 1``, ``N_O/N_P = 1``) that is ``N = 9``: 4 parents, 5 removed,
 4 offspring, 8 survive. Every ``T`` generations (generations ``1 + kT``, ``k >= 1``: the first
-refill is in generation 6, as fig. pop_snapshots) random cracks refill the population back
+refill is in generation 6, as Fig. 7) random cracks refill the population back
 to ``N_I`` (the sawtooth 9, 8, 7, 6, 5, 4, 9, 8, ...); they are drawn and evaluated in the
 same batch as that generation's offspring. Parameters are checked so that at least two
 parents and one child exist at the bottom of every tooth.
@@ -41,25 +41,26 @@ Decisions (where the paper is silent, or the paper and the authors' code disagre
 * **Mutation perturbs each tip coordinate independently**: ``z+ += d1 + i d2``,
   ``z- += d3 + i d4``, ``d_k ~ U[-delta_M, delta_M]`` (the authors' code; it also draws each
   coordinate with probability ``P_M``, we draw per crack, as the text). Read literally,
-  eq. mutation moves both tips by the same ``d1 + i d2``: a pure translation, which could
+  eq. (17) moves both tips by the same ``d1 + i d2``: a pure translation, which could
   never change a crack's length or angle, so the short-range search (mutation only) could
   not refine anything but the position.
-* **delta_M = 0.1 L** in both ranges, as tab. GA_param (the short range mutates
-  "according to eq. mutation"; ``delta_short`` sets it apart). The authors' code uses 0.2 in
+* **delta_M = 0.1 L** in both ranges, as Tab. 1 (the short range mutates
+  "according to eq. (17)"; ``delta_short`` sets it apart). The authors' code uses 0.2 in
   the long range and the termination radius, ``0.05 x 2a = 0.03 L``, in the short range,
   which needs the target. Measured (GA-HNN, seeds 0-4, C kernel): with 0.03 L experiment III
   does not converge at seeds 2 and 3 within 300 generations. The 200-epoch HNN's fitness is
   lowest about 0.07 L from the target there (HNN ``F`` 0.002 at the crack found, 0.004-0.009
   at the target; XFEM 6.9e-4 and 7.8e-5), and short-range steps of at most 0.03 L per
   coordinate never reach the radius from it. With 0.1 L all ten runs of experiments I and
-  III converge (median 76 and 180 generations, 31 s and 55 s of CPU). The price is paid where
+  III converge (median 76 and 180 generations; their CPU times are in the book's efficiency
+  chapter, computed from the run store). The price is paid where
   the model is accurate: GA-XFEM (modified) needs 52 / 273 median generations / evaluations
   on I and 80 / 481 on III with 0.1 L, 35 / 182 and 49 / 265 with 0.03 L.
 * **Termination radius** ``radius = 0.1`` (times the target's half length ``a``): a run
   converges when some crack's tips lie within ``0.1 a`` of the target's (either tip order).
   The paper writes 0.05a; the authors' code, which made the figures, uses 0.05 x crack
   length = 0.1a. ``radius=None`` turns the criterion off (the noise study's fixed 50
-  generations). The fitness threshold ``F_t`` (eq. fitness_threshold) has no value in the
+  generations). The fitness threshold ``F_t`` (eq. (15)) has no value in the
   paper; ``f_target=None`` (default) turns it off, so benchmarks stop on the radius and
   detections of unknown data on ``max_generations``.
 * **max_generations = 300** (the authors' code: 60): GA-XFEM on experiment I needs up to
@@ -78,7 +79,7 @@ Decisions (where the paper is silent, or the paper and the authors' code disagre
   generators: the initial population (so it is the same for every strategy at a seed, as
   the paper's comparison), the GA (parents, ``beta``, mutation, refill, and the per-crack
   seeds handed to the model, i.e. the HNN's boundary points and initial weights), and the
-  measurement noise (eq. noise_formula). A run is a pure function of its inputs.
+  measurement noise (eq. (19)). A run is a pure function of its inputs.
 
 Records
 -------
@@ -87,7 +88,7 @@ population size, best fitness, evaluations of that generation and in total, cumu
 seconds (``time.process_time``) and wall seconds; the whole population per generation
 (``Run.population``: tips, fitness, generation of evaluation, origin); and the outcome
 (``Run.outcome``): best crack and fitness, converged, stop reason, generations, evaluations,
-CPU and wall seconds, switch generation, detection error E (eq. crack_det_error).
+CPU and wall seconds, switch generation, detection error E (eq. (20)).
 """
 
 from __future__ import annotations
@@ -128,7 +129,7 @@ __all__ = [
 STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified", "ga-trefftz")
 GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
 MAX_DRAWS = 10_000
-#: The largest noise level ``m`` accepted (eq. noise_formula; 1 is 100 %).
+#: The largest noise level ``m`` accepted (eq. (19); 1 is 100 %).
 MAX_NOISE = 1.0
 
 
@@ -143,7 +144,7 @@ def check_noise(noise, name: str = "noise") -> float:
     """``noise`` as a ``float``; ``ValueError`` naming ``name`` unless in ``[0, MAX_NOISE]``."""
     if (isinstance(noise, bool) or not isinstance(noise, int | float | np.integer | np.floating)
             or not 0.0 <= noise <= MAX_NOISE):
-        raise ValueError(f"{name} must be a noise level m in [0, {MAX_NOISE:g}] (eq. noise_formula, "
+        raise ValueError(f"{name} must be a noise level m in [0, {MAX_NOISE:g}] (eq. (19), "
                          f"0.05 is 5 %), got {noise!r}")
     return float(noise)
 
@@ -171,24 +172,24 @@ def _check_strategy(strategy: str) -> None:
 
 @dataclass(frozen=True)
 class GAParameters:
-    """Genetic search parameters (tab. GA_param; lengths relative to the plate half side L).
+    """Genetic search parameters (Tab. 1; lengths relative to the plate half side L).
 
     Parameters
     ----------
     n_initial, period : ``N_I`` (9) and the refill period ``T`` (5).
     n_delta, offspring_ratio : ``N_Delta = N_R - N_O`` (1) and ``N_O/N_P`` (1).
-    p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. mutation.
+    p_mutation, delta : ``P_M`` (0.5) and ``delta_M / L`` (0.1), eq. (17).
     f_switch, n_survivors, n_duplicates : ``F_s`` (0.007; ``None``: never switch to the
         short range), ``N_S`` (3), ``N_D`` (2).
     delta_short : short-range mutation magnitude / L (0.1, see the module notes).
     epochs, epochs_short : model epochs (at least 1), fresh (``None``: the model's default)
         and with transfer learning (50).
-    f_target : ``F_t`` of eq. fitness_threshold, ``None`` for none.
+    f_target : ``F_t`` of eq. (15), ``None`` for none.
     radius : termination radius / target half length (0.1), ``None`` for none.
     max_generations : the last generation (300; generation 0 is the initial population).
-    data : ``"strains"`` or ``"displacements"``, what eq. obj_function compares.
+    data : ``"strains"`` or ``"displacements"``, what eq. (13) compares.
     long_only : stop where the short range would begin (stop reason ``switch``), for the
-        long-range epoch study of fig. impact_n_epochs.
+        long-range epoch study of Fig. 5.
     """
 
     n_initial: int = 9
@@ -292,7 +293,7 @@ def _admissible(g: np.ndarray, search: SearchSpace) -> bool:
 def _mutate(
     g: np.ndarray, delta: float, search: SearchSpace, rng: np.random.Generator
 ) -> np.ndarray:
-    """Eq. mutation with independent deltas per tip coordinate, redrawn until admissible."""
+    """Eq. (17) with independent deltas per tip coordinate, redrawn until admissible."""
     for _ in range(MAX_DRAWS):
         m = g + rng.uniform(-delta, delta, size=4)
         if _admissible(m, search):
@@ -303,7 +304,7 @@ def _mutate(
 def _crossover(
     parents: list[np.ndarray], search: SearchSpace, rng: np.random.Generator
 ) -> np.ndarray:
-    """Eq. crossover of a random distinct parent pair, redrawn until long enough."""
+    """Eq. (16) of a random distinct parent pair, redrawn until long enough."""
     for _ in range(MAX_DRAWS):
         i, j = rng.choice(len(parents), size=2, replace=False)
         beta = rng.uniform()
@@ -391,7 +392,7 @@ class Run:
     ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
     check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``,
     ``wall_seconds``, ``switch_generation`` (first short-range generation, ``None`` if
-    none), ``detection_error`` (E, eq. crack_det_error, of the best crack; ``None``
+    none), ``detection_error`` (E, eq. (20), of the best crack; ``None``
     without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
     fittest crack within the termination radius when the run stopped on it, else ``None``:
     with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's).
@@ -444,7 +445,7 @@ def _measured(measurements, problem: Problem, data: str) -> np.ndarray:
         i, j = np.argwhere(~np.isfinite(values))[0]
         raise ValueError(f"measured {data} are not finite at sensor {i}, column {j}: {values[i, j]}")
     if not np.any(values):
-        raise ValueError(f"measured {data} are all zero: the fitness (eq. obj_function) is undefined")
+        raise ValueError(f"measured {data} are all zero: the fitness (eq. (13)) is undefined")
     return values
 
 
@@ -505,8 +506,8 @@ def detect(
     model : the forward model; by default
         ``make_model(model_name(strategy), problem, **model_options)``.
     target : the true crack, when known: the radius termination and E.
-    noise : level ``m`` of eq. noise_formula added to the measurements (0.05 is 5 %).
-    parameters, overrides : :class:`GAParameters` (default tab. GA_param), with
+    noise : level ``m`` of eq. (19) added to the measurements (0.05 is 5 %).
+    parameters, overrides : :class:`GAParameters` (default Tab. 1), with
         keyword overrides, e.g. ``max_generations=50``.
     callback : called with each generation's record (a dict) as it completes.
     """
@@ -688,7 +689,7 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--problem", metavar="FILE.json", help="problem JSON (with --data)")
     parser.add_argument("--strategy", choices=STRATEGIES, default="ga-hnn")
     parser.add_argument("--noise", type=float, default=0.0, metavar="M",
-                        help="noise level m of eq. noise_formula (0.05 is 5%%)")
+                        help="noise level m of eq. (19) (0.05 is 5%%)")
     parser.add_argument("--seed", type=int, default=0, metavar="S")
     parser.add_argument("--max-generations", type=int, default=None, metavar="N")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")

@@ -1,6 +1,6 @@
 """The Trefftz model: Rice's representation with polynomial ``chi, gamma`` fitted by least squares.
 
-Paper, eq. rice_mod: ``phi_hat = chi R + gamma``, ``omega_hat = chi_chk R - gamma_chk`` makes
+Paper, eq. (6): ``phi_hat = chi R + gamma``, ``omega_hat = chi_chk R - gamma_chk`` makes
 the crack faces traction free for *any* ``chi, gamma`` holomorphic across the crack line, so
 only the outer boundary conditions remain. The HNN fits them by training two networks with
 Adam; here ``chi`` and ``gamma`` are polynomials of degree ``K`` in the crack frame,
@@ -8,7 +8,7 @@ Adam; here ``chi`` and ``gamma`` are polynomials of degree ``K`` in the crack fr
     chi = sum_k c_k q_k(z_hat),   gamma = sum_k d_k q_k(z_hat),   c_k, d_k complex,
 
 and because ``g_chk = sum_k conj(c_k) q_chk_k`` the stresses are *R-linear* in the
-coefficients: the boundary traction misfit (eq. loss_simple, as an integral over the
+coefficients: the boundary traction misfit (eq. (9), as an integral over the
 boundary) is a linear least-squares problem in the ``4 (K + 1)`` real unknowns
 ``Re c_k, Im c_k, Re d_k, Im d_k`` (less the three that only add a rigid motion: ``d_0`` and
 ``Im d_1``). This is the classical Trefftz method.
@@ -35,7 +35,7 @@ rotation over the plate, by a quadrature of the two half plates on either side o
 line, fanned from the tips with a square-root change of variable for the ``sqrt(r)`` tip
 field), ``K_I, K_II`` from ``chi`` at the tips as the HNN (``K_I - i K_II = 2 sqrt(pi a)
 chi(+-a)``), and ``loss``, the mean squared traction misfit over the boundary (the HNN's
-eq. loss_simple in expectation).
+eq. (9) in expectation).
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def _basis(z, H, D, q0: float, order: int, q=None) -> list[np.ndarray]:
 
 
 def _rice(zh: np.ndarray, a: np.ndarray):
-    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. rice_mod)."""
+    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. (6))."""
     R = np.sqrt(zh - a) * np.sqrt(zh + a)
     return R, zh / R, -(a * a) / (R * R * R)
 
@@ -207,7 +207,7 @@ def _frames(cracks: Sequence[Crack]):
 def traction_columns(chi_basis, gamma_basis, zb, zh, a, rot, zc, nx, ny, sw):
     """Boundary tractions (times ``sqrt(w)``) of every real unknown of Rice's representation.
 
-    ``chi = sum_j c_j f_j`` and ``gamma = sum_j d_j g_j`` (eq. rice_mod) with complex
+    ``chi = sum_j c_j f_j`` and ``gamma = sum_j d_j g_j`` (eq. (6)) with complex
     ``c_j, d_j``: the stresses are R-linear in them, since ``chi_chk = sum_j conj(c_j)
     f_chk_j``. ``chi_basis`` is ``(f, f', f'', f_chk, f_chk')`` at the crack-frame nodes
     ``zh`` (N, M), each (N, J, M), and ``gamma_basis`` the same for ``g``. Returns the
@@ -294,7 +294,7 @@ def _pad(H: np.ndarray, K: int) -> np.ndarray:
 
 
 def _change(new: np.ndarray, old: np.ndarray) -> float:
-    """``sum |new - old|^2 / sum |new|^2``: the fitness (eq. obj_function) between two fits."""
+    """``sum |new - old|^2 / sum |new|^2``: the fitness (eq. (13)) between two fits."""
     return float(np.sum((new - old) ** 2) / max(np.sum(new**2), np.finfo(float).tiny))
 
 
@@ -307,7 +307,7 @@ class TrefftzModel:
     degree : polynomial degree ``K`` of ``chi`` and ``gamma`` (at least 2), or ``"auto"``
         (default): the degrees of :data:`STAGES`, raised until the strains at the evaluation
         points change by at most ``tol`` from one degree to the next (the change measured as
-        eq. obj_function's fitness between the two fits), or the boundary residual stops
+        eq. (13)'s fitness between the two fits), or the boundary residual stops
         falling, or the last degree is reached; the last two are reported as not converged.
         A fixed degree ``K`` is checked against ``K - 4`` (``K - 1`` below 5) the same way.
     tol : tolerance of that change (default 1e-6, i.e. about 1e-3 in relative strain).
@@ -446,7 +446,7 @@ class TrefftzModel:
     def _rigid_motion(self, states: Sequence[TrefftzState]) -> list[tuple[complex, float]]:
         """Mean translation and rotation of each fitted field over the plate (as the FE).
 
-        The area integrals of ``u`` and ``Im(conj(z) u)`` (eq. km: ``2 mu u = kappa phi -
+        The area integrals of ``u`` and ``Im(conj(z) u)`` (eq. (3): ``2 mu u = kappa phi -
         z conj(phi') - conj(psi)``) become contour integrals by ``int_D g dA = (1/2i)
         oint G dz`` with ``dG/dconj(z) = g`` (Green), over the outer boundary (Gauss nodes)
         and both crack faces, where only the jumps of ``phi, phi', psi`` count: ``[R] = 2i

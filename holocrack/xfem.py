@@ -16,7 +16,7 @@ Discretisation
   support only touches the crack are not).
 * Williams' near-tip basis at the nodes of the elements that contain a tip (and, with
   ``tip_radius > 0``, at all nodes within that radius: geometric enrichment). Written with
-  ``W(z_hat) = sqrt(z_hat - a) sqrt(z_hat + a) / sqrt(2a)`` (the Rice factor of eq. rice_mod,
+  ``W(z_hat) = sqrt(z_hat - a) sqrt(z_hat + a) / sqrt(2a)`` (the Rice factor of eq. (6),
   principal branches): near ``z+`` it is ``sqrt(r) exp(i theta / 2)`` times a smooth factor, near
   ``z-`` the same up to a sign, and its only cut is the crack itself. The basis is
   ``Re W, Im W, Re W sin(theta), Im W sin(theta)`` with ``sin(theta) = y_hat / r`` of the
@@ -270,7 +270,7 @@ class _Geometry:
         return int(self.pair_node.size)
 
     def _local(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Crack-frame coordinates ``(x_hat, y_hat)`` (eq. z_hat)."""
+        """Crack-frame coordinates ``(x_hat, y_hat)`` (eq. (8))."""
         dx, dy = x - self.zc.real, y - self.zc.imag
         return self.cos * dx + self.sin * dy, -self.sin * dx + self.cos * dy
 
@@ -699,7 +699,7 @@ class XFEMModel:
         """Standard-enriched ``C`` (2 n_nodes, m) and enriched-enriched ``A`` (m, m) blocks.
 
         Per element ``K_ab = int lam (g_a x g_b) + mu (g_b x g_a) + mu (g_a . g_b) I`` over the
-        used slots (eq. linearelasticity), rows in the solver numbering.
+        used slots (eq. (1)), rows in the solver numbering.
         """
         nstd, m = 2 * self.n_nodes, 2 * geo.n_pairs
         lt, mu = self.plate.lam_tilde, self.plate.mu
