@@ -70,7 +70,7 @@ def test_reference_to_an_unwritable_folder(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--noise", "nan"], "--noise must be a noise level m in [0, 1] (eq. noise_formula, 0.05 is 5 %), "
+    (["--noise", "nan"], "--noise must be a noise level m in [0, 1] (eq. (19), 0.05 is 5 %), "
                          "got nan"),
     (["--noise", "-0.05"], "--noise must be a noise level m in [0, 1]"),
     (["--noise", "5"], "--noise must be a noise level m in [0, 1]"),
