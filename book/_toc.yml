@@ -18,6 +18,10 @@ parts:
       - file: results/efficiency
       - file: results/noise
       - file: conclusions
+  - caption: Beyond the paper
+    chapters:
+      - file: results/accuracy_cost
+      - file: results/beyond
   - caption: The companion
     chapters:
       - file: results/differences

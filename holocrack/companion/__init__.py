@@ -5,6 +5,7 @@
 * :mod:`~holocrack.companion.studies`: which runs each figure needs;
 * :mod:`~holocrack.companion.store`: the run store read into DataFrames;
 * :mod:`~holocrack.companion.analysis`: each figure's science, one function a step;
+  :mod:`~holocrack.companion.beyond` the same for the pages beyond the paper;
 * :mod:`~holocrack.companion.paper`, :mod:`~holocrack.companion.numbering`: the paper's
   values and its figure, equation and table numbers;
 * :mod:`~holocrack.companion.report`, :mod:`~holocrack.companion.verdicts`: the numbers a
@@ -22,6 +23,7 @@ from .store import load_runs, table
 from .studies import (
     EFFICIENCY_STRATEGIES,
     NOISE_STRATEGIES,
+    case_specs,
     efficiency_specs,
     epoch_specs,
     noise_specs,
@@ -37,6 +39,7 @@ __all__ = [
     "PAPER",
     "QUICK",
     "ROOT",
+    "case_specs",
     "comparison",
     "draw_crack",
     "draw_plate",

@@ -68,6 +68,10 @@ REFS: dict[str, str] = {
 BOOK_FIGURES: dict[str, str] = {
     "model_accuracy_fields": "B1",
     "model_accuracy_sensors": "B2",
+    "accuracy_per_cost": "B3",
+    "beyond_efficiency": "B4",
+    "beyond_noise": "B5",
+    "generalisation": "B6",
 }
 
 _KIND = {"fig": "Fig. {}", "eq": "eq. ({})", "tab": "Tab. {}", "sec": "Sec. {}", "book": "Fig. {}"}

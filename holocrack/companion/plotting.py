@@ -17,13 +17,15 @@ COLORS = {
     "ga-hnn": "#0072b2",
     "ga-xfem": "#d55e00",
     "ga-xfem-modified": "#e69f00",
+    "ga-trefftz": "#009e73",
     "target": "#7fc8f8",
     "fittest": "#f2b705",
     "population": "#9a9a9a",
     "sensor": "#d62728",
 }
 #: Display names of the strategies.
-LABELS = {"ga-hnn": "GA-HNN", "ga-xfem": "GA-XFEM", "ga-xfem-modified": "GA-XFEM (modified)"}
+LABELS = {"ga-hnn": "GA-HNN", "ga-xfem": "GA-XFEM", "ga-xfem-modified": "GA-XFEM (modified)",
+          "ga-trefftz": "GA-Trefftz (beyond the paper)"}
 
 
 def style() -> None:

@@ -12,6 +12,8 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from ..cases import CASES
+
 __all__ = ["NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
 
 #: The repository root (the folder holding ``holocrack/``, ``notebooks/``, ``book/``).
@@ -29,6 +31,8 @@ NOTEBOOKS = (
     "snapshots",
     "efficiency",
     "noise",
+    "accuracy_cost",
+    "beyond",
     "differences",
 )
 
@@ -70,6 +74,28 @@ PAPER: dict[str, dict[str, Any]] = {
         "hnn": _HNN_PAPER,
         "xfem": _XFEM,
     },
+    "accuracy_cost": {
+        "experiments": [1, 2, 3],
+        "fe_meshes": [0.04, 0.02],
+        "xfem_sizes": [0.12, 0.06, 0.03],
+        "hnn_epochs": [50, 100, 200, 500, 1000, 2000],
+        "hnn_seeds": 3,
+        "trefftz_degrees": [8, 12, 16, 20, 24, 28, 32, 40, 48],
+    },
+    "beyond": {
+        "experiments": [1, 2, 3],
+        "runs": 5,
+        "ga": {},
+        "noise_experiment": 2,
+        "levels": [0.0, 0.05, 0.10, 0.15],
+        "noise_runs": 10,
+        "generations": 50,
+        "cases": list(CASES),
+        "seeds": {"ga-trefftz": 5, "ga-xfem": 3, "ga-xfem-modified": 3, "ga-hnn": 1},
+        "case_ga": {"max_generations": 100},
+        "hnn": _HNN_PAPER,
+        "xfem": _XFEM,
+    },
     "differences": {},
 }
 
@@ -83,6 +109,11 @@ QUICK: dict[str, dict[str, Any]] = {
     "snapshots": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
     "efficiency": {"runs": 1, "hnn": _HNN_QUICK, "ga": _GA_QUICK},
     "noise": {"levels": [0.0, 0.15], "runs": 1, "generations": 3, "hnn": _HNN_QUICK},
+    "accuracy_cost": {"experiments": [1], "fe_meshes": [0.1], "xfem_sizes": [0.12],
+                      "hnn_epochs": [10, 20], "hnn_seeds": 1, "trefftz_degrees": [8, 16]},
+    "beyond": {"experiments": [1], "runs": 1, "ga": _GA_QUICK, "levels": [0.0, 0.15], "noise_runs": 1, "generations": 3,
+               "cases": ["r01", "edge_tip"], "seeds": {"ga-trefftz": 1, "ga-xfem": 1},
+               "case_ga": _GA_QUICK, "hnn": _HNN_QUICK},
     "differences": {},
 }
 

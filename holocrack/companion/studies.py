@@ -15,6 +15,7 @@ from ..study import RunSpec
 __all__ = [
     "EFFICIENCY_STRATEGIES",
     "NOISE_STRATEGIES",
+    "case_specs",
     "efficiency_specs",
     "epoch_specs",
     "model_options",
@@ -83,3 +84,23 @@ def noise_specs(
         for m in levels
         for s in range(runs)
     ]
+
+
+def case_specs(
+    names: Sequence[str], seeds: dict[str, int], models: dict[str, dict], ga: dict
+) -> list[RunSpec]:
+    """The generalisation study (beyond the paper): every case of :mod:`holocrack.cases`
+    (its shipped reference-FE data and problem JSON) under each strategy of ``seeds`` at
+    seeds ``0 .. seeds[strategy] - 1``; ``models``: options by model name."""
+    from ..cases import case_paths
+
+    specs = []
+    for strategy, n in seeds.items():
+        for name in names:
+            data, problem = case_paths(name)
+            specs += [
+                RunSpec(strategy=strategy, seed=s, experiment=None, data=str(data),
+                        problem=str(problem), ga=dict(ga), model=model_options(strategy, models))
+                for s in range(int(n))
+            ]  # fmt: skip
+    return specs
