@@ -97,10 +97,12 @@ COMPARISONS: dict[str, tuple[Row, ...]] = {
     "efficiency": (
         Row("GA-HNN median CPU time, experiment I", "hnn_median_cpu_exp1", "s", ".0f"),
         Row("GA-HNN median CPU time, experiment III", "hnn_median_cpu_exp3", "s", ".0f"),
-        Row("GA-XFEM median CPU time, experiment I", "xfem_median_cpu_exp1", "s", ".0f"),
-        Row("GA-XFEM median CPU time, experiment III", "xfem_median_cpu_exp3", "s", ".0f"),
-        Row("GA-XFEM / GA-HNN CPU time, experiment I", "xfem_over_hnn_cpu_exp1", "x", ".2f"),
-        Row("GA-XFEM / GA-HNN CPU time, experiment III", "xfem_over_hnn_cpu_exp3", "x", ".2f"),
+        Row("GA-XFEM median CPU time, experiment I (paper: implied, 23 x 527 s)",
+            "xfem_median_cpu_exp1", "s", ".0f"),
+        Row("GA-XFEM median CPU time, experiment III (paper: implied, 7 x 1339 s)",
+            "xfem_median_cpu_exp3", "s", ".0f"),
+        Row("GA-XFEM / GA-HNN CPU time, experiment I", "xfem_over_hnn_cpu_exp1", "x", ".2g"),
+        Row("GA-XFEM / GA-HNN CPU time, experiment III", "xfem_over_hnn_cpu_exp3", "x", ".2g"),
         Row("median CPU time, order (I, II, III)", "cpu_order", "",
             paper_text="GA-HNN < modified < GA-XFEM"),
         Row("median generations, order, experiment I", "generations_order_exp1", "",
@@ -124,11 +126,14 @@ AUTHORS_CODE: dict[str, float] = {"delta_long": 0.2, "delta_short": 0.03, "radiu
 
 def paper_vs_ours(numbers_dir: str | Path) -> pd.DataFrame:
     """Every number of :data:`PAPER_NUMBERS` beside ours from ``<numbers_dir>/*_numbers.json``
-    (quantity, paper, ours, unit, where); a number no notebook computed is left out."""
+    (quantity as the pages name it, paper, ours, unit, where); a number no notebook computed
+    is left out."""
     ours: dict = {}
     for path in sorted(Path(numbers_dir).glob("*_numbers.json")):
         ours.update(json.loads(path.read_text()))
-    rows = [{"quantity": key, "paper": value, "ours": float(ours[key]), "unit": unit, "where": where}
+    names = {row.key: row.quantity for rows in COMPARISONS.values() for row in rows}
+    rows = [{"quantity": names.get(key, key), "paper": value, "ours": float(ours[key]),
+             "unit": unit, "where": where}
             for key, (value, unit, where) in PAPER_NUMBERS.items()
             if isinstance(ours.get(key), (int, float)) and ours[key] == ours[key]]
     return pd.DataFrame(rows)
