@@ -112,7 +112,9 @@ from .problem import Crack, Problem, SearchSpace, Sensors
 from .responses import Model
 
 __all__ = [
+    "PAPER_STOPS",
     "STRATEGIES",
+    "StopRules",
     "GAParameters",
     "Run",
     "add_detect_arguments",
@@ -123,6 +125,7 @@ __all__ = [
     "plot_detection",
     "plot_types",
     "random_cracks",
+    "stop_reason",
     "run_detect",
 ]
 
@@ -474,6 +477,196 @@ def _check_searchable(problem: Problem, par: GAParameters, two_stage: bool,
         )
 
 
+@dataclass(frozen=True)
+class StopRules:
+    """Stops that need no target (beyond the paper: a user's data has no target crack).
+
+    Parameters
+    ----------
+    stagnation : stop when the best fitness has improved by less than the relative
+        ``rel_tol`` over the last ``stagnation`` generations (``None``: off).
+    rel_tol : that relative improvement (0.01).
+    noise : the noise level ``m`` of the data, when known (eq. (19)): stop when the best
+        fitness falls below the level the noise allows, ``F_t = m^2 (1 + 2 sqrt(2 / nu))``
+        with ``nu = 3 n_s - 4`` (the fitness of the true crack against data with this noise
+        is about ``m^2`` times a chi-square of ``nu`` degrees over ``nu``: ``F_t`` is its
+        mean plus two standard deviations). Also the noise the refinement's uncertainty uses.
+
+    :data:`PAPER_STOPS` turns both off: the paper's benchmarks stop on the termination
+    radius (or their fixed generations) as before.
+    """
+
+    stagnation: int | None = 20
+    rel_tol: float = 0.01
+    noise: float | None = None
+
+    def __post_init__(self) -> None:
+        _integer("StopRules.stagnation", self.stagnation, 1, optional=True)
+        if not (isinstance(self.rel_tol, int | float) and 0 < self.rel_tol < 1):
+            raise ValueError(f"StopRules.rel_tol must be in (0, 1), got {self.rel_tol!r}")
+        if self.noise is not None:
+            check_noise(self.noise, "StopRules.noise")
+
+    def threshold(self, n_components: int) -> float | None:
+        """``F_t`` for ``n_components`` measured values, ``None`` without a noise level."""
+        if not self.noise:
+            return None
+        nu = max(n_components - 4, 1)
+        return self.noise**2 * (1.0 + 2.0 * math.sqrt(2.0 / nu))
+
+
+PAPER_STOPS = StopRules(stagnation=None)
+
+
+def stop_reason(history: Sequence[float], rules: StopRules, n_components: int) -> str | None:
+    """``"noise"`` or ``"stagnation"`` when ``rules`` stop a run whose best fitness per
+    generation is ``history`` (generation 0 first), else ``None``."""
+    best = history[-1]
+    f_t = rules.threshold(n_components)
+    if f_t is not None and best < f_t:
+        return "noise"
+    k = rules.stagnation
+    if k is not None and len(history) > k:
+        old = history[-1 - k]
+        if math.isfinite(old) and old - best <= rules.rel_tol * old:
+            return "stagnation"
+    return None
+
+
+class _Search:
+    """One genetic search: its population, its steps and its records (module notes)."""
+
+    def __init__(self, strategy, problem, par, evaluate, rng, transfer, target, rules,
+                 callback, clocks):  # fmt: skip
+        self.strategy, self.problem, self.par, self.evaluate, self.rng = (
+            strategy, problem, par, evaluate, rng)
+        self.two_stage, self.transfer = strategy != "ga-xfem", transfer
+        self.target, self.rules, self.callback, self.clocks = target, rules, callback, clocks
+        self.radius = None if target is None or par.radius is None else par.radius * target.a
+        self.phase, self.generation, self.switch, self.hit = "long", 0, None, None
+        self.gen_rows: list[dict] = []
+        self.pop_rows: list[dict] = []
+
+    def start(self, init_rng: np.random.Generator) -> None:
+        """Generation 0: the initial population."""
+        par = self.par
+        initial = [c.as_array() for c in random_cracks(par.n_initial, self.problem.search,
+                                                       init_rng)]  # fmt: skip
+        self.pop = _sorted(self.evaluate(initial, ["initial"] * len(initial), 0,
+                                         epochs=par.epochs))  # fmt: skip
+        self.record(0)
+
+    def record(self, before: int) -> None:
+        """The population and the generation's row; the callback sees the row."""
+        g, phase, pop, ev = self.generation, self.phase, self.pop, self.evaluate
+        for rank, m in enumerate(pop):
+            self.pop_rows.append(
+                {"generation": g, "phase": phase, "rank": rank,
+                 **dict(zip(GENES, m.genes, strict=True)), "fitness": m.fitness, "born": m.born,
+                 "origin": m.origin}
+            )  # fmt: skip
+        c0, t0 = self.clocks
+        row = {
+            "generation": g, "phase": phase, "size": len(pop), "best_fitness": pop[0].fitness,
+            "evaluations": ev.evaluations - before, "total_evaluations": ev.evaluations,
+            "cpu_seconds": time.process_time() - c0, "wall_seconds": time.perf_counter() - t0,
+        }  # fmt: skip
+        self.gen_rows.append(row)
+        if self.callback is not None:
+            self.callback(row)
+
+    def stop_test(self) -> str | None:
+        """Why the search ends after this generation (``None``: it goes on); may switch to
+        the short range."""
+        par, pop = self.par, self.pop
+        self.hit = next((m for m in pop if self.radius is not None
+                         and _within(m, self.target, self.radius)), None)  # fmt: skip
+        if self.hit is not None:
+            return "radius"
+        if par.f_target is not None and pop[0].key < par.f_target:
+            return "fitness"
+        history = [row["best_fitness"] for row in self.gen_rows]
+        reason = stop_reason(history, self.rules, self.evaluate.measured.size)
+        if reason is not None:
+            return reason
+        if self.generation >= par.max_generations:
+            return "max_generations"
+        n_good = 0 if par.f_switch is None else sum(m.key < par.f_switch for m in pop)
+        if self.phase == "long" and self.two_stage and n_good >= par.n_survivors:
+            if par.long_only:
+                return "switch"
+            self.phase, self.switch = "short", self.generation + 1
+        return None
+
+    def long_range(self) -> None:
+        """Elitism, crossover, mutation and (every ``T`` generations) refill (Fig. 2)."""
+        par, rng, search, L = self.par, self.rng, self.problem.search, self.problem.plate.L
+        n_parents, n_children = par.split(len(self.pop) - par.n_delta)
+        parents = self.pop[:n_parents]
+        pg = [np.array(m.genes) for m in parents]
+        children = []
+        for _ in range(n_children):
+            child = _crossover(pg, search, rng)
+            if rng.uniform() < par.p_mutation:
+                child = _mutate(child, par.delta * L, search, rng)
+            children.append(child)
+        origins = ["offspring"] * n_children
+        if par.refills(self.generation):
+            fresh = random_cracks(par.n_initial - n_parents - n_children, search, rng)
+            children += [c.as_array() for c in fresh]
+            origins += ["refill"] * len(fresh)
+        self.pop = _sorted(parents + self.evaluate(children, origins, self.generation,
+                                                   epochs=par.epochs))  # fmt: skip
+
+    def short_range(self) -> None:
+        """``N_D`` mutated duplicates of each of the ``N_S`` best, with transfer (Fig. 3)."""
+        par, L = self.par, self.problem.plate.L
+        inputs = self.pop[: par.n_survivors]
+        mutants, warm = [], []
+        for m in inputs:
+            for _ in range(par.n_duplicates):
+                mutants.append(_mutate(np.array(m.genes), par.delta_short * L,
+                                       self.problem.search, self.rng))  # fmt: skip
+                warm.append(m.state)
+        evaluated = self.evaluate(
+            mutants, ["mutant"] * len(mutants), self.generation,
+            warm=warm if self.transfer else None,
+            epochs=par.epochs_short if self.transfer else par.epochs,
+        )
+        self.pop = _sorted(inputs + evaluated)
+
+    def run(self) -> str:
+        """Generations until the stop test ends the search; returns the stop reason."""
+        while (stop := self.stop_test()) is None:
+            self.generation += 1
+            before = self.evaluate.evaluations
+            if self.phase == "long":
+                self.long_range()
+            else:
+                self.short_range()
+            self.record(before)
+        return stop
+
+
+def _refined(problem: Problem, measured: np.ndarray, best: Crack, model: Model,
+             noise: float | None, target: Crack | None) -> dict:
+    """The :func:`holocrack.refine.refine` of the search's best crack, as a record."""
+    from .refine import refine
+    from .trefftz import TrefftzModel
+
+    c0 = time.process_time()
+    if not isinstance(model, TrefftzModel):
+        model = TrefftzModel(problem)
+    ref = refine(problem, measured, best, model, noise=noise)
+    return {
+        **dict(zip(GENES, ref.crack.as_array().tolist(), strict=True)),
+        "fitness": ref.fitness, "iterations": ref.iterations, "status": ref.status,
+        "uncertainty": ref.uncertainty.to_dict(),
+        "detection_error": None if target is None else detection_error(ref.crack, target),
+        "cpu_seconds": time.process_time() - c0,
+    }  # fmt: skip
+
+
 def detect(
     measurements: np.ndarray | Sensors | None,
     problem: Problem,
@@ -485,6 +678,8 @@ def detect(
     target: Crack | None = None,
     noise: float = 0.0,
     parameters: GAParameters | None = None,
+    stops: StopRules | None = None,
+    refine: bool | None = None,
     callback: Callable[[dict], None] | None = None,
     **overrides,
 ) -> Run:
@@ -501,7 +696,7 @@ def detect(
         ``data="displacements"``) at ``problem.sensors``; a :class:`Sensors` or ``None``
         (the problem's sensors) also work.
     problem : plate, sensor positions and search space.
-    strategy : ``ga-hnn``, ``ga-xfem`` or ``ga-xfem-modified`` (module notes).
+    strategy : one of :data:`STRATEGIES` (module notes).
     seed : fixes everything random (module notes).
     model : the forward model; by default
         ``make_model(model_name(strategy), problem, **model_options)``.
@@ -509,6 +704,13 @@ def detect(
     noise : level ``m`` of eq. (19) added to the measurements (0.05 is 5 %).
     parameters, overrides : :class:`GAParameters` (default Tab. 1), with
         keyword overrides, e.g. ``max_generations=50``.
+    stops : the stops that need no target (:class:`StopRules`); by default
+        :data:`PAPER_STOPS` with a target (the paper's benchmarks are unchanged) and
+        ``StopRules(noise=noise or None)`` without one.
+    refine : refine the best crack by least squares and give its uncertainty
+        (:mod:`holocrack.refine`, with the Trefftz model unless the search's model is one;
+        strains only); by default on for ``ga-trefftz`` and off for the paper's strategies.
+        The record is ``outcome["refined"]``; the search's own fields are unchanged.
     callback : called with each generation's record (a dict) as it completes.
     """
     _check_strategy(strategy)
@@ -518,8 +720,13 @@ def detect(
     except TypeError as e:
         raise ValueError(f"detect: unknown GA parameter ({e}); known: "
                          f"{', '.join(GAParameters.__dataclass_fields__)}") from None
-    two_stage = strategy != "ga-xfem"
-    _check_searchable(problem, par, two_stage, target)
+    _check_searchable(problem, par, strategy != "ga-xfem", target)
+    if stops is None:
+        stops = PAPER_STOPS if target is not None else StopRules(noise=noise or None)
+    refine = strategy == "ga-trefftz" if refine is None else bool(refine)
+    if refine and par.data != "strains":
+        raise ValueError("detect: the refinement fits strains; use refine=False with "
+                         "data='displacements'")
     c0, t0 = time.process_time(), time.perf_counter()
     init_rng, rng, noise_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
@@ -530,88 +737,16 @@ def detect(
     if model is None:
         model = make_model(model_name(strategy), problem, **(model_options or {}))
     transfer = strategy == "ga-hnn" and bool(getattr(model, "supports_transfer", False))
-    search, L = problem.search, problem.plate.L
-    r = None if target is None or par.radius is None else par.radius * target.a
     evaluate = _Evaluator(model, measured, par.data, rng)
-
-    gen_rows: list[dict] = []
-    pop_rows: list[dict] = []
-
-    def record(generation: int, phase: str, pop: list[_Member], before: int) -> None:
-        for rank, m in enumerate(pop):
-            pop_rows.append(
-                {"generation": generation, "phase": phase, "rank": rank,
-                 **dict(zip(GENES, m.genes, strict=True)), "fitness": m.fitness, "born": m.born,
-                 "origin": m.origin}
-            )
-        row = {
-            "generation": generation, "phase": phase, "size": len(pop),
-            "best_fitness": pop[0].fitness, "evaluations": evaluate.evaluations - before,
-            "total_evaluations": evaluate.evaluations,
-            "cpu_seconds": time.process_time() - c0, "wall_seconds": time.perf_counter() - t0,
-        }
-        gen_rows.append(row)
-        if callback is not None:
-            callback(row)
-
-    initial = [c.as_array() for c in random_cracks(par.n_initial, search, init_rng)]
-    pop = _sorted(evaluate(initial, ["initial"] * len(initial), 0, epochs=par.epochs))
-    phase, generation, switch, stop = "long", 0, None, "max_generations"
-    record(0, phase, pop, 0)
-    while True:
-        hit = next((m for m in pop if r is not None and _within(m, target, r)), None)
-        if hit is not None:
-            stop = "radius"
-            break
-        if par.f_target is not None and pop[0].key < par.f_target:
-            stop = "fitness"
-            break
-        if generation >= par.max_generations:
-            break
-        n_good = 0 if par.f_switch is None else sum(m.key < par.f_switch for m in pop)
-        if phase == "long" and two_stage and n_good >= par.n_survivors:
-            if par.long_only:
-                stop = "switch"
-                break
-            phase, switch = "short", generation + 1
-        generation += 1
-        before = evaluate.evaluations
-        if phase == "long":
-            n_parents, n_children = par.split(len(pop) - par.n_delta)
-            parents = pop[:n_parents]
-            pg = [np.array(m.genes) for m in parents]
-            children = []
-            for _ in range(n_children):
-                child = _crossover(pg, search, rng)
-                if rng.uniform() < par.p_mutation:
-                    child = _mutate(child, par.delta * L, search, rng)
-                children.append(child)
-            origins = ["offspring"] * n_children
-            if par.refills(generation):
-                fresh = random_cracks(par.n_initial - n_parents - n_children, search, rng)
-                children += [c.as_array() for c in fresh]
-                origins += ["refill"] * len(fresh)
-            pop = _sorted(parents + evaluate(children, origins, generation, epochs=par.epochs))
-        else:
-            inputs = pop[: par.n_survivors]
-            mutants, warm = [], []
-            for m in inputs:
-                for _ in range(par.n_duplicates):
-                    mutants.append(_mutate(np.array(m.genes), par.delta_short * L, search, rng))
-                    warm.append(m.state)
-            evaluated = evaluate(
-                mutants, ["mutant"] * len(mutants), generation,
-                warm=warm if transfer else None,
-                epochs=par.epochs_short if transfer else par.epochs,
-            )
-            pop = _sorted(inputs + evaluated)
-        record(generation, phase, pop, before)
-
-    best = pop[0]
+    ga = _Search(strategy, problem, par, evaluate, rng, transfer, target, stops, callback,
+                 (c0, t0))  # fmt: skip
+    ga.start(init_rng)
+    stop = ga.run()
+    best = ga.pop[0]
     if not math.isfinite(best.fitness):
         raise RuntimeError(
-            f"no crack of {evaluate.evaluations} evaluated in {generation} generations has a finite "
-            f"fitness (the model failed on every one): no detection to report"
+            f"no crack of {evaluate.evaluations} evaluated in {ga.generation} generations has a "
+            f"finite fitness (the model failed on every one): no detection to report"
         )
     outcome = {
         "strategy": strategy,
@@ -621,21 +756,26 @@ def detect(
         "best_fitness": best.fitness,
         "converged": stop != "max_generations",
         "stop": stop,
-        "generations": generation,
+        "generations": ga.generation,
         "evaluations": evaluate.evaluations,
         "unconverged_evaluations": evaluate.unconverged,
         "cpu_seconds": time.process_time() - c0,
         "wall_seconds": time.perf_counter() - t0,
-        "switch_generation": switch,
+        "switch_generation": ga.switch,
         "detection_error": None if target is None else detection_error(
             Crack.from_array(best.genes), target
         ),
         "target": None if target is None else target.as_array().tolist(),
-        "hit": None if hit is None else list(hit.genes),
+        "hit": None if ga.hit is None else list(ga.hit.genes),
         "parameters": asdict(par),
     }
-    return Run(outcome, pd.DataFrame(gen_rows), pd.DataFrame(pop_rows))
-
+    if stops != PAPER_STOPS:
+        outcome["stops"] = asdict(stops)
+    if refine:
+        known = stops.noise if stops.noise is not None else (noise or None)
+        outcome["refined"] = _refined(problem, measured, Crack.from_array(best.genes), model,
+                                      known, target)  # fmt: skip
+    return Run(outcome, pd.DataFrame(ga.gen_rows), pd.DataFrame(ga.pop_rows))
 
 # -- plotting and the command line ------------------------------------------------------------
 

@@ -1,0 +1,131 @@
+"""Detection beyond the paper: target-free stops, the least-squares refinement and the
+linearised uncertainty of the tips."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import holocrack as hc
+from holocrack.problem import Crack, Plate, Problem, SearchSpace
+from holocrack.refine import CHI2_95_2D, refine, uncertainty
+from holocrack.search import PAPER_STOPS, StopRules, detect, stop_reason
+from holocrack.trefftz import TrefftzModel
+
+
+@pytest.mark.parametrize(
+    ("history", "rules", "expected"),
+    [
+        ([1.0, 0.5, 0.2, 0.1, 0.0999, 0.0998], StopRules(stagnation=2, rel_tol=0.01), "stagnation"),
+        ([1.0, 0.5, 0.2, 0.1, 0.05, 0.02], StopRules(stagnation=2, rel_tol=0.01), None),
+        ([1.0, 1.0], StopRules(stagnation=2), None),  # too short to tell
+        ([1.0, 0.5, 0.5, 0.5], PAPER_STOPS, None),
+        ([0.1, 0.003], StopRules(stagnation=None, noise=0.05), "noise"),
+        ([0.1, 0.004], StopRules(stagnation=None, noise=0.05), None),
+    ],
+)
+def test_stop_rules_on_constructed_histories(history, rules, expected):
+    assert stop_reason(history, rules, n_components=30) == expected
+
+
+def test_noise_threshold_is_the_mean_plus_two_deviations_of_the_true_crack_fitness():
+    f_t = StopRules(noise=0.05).threshold(30)
+    assert f_t == pytest.approx(0.05**2 * (1 + 2 * math.sqrt(2 / 26)))
+    assert StopRules().threshold(30) is None
+    with pytest.raises(ValueError, match=r"StopRules.rel_tol must be in \(0, 1\), got 2"):
+        StopRules(rel_tol=2)
+
+
+def _toy(sigma: float = 0.01):
+    """A linear model r = J dp with a known J, at a horizontal crack."""
+    rng = np.random.default_rng(3)
+    J = rng.standard_normal((30, 4))
+    problem = hc.experiment(1, load_data=False).problem
+    return J, problem, sigma, np.array([0.3, 0.0, -0.3, 0.0])
+
+
+def test_covariance_of_a_linear_toy_problem_is_its_closed_form():
+    J, problem, sigma, p = _toy()
+    u = uncertainty(np.zeros(30), J, problem, noise=sigma, p=p)
+    cov = sigma**2 * np.linalg.inv(J.T @ J)
+    np.testing.assert_allclose(u.cov, cov, rtol=1e-12)
+    np.testing.assert_allclose(u.std, np.sqrt(np.diag(cov)), rtol=1e-12)
+    # horizontal crack: length = x+ - x-, centre x = (x+ + x-)/2, angle = (y+ - y-)/length
+    var_len = cov[0, 0] + cov[2, 2] - 2 * cov[0, 2]
+    assert u.derived["length"] == pytest.approx(math.sqrt(var_len), rel=1e-12)
+    var_xc = (cov[0, 0] + cov[2, 2] + 2 * cov[0, 2]) / 4
+    assert u.derived["x_c"] == pytest.approx(math.sqrt(var_xc), rel=1e-12)
+    var_angle = (cov[1, 1] + cov[3, 3] - 2 * cov[1, 3]) / 0.6**2
+    assert u.derived["angle"] == pytest.approx(math.sqrt(var_angle), rel=1e-12)
+    major, minor, _ = u.ellipses[0]
+    lam = np.linalg.eigvalsh(cov[:2, :2])
+    assert (minor, major) == pytest.approx(tuple(np.sqrt(CHI2_95_2D * lam)), rel=1e-12)
+    # and it is the scatter of the least-squares estimates under that noise
+    rng = np.random.default_rng(4)
+    est = np.array([np.linalg.lstsq(J, sigma * rng.standard_normal(30), rcond=None)[0]
+                    for _ in range(4000)])
+    np.testing.assert_allclose(est.std(axis=0), u.std, rtol=0.05)
+    assert u.identifiable and not u.estimated
+
+
+def test_sigma_is_estimated_from_the_residual_when_unknown():
+    J, problem, _, p = _toy()
+    r = np.full(30, 0.02)
+    u = uncertainty(r, J, problem, noise=None, p=p)
+    assert u.estimated and u.sigma == pytest.approx(math.sqrt(30 * 0.02**2 / 26))
+
+
+def test_sensors_that_cannot_see_the_crack_say_so():
+    J = np.ones((3, 4))  # one sensor, three residuals for four unknowns
+    u = uncertainty(np.zeros(3), J, hc.experiment(1, load_data=False).problem, noise=0.01)
+    assert not u.identifiable and np.all(np.isnan(u.std))
+    assert "cannot determine the crack" in u.reason and "condition number" in u.reason
+
+
+def test_refinement_recovers_a_known_crack_from_exact_data():
+    exp = hc.experiment(3, load_data=False)
+    model = TrefftzModel(exp.problem, degree=28)
+    exact = model.evaluate([exp.crack]).strains[0]
+    start = Crack(exp.crack.tip_plus + 0.03 - 0.02j, exp.crack.tip_minus + 0.02j)
+    ref = refine(exp.problem, exact, start, model)
+    assert np.max(np.abs(ref.crack.as_array() - exp.crack.as_array())) < 1e-6
+    assert ref.fitness < 1e-14
+
+
+def test_refinement_keeps_the_start_when_it_would_leave_the_box():
+    problem = Problem(Plate(), hc.experiment(1).problem.sensors, SearchSpace(0.0, 0.8, -0.8, 0.8, 0.1))
+    exp = hc.experiment(1)
+    ref = refine(problem, exp.problem.sensors.strains, Crack(0.3 + 0.01j, 0.05), TrefftzModel(problem))
+    assert problem.search.admits(ref.crack)
+
+
+def test_predicted_deviations_match_the_scatter_over_noise_draws():
+    """Experiment I at m = 5 %, 30 draws: the linearised standard deviations of the four
+    tip coordinates agree with the empirical scatter of the refined tips within 1.5."""
+    exp = hc.experiment(1)
+    model = TrefftzModel(exp.problem, degree=20)
+    rng = np.random.default_rng(0)
+    tips, pred = [], []
+    for _ in range(30):
+        noisy = hc.add_noise(exp.problem.sensors.strains, 0.05, rng)
+        ref = refine(exp.problem, noisy, exp.crack, model, noise=0.05)
+        tips.append(ref.crack.as_array())
+        pred.append(ref.uncertainty.std)
+    ratio = np.std(tips, axis=0, ddof=1) / np.median(pred, axis=0)
+    assert np.all((ratio > 1 / 1.5) & (ratio < 1.5)), ratio
+
+
+def test_detection_without_a_target_stops_by_itself_and_refines():
+    exp = hc.experiment(1)
+    run = detect(None, exp.problem, "ga-trefftz", 0)
+    o = run.outcome
+    assert o["stop"] in ("stagnation", "noise") and o["generations"] < 300
+    ref = o["refined"]
+    found = Crack.from_array([ref[g] for g in ("x_plus", "y_plus", "x_minus", "y_minus")])
+    assert hc.detection_error(found, exp.crack) <= 0.005
+    assert ref["uncertainty"]["identifiable"]
+    # the paper's benchmarks keep their stops: with a target, no stagnation rule
+    run = detect(None, exp.problem, "ga-xfem", 0, target=exp.crack, max_generations=3)
+    assert run.outcome["stop"] in ("radius", "max_generations") and "refined" not in run.outcome
