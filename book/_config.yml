@@ -27,15 +27,14 @@ sphinx:
     - holocrack.companion.sphinx_ext
   config:
     # offline math: MathJax 2 from the pinned jupyter-server-mathjax, copied into _static by
-    # holocrack.companion.sphinx_ext; equations carry the paper's numbers (no numfig)
+    # holocrack.companion.sphinx_ext, which also turns Sphinx's own numbering off (numfig):
+    # equations and figures carry the paper's numbers
     mathjax_path: "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full"
     mathjax2_config:
       tex2jax: {inlineMath: [["\\(", "\\)"]], displayMath: [["\\[", "\\]"]], processEscapes: true,
                 processClass: "math|output_area", ignoreClass: ".*"}
       "HTML-CSS": {availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null}
       showMathMenu: false
-    math_numfig: false
-    numfig: false
     nb_output_stderr: remove
     autodoc_member_order: bysource
     autodoc_default_options: {members: true, show-inheritance: false}

@@ -49,6 +49,13 @@ def paper_role(name, rawtext, text, lineno, inliner, options=None, content=None)
         return [inliner.problematic(rawtext, rawtext, msg)], [msg]
 
 
+def _paper_numbers_only(app: Sphinx, config) -> None:
+    """No Sphinx numbering of figures and equations (``sphinx_jupyterbook_latex`` turns
+    ``numfig`` on): every number the book shows is the paper's, or the book's own "B" one."""
+    config.numfig = False
+    config.math_numfig = False
+
+
 def _copy_mathjax(app: Sphinx, exc: Exception | None) -> None:
     """Copy the packaged MathJax into the built HTML's ``_static/mathjax``."""
     if exc is not None or app.builder.format != "html":
@@ -73,6 +80,7 @@ def setup(app: Sphinx) -> dict[str, Any]:
     """Register the role, the math domain, the local MathJax."""
     app.add_role("paper", paper_role)
     app.add_domain(PaperMathDomain, override=True)
+    app.connect("config-inited", _paper_numbers_only, priority=900)
     app.connect("build-finished", _copy_mathjax)
     app.connect("html-page-context", _drop_thebe)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
