@@ -40,8 +40,10 @@ import hashlib
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import tempfile
+import threading
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
@@ -367,12 +369,21 @@ def _single_threaded_env() -> Iterator[None]:
                 os.environ[k] = v
 
 
+def _ignore_sigpipe() -> None:
+    """Ignore SIGPIPE again (Python's default), so that a task sent to a worker that just died
+    raises in the pool instead of killing this process: ``gmsh.initialize()`` (the reference
+    FE) resets it to the C default, terminate."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
+
+
 def _pool_round(keys: list[str], width: int, c: _Collector) -> tuple[set[str], str | None]:
     """Run ``keys`` on a fresh default pool of ``width`` workers.
 
     Returns the keys whose run had started but not finished when the pool broke (a worker
     died) and the pool's message; ``(set(), None)`` when it did not break.
     """
+    _ignore_sigpipe()
     ctx = multiprocessing.get_context("spawn")
     started = ctx.SimpleQueue()
     broken = None

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import stat
 import time
 from pathlib import Path
@@ -166,6 +167,7 @@ def test_a_worker_killed_once_is_retried(reference, tmp_path, faults):
 def test_a_run_that_kills_its_worker_twice_is_reported_the_others_complete(reference, tmp_path,
                                                                           faults):
     _, ref = reference
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # as gmsh.initialize() leaves it
     faults.setenv("HOLOCRACK_TEST_KILL_SEED", "1")
     store = tmp_path / "store"
     with pytest.raises(StudyError) as e:
