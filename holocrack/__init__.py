@@ -7,7 +7,8 @@ from .experiments import Experiment, experiment
 from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Plate, Problem, SearchSpace, Sensors, strain_from_stress
 from .responses import Model, Responses
-from .search import Run, detect
+from .run import Run
+from .search import detect
 
 __version__ = "0.1.0"
 

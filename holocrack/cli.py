@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .experiments import experiment
 from .models import MODELS, make_model
 from .problem import Crack
+from .run import Run
+from .search import STRATEGIES
 
 __all__ = ["FORWARD_OPTIONS", "main"]
 
@@ -176,8 +180,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.set_defaults(func=_forward)
 
-    from .search import add_detect_arguments, run_detect
-
     p = sub.add_parser("detect", help="detect a crack from sensor strains (genetic search)")
     add_detect_arguments(p)
     p.set_defaults(func=run_detect)
@@ -200,3 +202,175 @@ def main(argv: list[str] | None = None) -> int:
         print(f"holocrack {args.command}: error: {where}cannot write ({e.strerror or e})",
               file=sys.stderr)
         return 1
+
+
+def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m holocrack detect``."""
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--experiment", type=int, choices=(1, 2, 3),
+                     help="the paper's experiment I, II or III")
+    src.add_argument("--data", metavar="FILE.csv",
+                     help="sensor CSV: x, y, eps_xx, eps_yy, gamma_xy")
+    parser.add_argument("--problem", metavar="FILE.json", help="problem JSON (with --data)")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="ga-hnn")
+    parser.add_argument("--noise", type=float, default=0.0, metavar="M",
+                        help="add noise of level m (eq. (19), 0.05 is 5%%) to the data; the "
+                             "noise the data already has goes in the problem JSON")
+    parser.add_argument("--seed", type=int, default=0, metavar="S")
+    parser.add_argument("--max-generations", type=int, default=None, metavar="N")
+    parser.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
+                        help="refine the crack by least squares and give its uncertainty "
+                             "(default: on for ga-trefftz, off for the paper's strategies)")
+    parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the detected crack")
+    parser.add_argument("--records", metavar="FILE.json", help="save the whole run (records)")
+
+
+def _progress(max_generations: int):
+    from tqdm import tqdm
+
+    bar = tqdm(total=max_generations, file=sys.stderr, unit="gen", dynamic_ncols=True)
+
+    def update(row: dict) -> None:
+        if row["generation"] > 0:
+            bar.update(1)
+        bar.set_postfix(phase=row["phase"], F=f"{row['best_fitness']:.3e}",
+                        evals=row["total_evaluations"])
+
+    return bar, update
+
+
+def run_detect(args: argparse.Namespace) -> int:
+    """Run ``detect`` as the command line asks; result on stdout, progress on stderr."""
+    import torch
+
+    from .companion.plotting import plot_detection, plot_types
+    from .io import check_output
+    from .problem_io import load_case, read_noise_level
+    from .search import GAParameters, StopRules, check_noise, check_seed, detect
+
+    def fail(msg: str) -> int:
+        print(f"holocrack detect: error: {msg}", file=sys.stderr)
+        return 2
+
+    try:
+        check_seed(args.seed, "--seed")
+        check_noise(args.noise, "--noise")
+        if args.max_generations is not None and args.max_generations < 0:
+            return fail(f"--max-generations must be at least 0, got {args.max_generations}")
+        if args.plot is not None:
+            check_output(args.plot, "--plot", plot_types())
+        if args.records is not None:
+            check_output(args.records, "--records")
+        if args.experiment is not None:
+            if args.problem is not None:
+                return fail("--problem goes with --data, not with --experiment")
+            exp = experiment(args.experiment)
+            problem, target, level = exp.problem, exp.crack, None
+            if problem.sensors.strains is None:
+                return fail(f"experiment {args.experiment} has no measured data yet "
+                            f"(run `make reference`)")
+        else:
+            if args.problem is None:
+                return fail("--data needs --problem FILE.json")
+            problem, target = load_case(args.data, args.problem)
+            level = read_noise_level(args.problem)
+        par = GAParameters()
+        if args.max_generations is not None:
+            par = replace(par, max_generations=args.max_generations)
+    except ValueError as e:
+        return fail(str(e))
+    torch.set_num_threads(1)
+    bar, update = _progress(par.max_generations)
+    try:
+        stops = None if target is not None else StopRules(noise=level or args.noise or None)
+        run = detect(None, problem, args.strategy, args.seed, target=target, noise=args.noise,
+                     parameters=par, stops=stops, refine=args.refine, callback=update)
+    except (ValueError, RuntimeError) as e:
+        bar.close()
+        return fail(str(e))
+    bar.close()
+    _print_outcome(run, args.json)
+    rc = 0
+    for option, path, write in (
+        ("--records", args.records, lambda: run.save(args.records)),
+        ("--plot", args.plot, lambda: plot_detection(args.plot, run, problem, target)),
+    ):
+        if path is None:
+            continue
+        try:
+            write()
+        except (OSError, ValueError) as e:
+            rc = 1
+            print(f"holocrack detect: error: {option} {path}: cannot write "
+                  f"({getattr(e, 'strerror', None) or e}); the result above is complete",
+                  file=sys.stderr)
+    return rc
+
+
+def _json_ready(value):
+    """``value`` with every non-finite float as ``None`` (valid JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def _pm(value: float, std: float, ok: bool) -> str:
+    return f"{value:.4f} +- {std:.2g}" if ok else f"{value:.4f}"
+
+
+def _print_refined(ref: dict) -> None:
+    """The refined crack with its standard deviations (or why there are none)."""
+    u = ref["uncertainty"]
+    ok, sd, dv = u["identifiable"], u["std"], u["derived_std"]
+    genes = [ref[g] for g in ("x_plus", "y_plus", "x_minus", "y_minus")]
+    c = Crack.from_array(genes)
+    print(f"refined       z+ = ({_pm(genes[0], sd[0], ok)}, {_pm(genes[1], sd[1], ok)})")
+    print(f"              z- = ({_pm(genes[2], sd[2], ok)}, {_pm(genes[3], sd[3], ok)})")
+    print(f"              length {_pm(2 * c.a, dv.get('length', 0.0), ok)}, "
+          f"angle {_pm(math.degrees(c.alpha), math.degrees(dv.get('angle', 0.0)), ok)} deg, "
+          f"centre ({_pm(c.z_c.real, dv.get('x_c', 0.0), ok)}, "
+          f"{_pm(c.z_c.imag, dv.get('y_c', 0.0), ok)})")
+    if ok:
+        for name, (major, minor, angle) in zip(("z+", "z-"), u["ellipses_95"]):
+            print(f"              95 % region of {name}: ellipse {major:.2g} x {minor:.2g} "
+                  f"(semi-axes), major axis at {math.degrees(angle):.1f} deg")
+        how = "estimated from the residual" if u["sigma_estimated"] else "given"
+        print(f"              (+- one standard deviation; noise level m = {u['sigma']:.3g}, "
+              f"{how})")
+    else:
+        print(f"              no uncertainty: {u['reason']}")
+    print(f"misfit F      {ref['fitness']:.4e} after refinement ({ref['status']})")
+
+
+def _print_outcome(run: Run, as_json: bool) -> None:
+    """The outcome of a detection on stdout: JSON, or the table of ``detect``."""
+    o = run.outcome
+    if as_json:
+        print(json.dumps(_json_ready({k: v for k, v in o.items() if k != "parameters"}),
+                         indent=2))
+        return
+    b = run.best
+    print(f"strategy      {o['strategy']} (seed {o['seed']}, noise {o['noise']})")
+    print(f"stop          {o['stop']} (converged: {o['converged']}) after {o['generations']} "
+          f"generations (short range from {o['switch_generation']}), {o['evaluations']} "
+          f"evaluations")
+    print(f"crack         z+ = ({b.tip_plus.real:.4f}, {b.tip_plus.imag:.4f}), "
+          f"z- = ({b.tip_minus.real:.4f}, {b.tip_minus.imag:.4f}) (genetic search)")
+    print(f"              a = {b.a:.4f}, centre = ({b.z_c.real:.4f}, {b.z_c.imag:.4f}), "
+          f"angle = {math.degrees(b.alpha):.2f} deg")
+    print(f"fitness       {o['best_fitness']:.4e}")
+    ref = o.get("refined")
+    if ref is not None:
+        _print_refined(ref)
+    cpu = f"{o['cpu_seconds']:.1f}"
+    if ref is not None:
+        cpu += f" (search) + {ref['cpu_seconds']:.1f} (refinement)"
+    print(f"CPU seconds   {cpu}")
+    if o["detection_error"] is not None:
+        refined = "" if ref is None else f", refined {ref['detection_error']:.2e}"
+        print(f"error E       {o['detection_error']:.4f}{refined}")

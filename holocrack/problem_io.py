@@ -9,14 +9,16 @@ The problem JSON (every section and key optional; defaults are the paper's exper
       "load":     {"traction": 1.0},
       "search":   {"x_min": -0.8, "x_max": 0.8, "y_min": -0.8, "y_max": 0.8,
                    "min_length": 0.1},
-      "target":   {"tip_plus": [0.3, 0.0], "tip_minus": [-0.3, 0.0]}
+      "target":   {"tip_plus": [0.3, 0.0], "tip_minus": [-0.3, 0.0]},
+      "noise":    {"level": 0.05}
     }
 
 Lengths are in the plate's units (``L`` is the half side); ``traction`` defaults to ``lam``
 and the search space to the paper's (:meth:`~holocrack.problem.SearchSpace.default`,
 ``[-0.8L, 0.8L]^2`` with minimum crack length ``0.1L``). Unknown sections or keys, and a key
 given twice, are errors (a typo must not silently fall back to a default). The file is UTF-8
-(a byte-order mark is allowed).
+(a byte-order mark is allowed). ``noise.level`` is the noise the measured data carries, when
+known (:func:`read_noise_level`).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import numpy as np
 from .io import atomic_write_text, read_sensors, read_text
 from .problem import Crack, Plate, Problem, SearchSpace
 
-__all__ = ["load_case", "read_problem", "write_problem"]
+__all__ = ["load_case", "read_noise_level", "read_problem", "write_problem"]
 
 SECTIONS = {
     "plate": ("L",),
@@ -38,6 +40,7 @@ SECTIONS = {
     "load": ("traction",),
     "search": ("x_min", "x_max", "y_min", "y_max", "min_length"),
     "target": ("tip_plus", "tip_minus"),
+    "noise": ("level",),
 }
 
 
@@ -176,3 +179,21 @@ def load_case(data, problem) -> tuple[Problem, Crack | None]:
             k = int(np.argmax(case.on_crack(target)))
             raise ValueError(f"{path}, line {lines[k]}: {e}") from None
     return case, target
+
+
+def read_noise_level(path) -> float | None:
+    """The noise level ``m`` (eq. (19)) a problem JSON gives in ``"noise": {"level": m}``,
+    ``None`` when it gives none: what the data's noise is, for the target-free stop and
+    the uncertainty of the detected crack (:class:`holocrack.search.StopRules`)."""
+    from .search import check_noise
+
+    read_problem(path)  # the whole file is valid
+    doc = json.loads(read_text(Path(str(path)), "a problem JSON"))
+    level = doc.get("noise", {}).get("level")
+    if level is None:
+        return None
+    try:
+        return check_noise(_number(Path(str(path)), "noise.level", level), "noise.level")
+    except ValueError as e:
+        raise ValueError(f"{path}, field noise.level: {e}") from None
+

@@ -93,10 +93,7 @@ CPU and wall seconds, switch generation, detection error E (eq. (20)).
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
@@ -105,11 +102,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .io import atomic_write_text, check_output
 from .models import make_model
 from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Problem, SearchSpace, Sensors
 from .responses import Model
+from .run import GENES, Run
 
 __all__ = [
     "PAPER_STOPS",
@@ -117,20 +114,15 @@ __all__ = [
     "StopRules",
     "GAParameters",
     "Run",
-    "add_detect_arguments",
     "check_noise",
     "check_seed",
     "detect",
     "model_name",
-    "plot_detection",
-    "plot_types",
     "random_cracks",
     "stop_reason",
-    "run_detect",
 ]
 
 STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified", "ga-trefftz")
-GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
 MAX_DRAWS = 10_000
 #: The largest noise level ``m`` accepted (eq. (19); 1 is 100 %).
 MAX_NOISE = 1.0
@@ -383,51 +375,6 @@ def _within(member: _Member, target: Crack, r: float) -> bool:
     p, m = complex(*member.genes[:2]), complex(*member.genes[2:])
     t1, t2 = target.tip_plus, target.tip_minus
     return (abs(p - t1) <= r and abs(m - t2) <= r) or (abs(p - t2) <= r and abs(m - t1) <= r)
-
-
-@dataclass
-class Run:
-    """A detection run: its outcome and its records (pandas DataFrames).
-
-    ``outcome``: strategy, seed, noise, best crack (``x_plus, y_plus, x_minus, y_minus``),
-    ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
-    ``max_generations``), ``generations`` (index of the last one), ``evaluations``,
-    ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
-    check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``,
-    ``wall_seconds``, ``switch_generation`` (first short-range generation, ``None`` if
-    none), ``detection_error`` (E, eq. (20), of the best crack; ``None``
-    without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
-    fittest crack within the termination radius when the run stopped on it, else ``None``:
-    with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's).
-    """
-
-    outcome: dict
-    generations: pd.DataFrame
-    population: pd.DataFrame
-
-    @property
-    def best(self) -> Crack:
-        return Crack.from_array([self.outcome[g] for g in GENES])
-
-    def to_json(self) -> str:
-        """One JSON document (exact floats) that :meth:`from_json` reads back."""
-        return json.dumps(
-            {
-                "outcome": self.outcome,
-                "generations": self.generations.to_dict(orient="list"),
-                "population": self.population.to_dict(orient="list"),
-            }
-        )
-
-    @classmethod
-    def from_json(cls, text: str) -> Run:
-        doc = json.loads(text)
-        frames = (pd.DataFrame(doc["generations"]), pd.DataFrame(doc["population"]))
-        return cls(doc["outcome"], *frames)
-
-    def save(self, path) -> None:
-        """Write :meth:`to_json` atomically to ``path``."""
-        atomic_write_text(path, self.to_json() + "\n")
 
 
 def _measured(measurements, problem: Problem, data: str) -> np.ndarray:
@@ -776,162 +723,3 @@ def detect(
         outcome["refined"] = _refined(problem, measured, Crack.from_array(best.genes), model,
                                       known, target)  # fmt: skip
     return Run(outcome, pd.DataFrame(ga.gen_rows), pd.DataFrame(ga.pop_rows))
-
-# -- plotting and the command line ------------------------------------------------------------
-
-
-def plot_types() -> tuple[str, ...]:
-    """The file types (extensions) :func:`plot_detection` can write."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    return tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
-
-
-def plot_detection(path, run: Run, problem: Problem, target: Crack | None = None) -> None:
-    """Draw the plate, search space, sensors, the detected crack and the target to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    L, s = problem.plate.L, problem.search
-    fig, ax = plt.subplots(figsize=(5, 5))
-    ax.plot([-L, L, L, -L, -L], [-L, -L, L, L, -L], "k-", lw=1.5)
-    ax.plot([s.x_min, s.x_max, s.x_max, s.x_min, s.x_min],
-            [s.y_min, s.y_min, s.y_max, s.y_max, s.y_min], "r--", lw=1, label="search space")
-    z = problem.sensors.z
-    ax.plot(z.real, z.imag, "rx", ms=8, label="sensors")
-    if target is not None:
-        ax.plot([target.tip_plus.real, target.tip_minus.real],
-                [target.tip_plus.imag, target.tip_minus.imag], "-", color="#7fc8f8", lw=6,
-                label="target")
-    b = run.best
-    ax.plot([b.tip_plus.real, b.tip_minus.real], [b.tip_plus.imag, b.tip_minus.imag],
-            "-", color="#f2b705", lw=2.5, label=f"detected (F = {run.outcome['best_fitness']:.2e})")
-    ax.set_aspect("equal")
-    ax.set_xlim(-1.05 * L, 1.05 * L)
-    ax.set_ylim(-1.05 * L, 1.05 * L)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=2, fontsize=8)
-    ax.set_title(f"{run.outcome['strategy']}, seed {run.outcome['seed']}, "
-                 f"{run.outcome['generations']} generations")
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-
-
-def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``python -m holocrack detect``."""
-    src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument("--experiment", type=int, choices=(1, 2, 3),
-                     help="the paper's experiment I, II or III")
-    src.add_argument("--data", metavar="FILE.csv",
-                     help="sensor CSV: x, y, eps_xx, eps_yy, gamma_xy")
-    parser.add_argument("--problem", metavar="FILE.json", help="problem JSON (with --data)")
-    parser.add_argument("--strategy", choices=STRATEGIES, default="ga-hnn")
-    parser.add_argument("--noise", type=float, default=0.0, metavar="M",
-                        help="noise level m of eq. (19) (0.05 is 5%%)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S")
-    parser.add_argument("--max-generations", type=int, default=None, metavar="N")
-    parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
-    parser.add_argument("--plot", metavar="FILE.png", help="draw the detected crack")
-    parser.add_argument("--records", metavar="FILE.json", help="save the whole run (records)")
-
-
-def _progress(max_generations: int):
-    from tqdm import tqdm
-
-    bar = tqdm(total=max_generations, file=sys.stderr, unit="gen", dynamic_ncols=True)
-
-    def update(row: dict) -> None:
-        if row["generation"] > 0:
-            bar.update(1)
-        bar.set_postfix(phase=row["phase"], F=f"{row['best_fitness']:.3e}",
-                        evals=row["total_evaluations"])
-
-    return bar, update
-
-
-def run_detect(args: argparse.Namespace) -> int:
-    """Run ``detect`` as the command line asks; result on stdout, progress on stderr."""
-    import torch
-
-    from .experiments import experiment
-    from .problem_io import load_case
-
-    def fail(msg: str) -> int:
-        print(f"holocrack detect: error: {msg}", file=sys.stderr)
-        return 2
-
-    try:
-        check_seed(args.seed, "--seed")
-        check_noise(args.noise, "--noise")
-        if args.max_generations is not None and args.max_generations < 0:
-            return fail(f"--max-generations must be at least 0, got {args.max_generations}")
-        if args.plot is not None:
-            check_output(args.plot, "--plot", plot_types())
-        if args.records is not None:
-            check_output(args.records, "--records")
-        if args.experiment is not None:
-            if args.problem is not None:
-                return fail("--problem goes with --data, not with --experiment")
-            exp = experiment(args.experiment)
-            problem, target = exp.problem, exp.crack
-            if problem.sensors.strains is None:
-                return fail(f"experiment {args.experiment} has no measured data yet "
-                            f"(run `make reference`)")
-        else:
-            if args.problem is None:
-                return fail("--data needs --problem FILE.json")
-            problem, target = load_case(args.data, args.problem)
-        par = GAParameters()
-        if args.max_generations is not None:
-            par = replace(par, max_generations=args.max_generations)
-    except ValueError as e:
-        return fail(str(e))
-    torch.set_num_threads(1)
-    bar, update = _progress(par.max_generations)
-    try:
-        run = detect(None, problem, args.strategy, args.seed, target=target, noise=args.noise,
-                     parameters=par, callback=update)
-    except (ValueError, RuntimeError) as e:
-        bar.close()
-        return fail(str(e))
-    bar.close()
-    _print_outcome(run, args.json)
-    rc = 0
-    for option, path, write in (
-        ("--records", args.records, lambda: run.save(args.records)),
-        ("--plot", args.plot, lambda: plot_detection(args.plot, run, problem, target)),
-    ):
-        if path is None:
-            continue
-        try:
-            write()
-        except (OSError, ValueError) as e:
-            rc = 1
-            print(f"holocrack detect: error: {option} {path}: cannot write "
-                  f"({getattr(e, 'strerror', None) or e}); the result above is complete",
-                  file=sys.stderr)
-    return rc
-
-
-def _print_outcome(run: Run, as_json: bool) -> None:
-    """The outcome of a detection on stdout: JSON, or the table of ``detect``."""
-    o = run.outcome
-    if as_json:
-        print(json.dumps({k: v for k, v in o.items() if k != "parameters"}, indent=2))
-    else:
-        b = run.best
-        print(f"strategy      {o['strategy']} (seed {o['seed']}, noise {o['noise']})")
-        print(f"crack         z+ = ({b.tip_plus.real:.4f}, {b.tip_plus.imag:.4f}), "
-              f"z- = ({b.tip_minus.real:.4f}, {b.tip_minus.imag:.4f})")
-        print(f"              a = {b.a:.4f}, centre = ({b.z_c.real:.4f}, {b.z_c.imag:.4f}), "
-              f"angle = {math.degrees(b.alpha):.2f} deg")
-        print(f"fitness       {o['best_fitness']:.4e}")
-        print(f"converged     {o['converged']} ({o['stop']})")
-        print(f"generations   {o['generations']} (short range from {o['switch_generation']})")
-        print(f"evaluations   {o['evaluations']}")
-        print(f"CPU seconds   {o['cpu_seconds']:.1f}")
-        if o["detection_error"] is not None:
-            print(f"error E       {o['detection_error']:.4f}")
-

@@ -12,7 +12,7 @@ that other code computed, or whose provenance is unknown; they are kept, not rec
 (use a new study directory, or ``make figures FRESH=1``).
 
 The result of a run is written atomically to ``<directory>/<key>.json`` (the whole
-:class:`~holocrack.search.Run`, mode ``0o666`` less the umask) the moment its worker returns
+:class:`~holocrack.run.Run`, mode ``0o666`` less the umask) the moment its worker returns
 it; a study that is killed resumes where it stopped, and a finished one is read back instead
 of recomputed. A stored record that cannot be read (truncated, not JSON) or whose content is
 another run than its name says is named on stderr, moved aside to ``<key>.json.corrupt`` and
@@ -56,7 +56,8 @@ import pandas as pd
 from .io import atomic_write_text
 from .problem import Crack, Problem
 from .provenance import differences, provenance
-from .search import STRATEGIES, GAParameters, Run, check_noise, check_seed, detect, model_name
+from .run import Run
+from .search import STRATEGIES, GAParameters, check_noise, check_seed, detect, model_name
 
 __all__ = [
     "SCHEDULER_ENV",

@@ -12,22 +12,14 @@ import math
 import numpy as np
 import pytest
 
+from holocrack.cli import add_detect_arguments, run_detect
 from holocrack.experiments import experiment
 from holocrack.hnn import HNNModel
 from holocrack.io import write_sensors
 from holocrack.problem import Crack, SearchSpace
 from holocrack.problem_io import load_case, read_problem, write_problem
-from holocrack.search import (
-    GENES,
-    GAParameters,
-    Run,
-    _crossover,
-    _mutate,
-    add_detect_arguments,
-    detect,
-    random_cracks,
-    run_detect,
-)
+from holocrack.run import GENES, Run
+from holocrack.search import GAParameters, _crossover, _mutate, detect, random_cracks
 from holocrack.xfem import XFEMModel
 
 SEARCH = SearchSpace.square(0.8, 0.1)

@@ -17,7 +17,7 @@ import pandas as pd
 from ..experiments import data_path, experiment
 from ..hnn import HNNModel
 from ..objective import fitness
-from ..search import Run
+from ..run import Run
 from ..xfem import XFEMModel
 from .verdicts import order
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -10,7 +11,8 @@ import pandas as pd
 
 from ..problem import Crack, Problem
 
-__all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "save", "style"]
+__all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "plot_detection", "plot_types", "save",
+           "style"]
 
 #: One colour per strategy, and the paper's colours of Fig. 7 (population snapshots).
 COLORS = {
@@ -85,3 +87,52 @@ def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> None:
     fig.savefig(out / f"{name}.pdf")
     if data is not None:
         data.to_csv(out / f"{name}.csv", index=False)
+
+
+def plot_types() -> tuple[str, ...]:
+    """The file types (extensions) :func:`plot_detection` can write."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    return tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
+
+
+def plot_detection(path, run, problem: Problem, target: Crack | None = None) -> None:
+    """The plate, search space, sensors, the target, the detected crack of a
+    :class:`~holocrack.run.Run` and, when it was refined, the refined crack with the 95 %
+    ellipse of each tip (:mod:`holocrack.refine`), written to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Ellipse
+
+    from ..run import GENES
+
+    style()
+    L, o = problem.plate.L, run.outcome
+    fig, ax = plt.subplots(figsize=(5, 5.4))
+    draw_plate(ax, problem)
+    ax.plot([], [], "x", color=COLORS["sensor"], label="sensors")
+    if target is not None:
+        draw_crack(ax, target, COLORS["target"], lw=6, zorder=2, label="target")
+    draw_crack(ax, run.best, COLORS["fittest"], lw=2.5,
+               label=f"genetic search (F = {o['best_fitness']:.2e})")
+    ref = o.get("refined")
+    if ref is not None:
+        genes = [ref[g] for g in GENES]
+        draw_crack(ax, genes, "k", lw=1.2, zorder=5, label=f"refined (F = {ref['fitness']:.2e})")
+        unc = ref["uncertainty"]
+        for tip, (major, minor, angle) in zip((genes[:2], genes[2:]), unc["ellipses_95"]):
+            if unc["identifiable"]:
+                ax.add_patch(Ellipse(tip, 2 * major, 2 * minor, angle=math.degrees(angle),
+                                     fill=False, color="k", lw=0.8, zorder=6))
+        ax.plot([], [], "o", mfc="none", mec="k", label="95 % region of each tip"
+                if unc["identifiable"] else "tips not identifiable (no ellipse)")
+    ax.set_xlim(-1.08 * L, 1.08 * L)
+    ax.set_ylim(-1.08 * L, 1.08 * L)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7)
+    ax.set_title(f"{o['strategy']}, seed {o['seed']}, {o['generations']} generations "
+                 f"({o['stop']})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..search import Run
+from ..run import Run
 from ..study import RunSpec, outcomes, run_study
 
 __all__ = ["load_runs", "long_range", "table"]

@@ -1,0 +1,66 @@
+"""The record of one detection run: its outcome and its generation and population tables."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import pandas as pd
+
+from .io import atomic_write_text
+from .problem import Crack
+
+__all__ = ["GENES", "Run"]
+
+#: The genes of a crack (eq. (12)): its tips ``z+`` and ``z-``.
+GENES = ("x_plus", "y_plus", "x_minus", "y_minus")
+
+
+@dataclass
+class Run:
+    """A detection run: its outcome and its records (pandas DataFrames).
+
+    ``outcome``: strategy, seed, noise, best crack (``x_plus, y_plus, x_minus, y_minus``),
+    ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
+    ``max_generations``; ``stagnation`` or ``noise`` for the target-free stops of
+    :class:`~holocrack.search.StopRules`, ``switch`` for a long-range-only run),
+    ``generations`` (index of the last one), ``evaluations``,
+    ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
+    check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``,
+    ``wall_seconds``, ``switch_generation`` (first short-range generation, ``None`` if
+    none), ``detection_error`` (E, eq. (20), of the best crack; ``None``
+    without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
+    fittest crack within the termination radius when the run stopped on it, else ``None``:
+    with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's);
+    ``stops`` (the target-free stop rules, when not the paper's) and ``refined`` (the
+    least-squares refinement of the best crack and its uncertainty,
+    :mod:`holocrack.refine`) when the run used them.
+    """
+
+    outcome: dict
+    generations: pd.DataFrame
+    population: pd.DataFrame
+
+    @property
+    def best(self) -> Crack:
+        return Crack.from_array([self.outcome[g] for g in GENES])
+
+    def to_json(self) -> str:
+        """One JSON document (exact floats) that :meth:`from_json` reads back."""
+        return json.dumps(
+            {
+                "outcome": self.outcome,
+                "generations": self.generations.to_dict(orient="list"),
+                "population": self.population.to_dict(orient="list"),
+            }
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> Run:
+        doc = json.loads(text)
+        frames = (pd.DataFrame(doc["generations"]), pd.DataFrame(doc["population"]))
+        return cls(doc["outcome"], *frames)
+
+    def save(self, path) -> None:
+        """Write :meth:`to_json` atomically to ``path``."""
+        atomic_write_text(path, self.to_json() + "\n")
