@@ -6,9 +6,9 @@ module polishes it and says how well the sensors determine it.
 * :func:`refine`: nonlinear least squares on the four tip coordinates ``p = (x+, y+, x-,
   y-)`` (``scipy.optimize.least_squares``, trust-region reflective within the search box)
   over the sensor strain residuals. The residuals are weighted by the noise model of eq.
-  noise_formula, ``sigma_c = m rms_c`` for strain component ``c`` (its RMS over the
+  (19), ``sigma_c = m rms_c`` for strain component ``c`` (its RMS over the
   sensors), so that their sum of squares is ``F / m^2`` up to the normalisation of eq.
-  obj_function. The Jacobian is by central differences, the nine cracks of one step
+  (13). The Jacobian is by central differences, the nine cracks of one step
   evaluated as one population; a model with an automatic resolution is frozen at the one it
   chose for the starting crack, so that the residuals are smooth in ``p``.
 * :func:`uncertainty`: the linearised covariance ``C = s^2 (J^T J)^-1`` of the tips at the
@@ -77,7 +77,7 @@ class Uncertainty:
 
 @dataclass
 class Refinement:
-    """The refined crack, its misfit F (eq. obj_function), the solver's report and the
+    """The refined crack, its misfit F (eq. (13)), the solver's report and the
     uncertainty; ``start`` the crack it started from."""
 
     start: Crack
@@ -124,7 +124,7 @@ class _Residuals:
 
 
 def _fitness(r: np.ndarray, res: _Residuals) -> float:
-    """F of eq. obj_function from weighted residuals."""
+    """F of eq. (13) from weighted residuals."""
     n = res.measured.shape[0]
     return float(np.sum((r.reshape(n, 3) * res.rms) ** 2) / np.sum(res.measured**2))
 
@@ -136,7 +136,7 @@ def refine(
     """Least-squares refinement of ``start`` within the search box (module notes).
 
     ``measured`` (n_s, 3) strains at ``problem.sensors``; ``noise`` the level ``m`` of eq.
-    noise_formula when known (the uncertainty then uses it, else estimates it). A refined
+    (19) when known (the uncertainty then uses it, else estimates it). A refined
     crack shorter than the minimum length, or one whose misfit is not below the start's, is
     not taken: the start is kept and ``status`` says why.
     """

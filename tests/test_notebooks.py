@@ -92,10 +92,11 @@ def test_remote_loads_are_found():
     assert remote_css_loads('@import "../basic.css"; a {background: url(img.png)}') == []
 
 
-#: the paper's label names that are no English words (``rice_mod``, ``GA_param``, ...)
+#: the paper's label names that are neither English words nor the code's variable names
+#: (``rice_mod``, ``GA_param``; not ``mutation``, ``z_hat``)
 LATEX_LABELS = sorted({k.split(":", 1)[1] for k in REFS
-                       if "_" in k or k.split(":", 1)[1] in ("linearelasticity", "hyperparam")},
-                      key=len, reverse=True)
+                       if ("_" in k or k.split(":", 1)[1] in ("linearelasticity", "hyperparam"))
+                       and k != "eq:z_hat"}, key=len, reverse=True)
 
 
 def _prose(html: str) -> str:

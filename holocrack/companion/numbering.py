@@ -14,7 +14,11 @@ import re
 
 __all__ = ["BOOK_FIGURES", "REFS", "derive", "ref"]
 
-#: label of paper.tex (without its ``fig:``/``eq:``/``tab:``/``sec:`` prefix kept apart) -> number.
+#: label of paper.tex (``fig:``, ``eq:``, ``tab:`` or ``sec:`` and the name) -> number.
+#: (Its value is not printed in the API pages: the book shows the paper's numbers, not its
+#: LaTeX labels.)
+#:
+#: :meta hide-value:
 REFS: dict[str, str] = {
     "sec:introduction": "1",
     "sec:theory": "2",
