@@ -22,6 +22,7 @@ parts:
     chapters:
       - file: results/accuracy_cost
       - file: results/beyond
+      - file: results/uncertainty
   - caption: The companion
     chapters:
       - file: results/differences

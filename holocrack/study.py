@@ -57,7 +57,15 @@ from .io import atomic_write_text
 from .problem import Crack, Problem
 from .provenance import differences, provenance
 from .run import Run
-from .search import STRATEGIES, GAParameters, check_noise, check_seed, detect, model_name
+from .search import (
+    STRATEGIES,
+    GAParameters,
+    StopRules,
+    check_noise,
+    check_seed,
+    detect,
+    model_name,
+)
 
 __all__ = [
     "SCHEDULER_ENV",
@@ -90,7 +98,10 @@ class RunSpec:
 
     The case is ``experiment`` (1, 2 or 3, the shipped data) or the pair ``data`` (sensor
     CSV) and ``problem`` (problem JSON, see :mod:`holocrack.problem_io`). ``ga`` overrides
-    :class:`GAParameters` fields; ``model`` goes to the strategy's model constructor.
+    :class:`GAParameters` fields; ``model`` goes to the strategy's model constructor;
+    ``stops`` (beyond the paper) the fields of :class:`~holocrack.search.StopRules`, the
+    target-free stops (``None``: :func:`~holocrack.search.detect`'s default; part of the
+    run's key only when given, so the paper's runs keep theirs).
     """
 
     strategy: str = "ga-hnn"
@@ -101,8 +112,14 @@ class RunSpec:
     noise: float = 0.0
     ga: dict = field(default_factory=dict)
     model: dict = field(default_factory=dict)
+    stops: dict | None = None
 
     def __post_init__(self) -> None:
+        if self.stops is not None:
+            try:
+                StopRules(**self.stops)
+            except TypeError as e:
+                raise ValueError(f"RunSpec.stops: {e}") from None
         if self.strategy not in STRATEGIES:
             raise ValueError(f"RunSpec.strategy must be one of {STRATEGIES}, got {self.strategy!r}")
         if (self.experiment is None) == (self.data is None and self.problem is None):
@@ -171,7 +188,7 @@ def _canonical(problem: Problem, target: Crack | None, spec: RunSpec) -> dict:
         "strains": None if s.strains is None else s.strains.tolist(),
         "displacements": None if s.displacements is None else s.displacements.tolist(),
         "target": None if target is None else target.as_array().tolist(),
-    }
+    } | ({} if spec.stops is None else {"stops": asdict(StopRules(**spec.stops))})
 
 
 def _key(problem: Problem, target: Crack | None, spec: RunSpec) -> str:
@@ -240,8 +257,9 @@ def _compute(job: _Job) -> str:
     _warm_up(spec)
     name = model_name(spec.strategy)
     model = make_model(name, job.problem, **spec.model)
+    stops = None if spec.stops is None else StopRules(**spec.stops)
     run = detect(None, job.problem, spec.strategy, spec.seed, model=model, target=job.target,
-                 noise=spec.noise, parameters=GAParameters(**spec.ga))
+                 noise=spec.noise, parameters=GAParameters(**spec.ga), stops=stops)
     run.outcome["key"] = job.key
     run.outcome["provenance"] = provenance(name, getattr(model, "kernel", None))
     return run.to_json()

@@ -28,6 +28,7 @@ from .studies import (
     epoch_specs,
     noise_specs,
     single_spec,
+    user_specs,
 )
 
 __all__ = [
@@ -55,4 +56,5 @@ __all__ = [
     "store_dir",
     "style",
     "table",
+    "user_specs",
 ]

@@ -1,11 +1,14 @@
 """The science of the pages beyond the paper: accuracy per cost and the generalisation study.
 
-* :func:`accuracy_cost`: the fitness F (eq. obj_function) at the true cracks of experiments
+* :func:`accuracy_cost`: the fitness F (eq. (13)) at the true cracks of experiments
   I-III against the CPU milliseconds of one evaluation, for every forward model and a sweep
   of its resolution (FE meshes, XFEM element sizes, HNN epochs with and without the
   least-squares output layer, Trefftz degrees); :func:`pareto` marks the front.
 * :func:`generalisation_summary`: convergence rate, detection error and CPU time per
   strategy over the cases of :mod:`holocrack.cases`.
+* :func:`uncertainty_validation`: the linearised tip uncertainty of
+  :mod:`holocrack.refine` against the scatter over noise draws;
+  :func:`visibility_map`: that uncertainty over crack centres for a sensor layout.
 """
 
 from __future__ import annotations
@@ -19,7 +22,13 @@ import pandas as pd
 from ..experiments import experiment
 from ..objective import fitness
 
-__all__ = ["accuracy_cost", "generalisation_summary", "pareto"]
+__all__ = [
+    "accuracy_cost",
+    "generalisation_summary",
+    "pareto",
+    "uncertainty_validation",
+    "visibility_map",
+]
 
 
 def _timed(fn):
@@ -109,3 +118,79 @@ def generalisation_summary(df: pd.DataFrame, a: pd.Series) -> pd.DataFrame:
         "median CPU (s)": g.cpu_seconds.median(),
         "median generations": g.generations.median(),
     })
+
+
+def uncertainty_validation(cases: Sequence[str], levels: Sequence[float], draws: int,
+                           seed: int = 0) -> pd.DataFrame:
+    """Predicted against empirical standard deviations of the refined tips.
+
+    For every case (``"exp1"``, ``"exp3"`` or a name of :mod:`holocrack.cases`) and noise
+    level ``m``: ``draws`` noisy copies of its reference-FE strains (eq. (19)), each refined
+    by least squares from the true crack with the Trefftz model (:func:`holocrack.refine.refine`);
+    one row per tip coordinate with the empirical scatter of the refined values, the median
+    predicted standard deviation and their ratio.
+    """
+    from ..cases import case
+    from ..objective import add_noise
+    from ..refine import refine
+    from ..trefftz import TrefftzModel
+
+    rows = []
+    for name in cases:
+        if name.startswith("exp"):
+            exp = experiment(int(name[3:]))
+            problem, crack = exp.problem, exp.crack
+        else:
+            problem, crack = case(name)
+        base = TrefftzModel(problem)
+        model = TrefftzModel(problem, degree=base.evaluate([crack]).states[0].degree)
+        rng = np.random.default_rng(seed)
+        for m in levels:
+            refs = [refine(problem, add_noise(problem.sensors.strains, m, rng), crack, model,
+                           noise=m) for _ in range(draws)]  # fmt: skip
+            tips = np.array([r.crack.as_array() for r in refs])
+            pred = np.median([r.uncertainty.std for r in refs], axis=0)
+            emp = tips.std(axis=0, ddof=1)
+            for k, coord in enumerate(("x+", "y+", "x-", "y-")):
+                rows.append({"case": name, "noise": m, "coordinate": coord, "empirical": emp[k],
+                             "predicted": pred[k], "ratio": emp[k] / pred[k]})
+    return pd.DataFrame(rows)
+
+
+def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequence[float],
+                   a: float, noise: float) -> pd.DataFrame:
+    """What a sensor layout can see: the predicted tip uncertainty over crack centres.
+
+    For each experiment's sensors, cracks of half length ``a`` centred on a ``centres`` x
+    ``centres`` grid of the search box (shrunk by ``a``) at each angle: the linearised
+    standard deviation of the tips at noise level ``noise`` (:func:`holocrack.refine.
+    uncertainty` of noise-free data, so no fit is needed), as the root mean square of the
+    two tips' position deviations; NaN where the crack is not identifiable or lies on a
+    sensor. One row per experiment, angle and centre.
+    """
+    from ..problem import Crack
+    from ..refine import _Residuals, uncertainty
+    from ..trefftz import TrefftzModel
+
+    rows = []
+    for n in experiments:
+        problem = experiment(n, load_data=False).problem
+        s = problem.search
+        xs = np.linspace(s.x_min + a, s.x_max - a, centres)
+        ys = np.linspace(s.y_min + a, s.y_max - a, centres)
+        model = TrefftzModel(problem, degree=32)
+        for ang in angles_deg:
+            for x in xs:
+                for y in ys:
+                    crack = Crack.from_center(complex(x, y), a, np.radians(ang))
+                    value = np.nan
+                    if not problem.on_crack(crack).any():
+                        strains = model.evaluate([crack]).strains[0]
+                        res = _Residuals(model, strains, problem.plate.L)
+                        r, J = res.both(crack.as_array())
+                        u = uncertainty(r, J, problem, noise, crack.as_array())
+                        if u.identifiable:
+                            value = float(np.sqrt(np.mean(u.std**2) * 2))
+                    rows.append({"experiment": n, "angle": ang, "x_c": x, "y_c": y,
+                                 "tip_std": value})
+    return pd.DataFrame(rows)

@@ -76,6 +76,9 @@ BOOK_FIGURES: dict[str, str] = {
     "beyond_efficiency": "B4",
     "beyond_noise": "B5",
     "generalisation": "B6",
+    "uncertainty_validation": "B7",
+    "user_detection": "B8",
+    "visibility": "B9",
 }
 
 _KIND = {"fig": "Fig. {}", "eq": "eq. ({})", "tab": "Tab. {}", "sec": "Sec. {}", "book": "Fig. {}"}

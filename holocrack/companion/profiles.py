@@ -12,7 +12,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from ..cases import CASES
+from ..cases import CASES, random_set
 
 __all__ = ["NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
 
@@ -33,6 +33,7 @@ NOTEBOOKS = (
     "noise",
     "accuracy_cost",
     "beyond",
+    "uncertainty",
     "differences",
 )
 
@@ -96,6 +97,18 @@ PAPER: dict[str, dict[str, Any]] = {
         "hnn": _HNN_PAPER,
         "xfem": _XFEM,
     },
+    "uncertainty": {
+        "cases": list(random_set()),
+        "levels": [0.0, 0.05, 0.10, 0.15],
+        "seeds": 2,
+        "validation_cases": ["exp1", "exp3", "r01", "r05", "r09"],
+        "validation_levels": [0.01, 0.05],
+        "draws": 30,
+        "map_centres": 9,
+        "map_angles": [0, 45, 90],
+        "map_a": 0.2,
+        "map_noise": 0.05,
+    },
     "differences": {},
 }
 
@@ -115,6 +128,9 @@ QUICK: dict[str, dict[str, Any]] = {
                "noise_runs": 1, "generations": 3,
                "cases": ["r01", "edge_tip"], "seeds": {"ga-trefftz": 1, "ga-xfem": 1},
                "case_ga": _GA_QUICK, "hnn": _HNN_QUICK},
+    "uncertainty": {"cases": ["r01"], "levels": [0.0, 0.15], "seeds": 1,
+                    "validation_cases": ["exp1"], "validation_levels": [0.05], "draws": 5,
+                    "map_centres": 3, "map_angles": [0, 90]},
     "differences": {},
 }
 

@@ -21,6 +21,7 @@ __all__ = [
     "model_options",
     "noise_specs",
     "single_spec",
+    "user_specs",
 ]
 
 #: The strategies of Figs. 8 and 9 (CPU time and generations), in the legend's order.
@@ -103,4 +104,25 @@ def case_specs(
                         problem=str(problem), ga=dict(ga), model=model_options(strategy, models))
                 for s in range(int(n))
             ]  # fmt: skip
+    return specs
+
+
+def user_specs(names: Sequence[str], levels: Sequence[float], seeds: int,
+               strategy: str = "ga-trefftz") -> list[RunSpec]:
+    """Detections as a user with no target runs them (beyond the paper): every case of
+    :mod:`holocrack.cases` at each noise level ``m``, seeds ``0 .. seeds - 1``, the radius
+    stop off and the target-free stops of :class:`~holocrack.search.StopRules` with the
+    noise level known; the refinement is the strategy's default (on for GA-Trefftz). The
+    target is used only to score the result."""
+    from ..cases import case_paths
+
+    specs = []
+    for name in names:
+        data, problem = case_paths(name)
+        specs += [
+            RunSpec(strategy=strategy, seed=s, experiment=None, data=str(data),
+                    problem=str(problem), noise=float(m), ga={"radius": None},
+                    stops={"noise": float(m) or None})
+            for m in levels for s in range(int(seeds))
+        ]  # fmt: skip
     return specs
