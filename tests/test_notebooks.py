@@ -189,21 +189,35 @@ def test_the_run_store_is_reused(companion):
         == before
 
 
-def test_book_builds_without_warnings(companion):
-    book = companion / "book"
+@pytest.fixture(scope="module")
+def built_book(companion) -> subprocess.CompletedProcess:
+    """``jupyter-book build`` of the executed notebooks (warnings as errors, keep going)."""
     jb = Path(sys.executable).with_name("jupyter-book")
-    res = subprocess.run([str(jb), "build", str(book), "--warningiserror", "--keep-going"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
-    html = book / "_build" / "html"
+    return subprocess.run([str(jb), "build", str(companion / "book"), "--warningiserror",
+                           "--keep-going"], capture_output=True, text=True)
+
+
+def test_book_builds_without_warnings(companion, built_book):
+    assert built_book.returncode == 0, built_book.stdout[-4000:] + built_book.stderr[-4000:]
+    html = companion / "book" / "_build" / "html"
     for page in ("intro", "theory", "detection", "validation", "conclusions", "reproduce", "api",
                  *(f"results/{n}" for n in hc.NOTEBOOKS)):
         assert (html / f"{page}.html").is_file(), page
     assert len(list((html / "_images").glob("*.png"))) >= 9
+
+
+def test_book_loads_nothing_remote(companion, built_book):
+    html = companion / "book" / "_build" / "html"
+    assert (html / "theory.html").is_file(), built_book.stdout[-2000:]
+    _check_offline(html)
     for svg in ("ga_xfem", "short_range", "body_with_crack"):
         path = html / "_images" / f"{svg}.svg"
         assert path.is_file() and "<text" not in path.read_text(), svg  # text drawn as paths
-    _check_offline(html)
+
+
+def test_book_is_numbered_as_the_paper(companion, built_book):
+    html = companion / "book" / "_build" / "html"
+    assert (html / "theory.html").is_file(), built_book.stdout[-2000:]
     _check_paper_numbering(html)
 
 
