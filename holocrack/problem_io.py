@@ -192,8 +192,9 @@ def read_noise_level(path) -> float | None:
     level = doc.get("noise", {}).get("level")
     if level is None:
         return None
+    value = _number(Path(str(path)), "noise.level", level)
     try:
-        return check_noise(_number(Path(str(path)), "noise.level", level), "noise.level")
+        return check_noise(value, "noise.level")
     except ValueError as e:
         raise ValueError(f"{path}, field noise.level: {e}") from None
 

@@ -53,6 +53,7 @@ from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses
 
 __all__ = [
+    "MAX_DEGREE",
     "STAGES",
     "TOL",
     "TrefftzModel",
@@ -64,6 +65,8 @@ __all__ = [
 #: The degrees ``degree="auto"`` tries, in stages: one factorisation per stage, at its
 #: largest degree, for the cracks that the earlier stages left unconverged.
 STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
+#: The largest degree a model accepts (the automatic stages end at 48).
+MAX_DEGREE = 96
 #: Default tolerance on the change of the responses between the last two degrees.
 TOL = 1e-6
 #: Points on the crack segment within this distance (times ``L``) are refused.
@@ -329,11 +332,14 @@ class TrefftzModel:
     ) -> None:
         if degree == "auto":
             self.stages = STAGES
-        elif isinstance(degree, (int, np.integer)) and not isinstance(degree, bool) and degree >= 2:
+        elif (isinstance(degree, (int, np.integer)) and not isinstance(degree, bool)
+              and 2 <= degree <= MAX_DEGREE):
             K = int(degree)
             self.stages = ((K - 4 if K > 4 else K - 1, K),)
         else:
-            raise ValueError(f"degree must be an integer of at least 2 or 'auto', got {degree!r}")
+            raise ValueError(
+                f"degree must be an integer in [2, {MAX_DEGREE}] or 'auto', got {degree!r}"
+            )
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (
             math.isfinite(tol) and tol > 0
         ):

@@ -4,6 +4,7 @@ linearised uncertainty of the tips."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -129,3 +130,52 @@ def test_detection_without_a_target_stops_by_itself_and_refines():
     # the paper's benchmarks keep their stops: with a target, no stagnation rule
     run = detect(None, exp.problem, "ga-xfem", 0, target=exp.crack, max_generations=3)
     assert run.outcome["stop"] in ("radius", "max_generations") and "refined" not in run.outcome
+
+
+@pytest.mark.parametrize(
+    ("level", "message"),
+    [
+        (-1, "field noise.level: noise.level must be a noise level m in [0, 1]"),
+        ("x", "field noise.level: expected a finite number, got 'x'"),
+    ],
+)
+def test_a_bad_noise_level_in_the_problem_json_is_named(tmp_path, level, message):
+    import json
+
+    from holocrack.problem_io import read_noise_level, write_problem
+
+    exp = hc.experiment(1)
+    path = tmp_path / "p.json"
+    write_problem(path, exp.problem.plate, exp.problem.search)
+    assert read_noise_level(path) is None
+    doc = json.loads(path.read_text())
+    doc["noise"] = {"level": level}
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=re.escape(f"{path}, {message}")):
+        read_noise_level(path)
+    doc["noise"] = {"level": 0.05}
+    path.write_text(json.dumps(doc))
+    assert read_noise_level(path) == 0.05
+
+
+def test_the_command_line_on_data_without_a_target(tmp_path, capsys):
+    import shutil
+
+    from holocrack import cli
+    from holocrack.experiments import data_path
+    from holocrack.problem_io import write_problem
+
+    exp = hc.experiment(1)
+    data, prob = tmp_path / "d.csv", tmp_path / "p.json"
+    shutil.copy(str(data_path(1)), data)
+    write_problem(prob, exp.problem.plate, exp.problem.search)
+    rc = cli.main(["detect", "--data", str(data), "--problem", str(prob), "--strategy",
+                   "ga-trefftz", "--plot", str(tmp_path / "c.png")])
+    out = capsys.readouterr().out
+    assert rc == 0 and "stop          stagnation" in out
+    assert "refined       z+ = (" in out and " +- " in out and "95 % region of z+" in out
+    assert (tmp_path / "c.png").stat().st_size > 10_000
+    rc = cli.main(["detect", "--data", str(data), "--problem", str(prob), "--strategy",
+                   "ga-trefftz", "--json"])
+    doc = __import__("json").loads(capsys.readouterr().out)
+    assert doc["target"] is None and len(doc["refined"]["uncertainty"]["cov"]) == 4

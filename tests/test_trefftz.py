@@ -4,6 +4,7 @@ authors' Abaqus strains, the generalisation cases, its convergence flag and bad 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -144,8 +145,9 @@ def test_a_fit_that_misses_its_tolerance_says_so():
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"degree": 0}, "degree must be an integer of at least 2 or 'auto', got 0"),
-        ({"degree": "high"}, "degree must be an integer of at least 2 or 'auto', got 'high'"),
+        ({"degree": 0}, "degree must be an integer in [2, 96] or 'auto', got 0"),
+        ({"degree": 400}, "degree must be an integer in [2, 96] or 'auto', got 400"),
+        ({"degree": "high"}, "degree must be an integer in [2, 96] or 'auto', got 'high'"),
         ({"degree": 2.5}, "degree must be an integer"),
         ({"tol": -1.0}, "tol must be a positive number, got -1.0"),
         ({"tol": float("nan")}, "tol must be a positive number, got nan"),
@@ -154,7 +156,7 @@ def test_a_fit_that_misses_its_tolerance_says_so():
     ],
 )
 def test_bad_options_are_refused_by_name(options, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ValueError, match=re.escape(message)):
         TrefftzModel(hc.experiment(1).problem, **options)
 
 
