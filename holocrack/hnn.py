@@ -711,10 +711,7 @@ class HNNModel:
         plate = self.problem.plate
         points = np.atleast_1d(np.asarray(points, dtype=complex))
         for k, c in enumerate(cracks):
-            dist = c.distance(points)
-            if np.any(dist < 1e-12 * plate.L):
-                i = int(np.argmin(dist))
-                raise ValueError(f"point {points[i]} lies on crack {k} ({c}); fields jump there")
+            self.problem.check_off_crack(c, points, f"crack {k}")
         dev, cdt = self.device, self.dtype
         n_layers = len(self.units) - 1
         W = [torch.stack([s.weights[k] for s in states]).to(dev, cdt) for k in range(n_layers)]

@@ -428,6 +428,9 @@ def _check_searchable(problem: Problem, par: GAParameters, two_stage: bool,
 class StopRules:
     """Stops that need no target (beyond the paper: a user's data has no target crack).
 
+    :data:`PAPER_STOPS` turns both off: the paper's benchmarks stop on the termination
+    radius (or their fixed generations) as before.
+
     Parameters
     ----------
     stagnation : stop when the best fitness has improved by less than the relative
@@ -437,10 +440,8 @@ class StopRules:
         fitness falls below the level the noise allows, ``F_t = m^2 (1 + 2 sqrt(2 / nu))``
         with ``nu = 3 n_s - 4`` (the fitness of the true crack against data with this noise
         is about ``m^2`` times a chi-square of ``nu`` degrees over ``nu``: ``F_t`` is its
-        mean plus two standard deviations). Also the noise the refinement's uncertainty uses.
-
-    :data:`PAPER_STOPS` turns both off: the paper's benchmarks stop on the termination
-    radius (or their fixed generations) as before.
+        mean plus two standard deviations); also the noise the refinement's uncertainty
+        uses.
     """
 
     stagnation: int | None = 20

@@ -69,8 +69,6 @@ STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
 MAX_DEGREE = 96
 #: Default tolerance on the change of the responses between the last two degrees.
 TOL = 1e-6
-#: Points on the crack segment within this distance (times ``L``) are refused.
-ON_CRACK_TOL = 1e-9
 
 
 def _n_edge(K: int) -> int:
@@ -518,10 +516,7 @@ class TrefftzModel:
         z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"cracks[{k}]")
-            dist = c.distance(z)
-            if np.any(dist <= ON_CRACK_TOL * plate.L):
-                i = int(np.argmin(dist))
-                raise ValueError(f"point {i} at {z[i]} lies on crack {k} ({c}); fields jump there")
+            self.problem.check_off_crack(c, z, f"crack {k}")
         states = self.fit(cracks, z)
         zg = np.broadcast_to(z[None, :], (len(cracks), z.size))
         zh, rot, zc, (phi, dphi, ddphi, omega, domega) = self._potentials(states, zg)

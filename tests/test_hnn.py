@@ -289,7 +289,7 @@ def test_bad_input_is_refused_with_a_named_parameter():
         model.evaluate([Crack(1.2 + 0j, 0j)])
     with pytest.raises(ValueError, match="seed has 1 entries for 2 cracks"):
         model.evaluate([exp.crack, exp.crack], seed=[1])
-    with pytest.raises(ValueError, match="lies on crack 0"):
+    with pytest.raises(ValueError, match="lies on the crack 0"):
         model.evaluate([exp.crack], points=np.array([0.1 + 0j]))
     with pytest.raises(ValueError, match="n_boundary"):
         hnn.HNNModel(exp.problem, n_boundary=301)

@@ -165,7 +165,7 @@ def test_bad_evaluations_are_refused_by_name():
     model = TrefftzModel(exp.problem)
     with pytest.raises(ValueError, match="epochs does not apply"):
         model.evaluate([exp.crack], epochs=10)
-    with pytest.raises(ValueError, match=r"point 0 at \(0.1\+0j\) lies on crack 0"):
+    with pytest.raises(ValueError, match=re.escape("point 0 at (0.1, 0) lies on the crack 0")):
         model.evaluate([exp.crack], points=np.array([0.1 + 0j]))
     with pytest.raises(ValueError, match="at least one crack"):
         model.evaluate([])

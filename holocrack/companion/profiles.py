@@ -100,7 +100,7 @@ PAPER: dict[str, dict[str, Any]] = {
     "uncertainty": {
         "cases": list(random_set()),
         "levels": [0.0, 0.05, 0.10, 0.15],
-        "seeds": 2,
+        "seeds": 1,
         "validation_cases": ["exp1", "exp3", "r01", "r05", "r09"],
         "validation_levels": [0.01, 0.05],
         "draws": 30,
