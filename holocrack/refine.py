@@ -37,10 +37,14 @@ __all__ = ["CHI2_95_2D", "COND_LIMIT", "Refinement", "Uncertainty", "refine", "u
 CHI2_95_2D = -2.0 * math.log(0.05)
 #: Condition number of the weighted Jacobian above which the tips count as not identifiable.
 COND_LIMIT = 1e8
-#: Central-difference step of the Jacobian, times L.
-STEP = 1e-5
+#: Central-difference step of the Jacobian, times L: large against the model's numerical
+#: noise (an ill-conditioned degree-48 fit varies at 1e-5 L), small against the crack.
+STEP = 1e-3
 #: Bound on the least-squares iterations (function evaluations).
 MAX_NFEV = 200
+#: Tolerances of ``least_squares`` (cost, step and gradient): tight, since a solver that
+#: stops early keeps the tips near their start and understates the scatter.
+TOL = 1e-12
 
 
 @dataclass
@@ -155,7 +159,8 @@ def refine(
 
     p0 = np.clip(start.as_array(), lo, hi)
     sol = least_squares(lambda p: both(p)[0], p0, jac=lambda p: both(p)[1], bounds=(lo, hi),
-                        method="trf", x_scale="jac", max_nfev=MAX_NFEV)  # fmt: skip
+                        method="trf", x_scale="jac", ftol=TOL, xtol=TOL, gtol=TOL,
+                        max_nfev=MAX_NFEV)  # fmt: skip
     r0 = both(p0)[0]
     crack, status = Crack.from_array(sol.x), sol.message
     if not s.admits(crack):
