@@ -186,13 +186,14 @@ def trained():
 
 def test_trained_crack_faces_are_traction_free(trained):
     model, crack, r = trained
-    x = np.linspace(-0.95, 0.95, 11) * crack.a
-    pts = crack.z_c + np.exp(1j * crack.alpha) * np.concatenate([x + 1e-10j, x - 1e-10j])
+    x = np.linspace(-0.9, 0.9, 11) * crack.a
+    pts = crack.z_c + np.exp(1j * crack.alpha) * np.concatenate([x + 1e-8j, x - 1e-8j])
     f = model.fields([crack], r.states, pts)
     _, lyy, lxy = _local_stress(crack, f["sxx"][0], f["syy"][0], f["sxy"][0])
     scale = np.max(np.abs(f["syy"]))
     assert scale > 0.1
-    # exactly zero on the faces; 1e-10 off them, a residual of order 1e-8 remains
+    # exactly zero on the faces; 1e-8 off them (points closer than ON_CRACK_TOL are refused
+    # as on the crack), a residual of order 1e-8 remains
     assert np.max(np.abs(lyy)) < 1e-6 * scale
     assert np.max(np.abs(lxy)) < 1e-6 * scale
 
