@@ -187,6 +187,8 @@ class TrefftzState:
     d: np.ndarray
     degree: int
     residual: float
+    change: float = math.inf
+    converged: bool = False
     rigid: tuple[complex, float] = (0j, 0.0)
 
 
