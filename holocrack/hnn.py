@@ -661,13 +661,12 @@ class HNNModel:
         Gauss nodes of the boundary (its integral, not the training points). ``gamma``'s
         bias only adds a rigid motion and stays. Returns the new ``weights, biases``.
         """
-        from .trefftz import boundary_nodes, traction_columns
+        from .trefftz import _frames, boundary_nodes, traction_columns
 
         plate = self.problem.plate
         width = self.units[-2]
         zb, nx, ny, w, tx, ty = boundary_nodes(plate.L, 4 * width + 16, plate.traction)
-        rot, zc, a = (t.cpu().numpy().astype(complex) for t in _crack_frames(
-            cracks, torch.device("cpu"), torch.complex128))  # fmt: skip
+        rot, zc, a = _frames(cracks)
         zh = rot * (zb[None, :] - zc)
         W = [t.detach().cpu().to(torch.complex128) for t in weights]
         B = [t.detach().cpu().to(torch.complex128) for t in biases]
