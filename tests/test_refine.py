@@ -118,6 +118,17 @@ def test_predicted_deviations_match_the_scatter_over_noise_draws():
     assert np.all((ratio > 1 / 1.5) & (ratio < 1.5)), ratio
 
 
+def test_scatter_interval_holds_99_percent_of_sample_deviations():
+    """The chance range of s / sigma (chi-square) against a Monte Carlo of 30 draws."""
+    from holocrack.companion.beyond import scatter_interval
+
+    low, high = scatter_interval(30)
+    s = np.random.default_rng(3).standard_normal((40000, 30)).std(axis=1, ddof=1)
+    assert abs(np.mean((s > low) & (s < high)) - 0.99) < 0.002
+    assert abs(np.mean(s <= low) - 0.005) < 0.0015
+    assert 0.6 < low < 0.7 < 1.3 < high < 1.4
+
+
 def test_detection_without_a_target_stops_by_itself_and_refines():
     exp = hc.experiment(1)
     run = detect(None, exp.problem, "ga-trefftz", 0)

@@ -7,14 +7,18 @@
 * :func:`generalisation_summary`: convergence rate, detection error and CPU time per
   strategy over the cases of :mod:`holocrack.cases`.
 * :func:`uncertainty_validation`: the linearised tip uncertainty of
-  :mod:`holocrack.refine` against the scatter over noise draws;
+  :mod:`holocrack.refine` against the scatter over noise draws, and
+  :func:`scatter_interval` the range that scatter has by chance;
   :func:`visibility_map`: that uncertainty over crack centres for a sensor layout.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
@@ -26,6 +30,7 @@ __all__ = [
     "accuracy_cost",
     "generalisation_summary",
     "pareto",
+    "scatter_interval",
     "uncertainty_validation",
     "visibility_map",
 ]
@@ -120,41 +125,71 @@ def generalisation_summary(df: pd.DataFrame, a: pd.Series) -> pd.DataFrame:
     })
 
 
+def _case(name: str):
+    """Problem and target crack of ``"exp1"``..``"exp3"`` or a case of :mod:`holocrack.cases`."""
+    from ..cases import case
+
+    if name.startswith("exp"):
+        exp = experiment(int(name[3:]))
+        return exp.problem, exp.crack
+    return case(name)
+
+
+def _validation_rows(name: str, m: float, draws: int, entropy: tuple[int, ...]) -> list[dict]:
+    """One case and noise level of :func:`uncertainty_validation` (a picklable task)."""
+    from ..objective import add_noise
+    from ..refine import refine
+    from ..trefftz import TrefftzModel
+
+    problem, crack = _case(name)
+    degree = TrefftzModel(problem).evaluate([crack]).states[0].degree
+    model = TrefftzModel(problem, degree=degree)
+    rng = np.random.default_rng(entropy)
+    refs = [refine(problem, add_noise(problem.sensors.strains, m, rng), crack, model, noise=m)
+            for _ in range(draws)]  # fmt: skip
+    tips = np.array([r.crack.as_array() for r in refs])
+    pred = np.median([r.uncertainty.std for r in refs], axis=0)
+    emp = tips.std(axis=0, ddof=1)
+    return [{"case": name, "noise": m, "coordinate": coord, "empirical": emp[k],
+             "predicted": pred[k], "ratio": emp[k] / pred[k]}
+            for k, coord in enumerate(("x+", "y+", "x-", "y-"))]  # fmt: skip
+
+
 def uncertainty_validation(cases: Sequence[str], levels: Sequence[float], draws: int,
-                           seed: int = 0) -> pd.DataFrame:
+                           seed: int = 0, processes: int | None = None) -> pd.DataFrame:
     """Predicted against empirical standard deviations of the refined tips.
 
     For every case (``"exp1"``, ``"exp3"`` or a name of :mod:`holocrack.cases`) and noise
     level ``m``: ``draws`` noisy copies of its reference-FE strains (eq. (19)), each refined
     by least squares from the true crack with the Trefftz model (:func:`holocrack.refine.refine`);
     one row per tip coordinate with the empirical scatter of the refined values, the median
-    predicted standard deviation and their ratio.
+    predicted standard deviation and their ratio. Every case and level draws its own noise
+    (seeded by ``seed`` and its position), so that no two share a draw; they are spread
+    over ``processes`` worker processes (default: one per CPU). :func:`scatter_interval`
+    gives the range a correct prediction's ratio falls in by chance.
     """
-    from ..cases import case
-    from ..objective import add_noise
-    from ..refine import refine
-    from ..trefftz import TrefftzModel
+    tasks = [(name, float(m), int(draws), (int(seed), i, j))
+             for i, name in enumerate(cases) for j, m in enumerate(levels)]  # fmt: skip
+    width = min(processes or os.cpu_count() or 1, len(tasks))
+    if width > 1:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(width, mp_context=ctx) as pool:
+            parts = list(pool.map(_validation_rows, *zip(*tasks)))
+    else:
+        parts = [_validation_rows(*t) for t in tasks]
+    return pd.DataFrame([row for part in parts for row in part])
 
-    rows = []
-    for name in cases:
-        if name.startswith("exp"):
-            exp = experiment(int(name[3:]))
-            problem, crack = exp.problem, exp.crack
-        else:
-            problem, crack = case(name)
-        base = TrefftzModel(problem)
-        model = TrefftzModel(problem, degree=base.evaluate([crack]).states[0].degree)
-        rng = np.random.default_rng(seed)
-        for m in levels:
-            refs = [refine(problem, add_noise(problem.sensors.strains, m, rng), crack, model,
-                           noise=m) for _ in range(draws)]  # fmt: skip
-            tips = np.array([r.crack.as_array() for r in refs])
-            pred = np.median([r.uncertainty.std for r in refs], axis=0)
-            emp = tips.std(axis=0, ddof=1)
-            for k, coord in enumerate(("x+", "y+", "x-", "y-")):
-                rows.append({"case": name, "noise": m, "coordinate": coord, "empirical": emp[k],
-                             "predicted": pred[k], "ratio": emp[k] / pred[k]})
-    return pd.DataFrame(rows)
+
+def scatter_interval(draws: int, level: float = 0.99) -> tuple[float, float]:
+    """The central ``level`` interval of ``s / sigma`` for the sample standard deviation
+    ``s`` of ``draws`` Gaussian values of standard deviation ``sigma``
+    (``(draws - 1) s^2 / sigma^2`` is chi-square with ``draws - 1`` degrees of freedom):
+    where the ratio empirical / predicted of a correct prediction lies by chance."""
+    from scipy.stats import chi2
+
+    nu = draws - 1
+    lo, hi = chi2.ppf([(1 - level) / 2, (1 + level) / 2], nu)
+    return float(np.sqrt(lo / nu)), float(np.sqrt(hi / nu))
 
 
 def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequence[float],

@@ -103,7 +103,7 @@ PAPER: dict[str, dict[str, Any]] = {
         "seeds": 1,
         "validation_cases": ["exp1", "exp3", "r01", "r05", "r09"],
         "validation_levels": [0.01, 0.05],
-        "draws": 30,
+        "draws": 60,
         "map_centres": 9,
         "map_angles": [0, 45, 90],
         "map_a": 0.2,
