@@ -9,6 +9,8 @@ parts:
   - caption: The models
     chapters:
       - file: validation
+        sections:
+          - file: results/validation
       - file: results/accuracy
   - caption: Results
     chapters:

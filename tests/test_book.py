@@ -26,11 +26,7 @@ from holocrack.companion.paper import COMPARISONS, PAPER_NUMBERS, PAPER_VALUES
 PAPER_TEX = Path(os.environ.get("HOLOCRACK_PAPER_TEX", "/work/shared/paper/paper.tex"))
 
 #: pages whose numbers are not glued yet, with the reason (the number test skips them)
-EXEMPT = {
-    "validation.md": "measurements of the models' own tests and `make bench` (reference FE "
-                     "convergence, HNN seeds and epochs), each with the test that checks it; "
-                     "no notebook recomputes them",
-}
+EXEMPT: dict[str, str] = {}
 
 _ROLE = re.compile(r"\{[a-z:]+\}`[^`]*`")
 _CODE = re.compile(r"```.*?```|`[^`]*`", re.S)

@@ -26,6 +26,7 @@ from holocrack.companion.numbering import REFS
 #: figure files each notebook writes (PNG, PDF and CSV)
 FIGURES = {
     "experiments": ["num_exp"],
+    "validation": ["validation_hnn"],
     "accuracy": ["model_accuracy_fields", "model_accuracy_sensors"],
     "epochs": ["impact_n_epochs"],
     "fitness": ["fitness_vs_n_gen"],
@@ -36,7 +37,8 @@ FIGURES = {
 }
 #: the numbers file each notebook writes
 NUMBERS = {
-    "experiments": "num_exp", "accuracy": "model_accuracy", "epochs": "impact_n_epochs",
+    "experiments": "num_exp", "validation": "validation", "accuracy": "model_accuracy",
+    "epochs": "impact_n_epochs",
     "fitness": "fitness_vs_n_gen", "snapshots": "pop_snapshots", "efficiency": "efficiency",
     "noise": "noise_sensitivity", "differences": "differences",
 }

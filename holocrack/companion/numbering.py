@@ -79,6 +79,7 @@ BOOK_FIGURES: dict[str, str] = {
     "uncertainty_validation": "B7",
     "user_detection": "B8",
     "visibility": "B9",
+    "validation_hnn": "B10",
 }
 
 _KIND = {"fig": "Fig. {}", "eq": "eq. ({})", "tab": "Tab. {}", "sec": "Sec. {}", "book": "Fig. {}"}

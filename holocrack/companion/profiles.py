@@ -25,6 +25,7 @@ PROFILES = ("paper", "quick")
 #: The notebooks, in the book's order (``notebooks/<name>.ipynb``).
 NOTEBOOKS = (
     "experiments",
+    "validation",
     "accuracy",
     "epochs",
     "fitness",
@@ -44,6 +45,25 @@ _XFEM = {"mesh_size": 0.06}
 #: Each figure's parameters at the paper's scale (the notebooks' parameter-cell defaults).
 PAPER: dict[str, dict[str, Any]] = {
     "experiments": {"experiments": [1, 2, 3]},
+    "validation": {
+        "fe_levels": [[0.04, 2e-4], [0.02, 1e-4], [0.01, 0.002]],
+        "strip_mesh": [0.05, 2e-4],
+        "xfem_sizes": [0.06, 0.03, 0.015],
+        "hnn_settings": [[200, 36], [500, 6], [2000, 6]],
+        "loss_epochs": [1000, 3000],
+        "loss_seeds": 2,
+        "variants": {"the paper's": {}, "learning rate 3e-3": {"lr": 3e-3},
+                     "learning rate 1e-3": {"lr": 1e-3}, "20 units a layer": {"width": 20},
+                     "four hidden layers": {"depth": 4}},
+        "variant_epochs": [3000, 6000],
+        "misfit_epochs": [200, 1000],
+        "misfit_seeds": 2,
+        "transfer_children": 8,
+        "transfer_delta": 0.1,
+        "kernel_population": 9,
+        "kernel_reps": 3,
+        "hnn": {},
+    },
     "accuracy": {"experiments": [1, 2, 3], "mesh_size": 0.06, "hnn": {}, "seed": 0},
     "epochs": {
         "experiment": 1,
@@ -117,6 +137,12 @@ _GA_QUICK = {"max_generations": 6, "f_switch": 0.05}
 #: The small profile: what replaces a paper value that the reader left at its default.
 QUICK: dict[str, dict[str, Any]] = {
     "experiments": {},
+    "validation": {"fe_levels": [[0.1, 0.005]], "strip_mesh": None, "xfem_sizes": [0.12],
+                   "hnn_settings": [[20, 2]], "loss_epochs": [10, 20], "loss_seeds": 1,
+                   "variants": {"the paper's": {}}, "variant_epochs": [20],
+                   "misfit_epochs": [20], "misfit_seeds": 1, "transfer_children": 2,
+                   "kernel_population": 2, "kernel_reps": 1,
+                   "hnn": {"epochs": 20, "transfer_epochs": 10, "n_boundary": 100}},
     "accuracy": {"hnn": {"epochs": 50}},
     "epochs": {"epochs": [10, 30], "runs": 1, "hnn": _HNN_QUICK, "ga": {**_GA_QUICK, "long_only": True}},
     "fitness": {"hnn": _HNN_QUICK, "ga": _GA_QUICK},
