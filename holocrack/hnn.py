@@ -19,20 +19,23 @@ Speed (the reason for this module's shape):
 * the whole population trains at once: every tensor has a leading crack axis ``N`` and a
   network axis (``chi``, ``gamma``); crack ``k``'s numbers equal training it alone;
 * ``phi'``, ``phi''`` and ``omega'`` come from forward-mode propagation of the complex
-  derivatives through the MLP (``d exp(s) = exp(s) ds``), not from nested autograd; the
-  weight gradients from a hand-written reverse pass (:func:`_loss_and_grad`, tested against
-  autograd through the plain complex formulation :func:`_loss`);
-* the training kernel works in real arithmetic with the points on the last axis (small
-  batched matrix products are five times faster that way round) and one matrix product per
-  layer for all derivative streams;
+  derivatives through the MLP (``d exp(s) = exp(s) ds``), not from nested autograd;
+* the torch kernel's loss (:func:`_training_loss`) works in real arithmetic with the
+  points on the last axis (small batched matrix products are five times faster that way
+  round) and one matrix product per layer for all derivative streams, split by reshape and
+  ``unbind`` (autograd stacks their adjoints; slices would scatter them into zeros);
+* its weight gradients are autograd's (``torch.func.grad_and_value``); Adam (Kingma & Ba,
+  torch's defaults, lr 1e-2) is written out, and each epoch (loss, gradients, Adam step)
+  is one function that ``torch.compile`` fuses, backward pass included;
 * what does not change between epochs (boundary points in the crack frame, normals, target
   tractions, ``R, R', R''``, the rotation factors) is computed once per evaluation;
-* Adam (Kingma & Ba, torch's defaults, lr 1e-2) is written out, and each epoch (loss,
-  gradients, Adam step) is one function that ``torch.compile`` fuses;
 * on the CPU, in float64, all epochs of all cracks run in one call of the C kernel
-  :mod:`holocrack.hnn_c` (the same computation, block by block of four points inside the
-  L1 cache: 0.14 s for a fresh 200-epoch evaluation on one core, against 0.38 s for the
-  compiled torch kernel); the torch kernel serves CUDA, complex64 and as the reference.
+  :mod:`holocrack.hnn_c`, the one hand-written reverse pass (the same computation, block by
+  block of four points inside the L1 cache: 0.14 s for a fresh 200-epoch evaluation on
+  one core, against about 0.4 s for the compiled torch kernel); the torch kernel serves CUDA,
+  complex64 and CPUs without a C compiler;
+* both kernels' gradients are tested against autograd through the plain complex
+  formulation :func:`_loss`.
 
 The complex formulation (:func:`potentials` and :mod:`holocrack.potentials`) evaluates
 trained networks anywhere (sensors, fields, SIFs) and is the independent reference of the
@@ -175,8 +178,18 @@ def _loss(weights, biases, zh, a, z, rot, zc, nx, ny, tx, ty):
     return (rx * rx + ry * ry).mean(dim=1)
 
 
-def _cmul(ar, ai, br, bi):
+Pair = tuple[torch.Tensor, torch.Tensor]  # (real part, imaginary part)
+
+
+def _cmul(ar, ai, br, bi) -> Pair:
+    """``a b`` in real arithmetic."""
     return ar * br - ai * bi, ar * bi + ai * br
+
+
+def _exp(sr: torch.Tensor, si: torch.Tensor) -> Pair:
+    """Complex ``exp`` in real arithmetic."""
+    e = torch.exp(sr)
+    return e * torch.cos(si), e * torch.sin(si)
 
 
 def _block_t(Wr: torch.Tensor, Wi: torch.Tensor) -> torch.Tensor:
@@ -188,82 +201,64 @@ def _block_t(Wr: torch.Tensor, Wi: torch.Tensor) -> torch.Tensor:
     return torch.cat([torch.cat([Wr, -Wi], -1), torch.cat([Wi, Wr], -1)], -2)
 
 
-def _exp(sr: torch.Tensor, si: torch.Tensor):
-    """Complex ``exp`` in real arithmetic."""
-    e = torch.exp(sr)
-    return e * torch.cos(si), e * torch.sin(si)
+def _first_layer(Wr, Wi, br, bi, xr, xi) -> list[Pair]:
+    """The first layer and its ``exp`` for the five streams of :func:`_training_loss`.
 
-
-def _cjmul(ar, ai, br, bi):
-    """``conj(a) b`` in real arithmetic."""
-    return ar * br + ai * bi, ar * bi - ai * br
-
-
-def _loss_and_grad(params: list[torch.Tensor], consts: tuple):
-    """Per-crack loss (eq. (9)) and its gradient, by hand: the training kernel.
-
-    Forward: the two networks and their first and second derivatives by forward-mode
-    propagation (``d exp(s) = exp(s) ds``) for two streams, the boundary points ``z``
-    (value, ``'``, ``''``) and their conjugates (value, ``'``, for the double conjugates of
-    eq. (6)); then the Rice form, the KM stresses and the traction misfit. Backward:
-    reverse mode through the same steps, written out (holomorphic maps pass adjoints
-    through the conjugate derivative, ``s_bar = conj(h) h_bar + ...``), so no autograd
-    graph is built and ``torch.compile`` fuses the whole epoch. Real arithmetic, points on
-    the last axis, one matrix product per layer and direction for all five streams.
-
-    ``params`` is ``[Wr, Wi, br, bi]`` per layer, transposed: (N, 2, n_out, n_in) and
-    (N, 2, n_out, 1), network 0 ``chi``, 1 ``gamma``; ``consts`` from :func:`_real_consts`.
-    Returns the losses (N,) and the gradients of their sum (list like ``params``); tested
-    against autograd.
+    ``s = W x + b``, ``s' = W``, ``s'' = 0``, so ``h = exp(s)``, ``h' = h W``,
+    ``h'' = h W^2``; stream A at ``x = z``, stream B at ``conj(z)``. ``Wr, Wi, br, bi``
+    (N, 2, n, 1), ``xr, xi`` (N, 1, 1, P); returns ``[h_A, h_A', h_A'', h_B, h_B']``,
+    each an (N, 2, n, P) pair.
     """
-    (xr, xi, Rr, Ri, dRr, dRi, ddRr, ddRi, Ar, Ai, Br, Bi, nx, ny, tx, ty) = consts
-    n_layers = len(params) // 4
-    P = xr.shape[-1]
-    W1r, W1i, b1r, b1i = params[0:4]
-    # ---- forward, layer 1: s = W x + b, s' = W, s'' = 0
-    w2 = _cmul(W1r, W1i, W1r, W1i)
-    xs = [(xr, xi), (xr, -xi)]  # stream A: z, stream B: conj(z)
-    acts = []  # per stream: h, dh[, ddh] as (re, im) pairs
-    for j, (ur, ui) in enumerate(xs):
-        h = _exp(W1r * ur - W1i * ui + b1r, W1i * ur + W1r * ui + b1i)
-        dh = _cmul(*h, W1r, W1i)
-        acts.append([h, dh, _cmul(*h, *w2)] if j == 0 else [h, dh])
-    saved = [acts]
-    Xs = []
-    for k in range(1, n_layers):
-        Wr, Wi, br, bi = params[4 * k : 4 * k + 4]
-        n = Wr.shape[-2]
-        parts = acts[0] + acts[1]  # hA, dhA, ddhA, hB, dhB
-        X = torch.cat(
-            [torch.cat([p[0] for p in parts], -1), torch.cat([p[1] for p in parts], -1)], -2
-        )
-        Xs.append(X)
-        Y = _block_t(Wr, Wi) @ X  # (N, 2, 2n, 5P)
-        y = [(Y[..., :n, j * P : (j + 1) * P], Y[..., n:, j * P : (j + 1) * P]) for j in range(5)]
-        y[0] = (y[0][0] + br, y[0][1] + bi)
-        y[3] = (y[3][0] + br, y[3][1] + bi)
-        if k == n_layers - 1:
-            break
-        hA = _exp(*y[0])
-        dhA = _cmul(*hA, *y[1])
-        q = _cmul(*y[1], *y[1])
-        ddhA = _cmul(*hA, y[2][0] + q[0], y[2][1] + q[1])
-        hB = _exp(*y[3])
-        dhB = _cmul(*hB, *y[4])
-        acts = [[hA, dhA, ddhA], [hB, dhB]]
-        saved.append(acts)
-    # outputs, (N, P) each: chi (network 0) and gamma (network 1) per stream
-    c0, c1, c2 = [(t[0][:, 0, 0], t[1][:, 0, 0]) for t in y[:3]]
-    q1, q2 = [(t[0][:, 1, 0], t[1][:, 1, 0]) for t in y[1:3]]
-    k0 = (y[3][0][:, 0, 0], -y[3][1][:, 0, 0])  # chi_chk = conj(chi(conj z))
-    k1 = (y[4][0][:, 0, 0], -y[4][1][:, 0, 0])
-    m1 = (y[4][0][:, 1, 0], -y[4][1][:, 1, 0])  # gamma_chk'
+    hA = _exp(Wr * xr - Wi * xi + br, Wi * xr + Wr * xi + bi)
+    hB = _exp(Wr * xr + Wi * xi + br, Wi * xr - Wr * xi + bi)
+    return [hA, _cmul(*hA, Wr, Wi), _cmul(*hA, *_cmul(Wr, Wi, Wr, Wi)), hB, _cmul(*hB, Wr, Wi)]
+
+
+def _linear(Wr, Wi, br, bi, streams: list[Pair]) -> list[Pair]:
+    """``s = W h + b``, ``s' = W h'``, ``s'' = W h''`` for the five streams at once.
+
+    One real matrix product (:func:`_block_t`) per layer: the streams side by side on the
+    points axis, (N, 2, 2 n_in, 5P). ``Wr, Wi`` (N, 2, n_out, n_in), ``br, bi`` (N, 2,
+    n_out, 1), ``streams`` as :func:`_first_layer` returns them; returns the same for
+    ``n_out`` units. The result is split by reshape and ``unbind``, whose adjoints stack
+    (slices would scatter into zeros).
+    """
+    n, P = Wr.shape[-2], streams[0][0].shape[-1]
+    X = torch.cat([torch.cat([s[i] for s in streams], -1) for i in (0, 1)], -2)
+    Y = (_block_t(Wr, Wi) @ X).unflatten(-1, (5, P)).unflatten(-3, (2, n))
+    re, im = Y.unbind(-4)
+    y = list(zip(re.unbind(-2), im.unbind(-2)))
+    for j in (0, 3):  # the values carry the bias, the derivatives do not
+        y[j] = (y[j][0] + br, y[j][1] + bi)
+    return y
+
+
+def _activate(s: list[Pair]) -> list[Pair]:
+    """``exp`` with forward-mode derivatives: ``h = exp(s)``, ``h' = h s'``,
+    ``h'' = h (s'' + s'^2)`` (streams as :func:`_first_layer`)."""
+    hA, hB = _exp(*s[0]), _exp(*s[3])
+    q = _cmul(*s[1], *s[1])
+    ddhA = _cmul(*hA, s[2][0] + q[0], s[2][1] + q[1])
+    return [hA, _cmul(*hA, *s[1]), ddhA, hB, _cmul(*hB, *s[4])]
+
+
+def _head(out: list[Pair], consts: tuple) -> torch.Tensor:
+    """Rice form (eq. (6)), KM stresses (eq. (3)) and traction misfit (eq. (9)), (N,).
+
+    ``out`` are the network outputs of :func:`_linear` (N, 2, 1, P): at ``z`` the value,
+    ``'`` and ``''`` of ``chi`` (network 0) and ``gamma`` (network 1), at ``conj(z)`` value
+    and ``'``, whose conjugates are the double conjugates ``chi_chk, gamma_chk``.
+    """
+    (_, _, Rr, Ri, dRr, dRi, ddRr, ddRi, Ar, Ai, Br, Bi, nx, ny, tx, ty) = consts
+    (c0, _), (c1, g1), (c2, g2), (k0, _), (k1, m1) = [
+        tuple((t[0][:, i, 0], t[1][:, i, 0]) for i in (0, 1)) for t in out
+    ]
+    k0, k1, m1 = [(t[0], -t[1]) for t in (k0, k1, m1)]  # chi_chk, chi_chk', gamma_chk'
     R, dR, ddR, Ac, Bc = (Rr, Ri), (dRr, dRi), (ddRr, ddRi), (Ar, Ai), (Br, Bi)
-    # ---- head: eq. (6), eq. (3), traction residual
     t1, t2 = _cmul(*c1, *R), _cmul(*c0, *dR)
-    dp = (t1[0] + t2[0] + q1[0], t1[1] + t2[1] + q1[1])
+    dp = (t1[0] + t2[0] + g1[0], t1[1] + t2[1] + g1[1])
     t3, t4, t5 = _cmul(*c2, *R), _cmul(*c1, *dR), _cmul(*c0, *ddR)
-    ddp = (t3[0] + 2.0 * t4[0] + t5[0] + q2[0], t3[1] + 2.0 * t4[1] + t5[1] + q2[1])
+    ddp = (t3[0] + 2.0 * t4[0] + t5[0] + g2[0], t3[1] + 2.0 * t4[1] + t5[1] + g2[1])
     t6, t7 = _cmul(*k1, *R), _cmul(*k0, *dR)
     do = (t6[0] + t7[0] - m1[0], t6[1] + t7[1] - m1[1])
     u1, u2 = _cmul(*Ac, *ddp), _cmul(*Bc, do[0] - dp[0], do[1] - dp[1])
@@ -271,73 +266,38 @@ def _loss_and_grad(params: list[torch.Tensor], consts: tuple):
     sxx, syy, sxy = 2.0 * dp[0] - Are, 2.0 * dp[0] + Are, Aim
     rx = sxx * nx + sxy * ny - tx
     ry = sxy * nx + syy * ny - ty
-    loss = (rx * rx + ry * ry).mean(dim=-1)
-    # ---- backward, head (adjoints w_bar = dL/dRe w + i dL/dIm w)
-    gxx, gyy, gxy = (2.0 / P) * rx * nx, (2.0 / P) * ry * ny, (2.0 / P) * (rx * ny + ry * nx)
-    Ab = (gyy - gxx, gxy)
-    ddpb = _cjmul(*Ac, *Ab)
-    dob = _cjmul(*Bc, *Ab)
-    dpb = (2.0 * (gxx + gyy) - dob[0], -dob[1])
-    e1, e2 = _cjmul(*dR, *dpb), _cjmul(*ddR, *ddpb)
-    c0b = (e1[0] + e2[0], e1[1] + e2[1])
-    e3, e4 = _cjmul(*R, *dpb), _cjmul(*dR, *ddpb)
-    c1b = (e3[0] + 2.0 * e4[0], e3[1] + 2.0 * e4[1])
-    c2b = _cjmul(*R, *ddpb)
-    k0b, k1b = _cjmul(*dR, *dob), _cjmul(*R, *dob)
-    zero = torch.zeros_like(c0b[0])
-    # output adjoints per stream (A value, d, dd; B value, d), stacked over the networks;
-    # the double conjugates pass conj(adjoint) to the values at conj(z)
-    outb = [
-        (c0b, (zero, zero)),
-        (c1b, dpb),
-        (c2b, ddpb),
-        ((k0b[0], -k0b[1]), (zero, zero)),
-        ((k1b[0], -k1b[1]), (-dob[0], dob[1])),
-    ]
-    Yb = [
-        (torch.stack([a[0], b[0]], 1)[:, :, None], torch.stack([a[1], b[1]], 1)[:, :, None])
-        for a, b in outb
-    ]
-    grads: list[torch.Tensor] = [None] * len(params)  # type: ignore[list-item]
-    for k in range(n_layers - 1, 0, -1):
-        Wr, Wi = params[4 * k], params[4 * k + 1]
-        n = Wr.shape[-2]
-        Ybar = torch.cat([torch.cat([p[0] for p in Yb], -1), torch.cat([p[1] for p in Yb], -1)], -2)
-        G = Ybar @ Xs[k - 1].transpose(-1, -2)  # (N, 2, 2n_out, 2n_in)
-        m = G.shape[-1] // 2
-        grads[4 * k] = G[..., :n, :m] + G[..., n:, m:]
-        grads[4 * k + 1] = G[..., n:, :m] - G[..., :n, m:]
-        grads[4 * k + 2] = (Yb[0][0] + Yb[3][0]).sum(-1, keepdim=True)
-        grads[4 * k + 3] = (Yb[0][1] + Yb[3][1]).sum(-1, keepdim=True)
-        Xb = _block_t(Wr, Wi).transpose(-1, -2) @ Ybar  # (N, 2, 2n_in, 5P)
-        xb = [
-            (Xb[..., :m, j * P : (j + 1) * P], Xb[..., m:, j * P : (j + 1) * P]) for j in range(5)
-        ]
-        (hA, dhA, ddhA), (hB, dhB) = saved[k - 1]
-        hAb, dhAb, ddhAb, hBb, dhBb = xb
-        # adjoints of s, s', s'' from h = exp(s), dh = h s', ddh = h (s'' + s'^2)
-        a1, a2, a3 = _cjmul(*hA, *hAb), _cjmul(*dhA, *dhAb), _cjmul(*ddhA, *ddhAb)
-        sAb = (a1[0] + a2[0] + a3[0], a1[1] + a2[1] + a3[1])
-        a4, a5 = _cjmul(*hA, *dhAb), _cjmul(*dhA, *ddhAb)
-        dsAb = (a4[0] + 2.0 * a5[0], a4[1] + 2.0 * a5[1])
-        ddsAb = _cjmul(*hA, *ddhAb)
-        b1, b2 = _cjmul(*hB, *hBb), _cjmul(*dhB, *dhBb)
-        sBb = (b1[0] + b2[0], b1[1] + b2[1])
-        dsBb = _cjmul(*hB, *dhBb)
-        Yb = [sAb, dsAb, ddsAb, sBb, dsBb]
-    # layer 1: s = W x + b, s' = W: W_bar = sum_p (s_bar conj(x) + s'_bar)
-    sAb, dsAb, _, sBb, dsBb = Yb
-    g1 = _cjmul(xr, xi, *sAb)
-    g2 = _cjmul(xr, -xi, *sBb)
-    grads[0] = (g1[0] + g2[0] + dsAb[0] + dsBb[0]).sum(-1, keepdim=True)
-    grads[1] = (g1[1] + g2[1] + dsAb[1] + dsBb[1]).sum(-1, keepdim=True)
-    grads[2] = (sAb[0] + sBb[0]).sum(-1, keepdim=True)
-    grads[3] = (sAb[1] + sBb[1]).sum(-1, keepdim=True)
-    return loss, grads
+    return (rx * rx + ry * ry).mean(dim=-1)
+
+
+def _training_loss(params: list[torch.Tensor], consts: tuple) -> torch.Tensor:
+    """Per-crack loss (eq. (9)) in real arithmetic: what the torch kernel differentiates.
+
+    The same numbers as :func:`_loss`, laid out for speed: the two networks and their first
+    and second derivatives by forward-mode propagation (``d exp(s) = exp(s) ds``) for two
+    streams, the boundary points ``z`` (value, ``'``, ``''``) and their conjugates (value,
+    ``'``, for the double conjugates of eq. (6)); points on the last axis, one matrix
+    product per layer for all five streams. Its gradient comes from autograd
+    (:func:`_epoch`); tested against autograd of :func:`_loss`.
+
+    ``params`` is ``[Wr, Wi, br, bi]`` per layer, transposed: (N, 2, n_out, n_in) and
+    (N, 2, n_out, 1), network 0 ``chi``, 1 ``gamma``; ``consts`` from :func:`_real_consts`.
+    Returns the losses (N,).
+    """
+    streams = _first_layer(*params[:4], consts[0], consts[1])
+    for k in range(4, len(params) - 4, 4):  # the hidden layers after the first
+        streams = _activate(_linear(*params[k : k + 4], streams))
+    return _head(_linear(*params[-4:], streams), consts)
+
+
+def _loss_sum(params: list[torch.Tensor], consts: tuple):
+    """``sum`` of :func:`_training_loss` over the population (what is differentiated; the
+    cracks do not share parameters), and the losses (N,) as auxiliary output."""
+    loss = _training_loss(params, consts)
+    return loss.sum(), loss
 
 
 def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
-    """What :func:`_loss_and_grad` needs, computed once per evaluation, as real tensors.
+    """What :func:`_training_loss` needs, computed once per evaluation, as real tensors.
 
     With ``phi'' = rot phi_hat''`` and ``psi' = rot^2 (omega_hat' - phi_hat') -
     rot (rot zh + conj(zc)) phi_hat''`` (eq. (7)):
@@ -357,13 +317,15 @@ def _real_consts(zh, a, z, rot, zc, nx, ny, tx, ty) -> tuple:
 def _epoch(params, m, v, c1, c2, lr, consts):
     """One training epoch, functional: loss, gradients, Adam step (torch's algorithm).
 
+    The gradients are autograd's (``torch.func.grad_and_value`` of :func:`_loss_sum`,
+    which ``torch.compile`` traces into the same graph as the forward pass and the step).
     ``c1 = 1 - beta1^t`` and ``c2 = sqrt(1 - beta2^t)`` are the bias corrections, tensors
     of shape (N, 1, 1, 1) (each crack has its own step count ``t``; tensors, so that one
     compiled epoch serves every step). Adam treats the real and imaginary
     parts apart, as ``torch.optim.Adam`` does for complex tensors. Returns the new
     ``params, m, v`` and the per-crack loss before the step.
     """
-    loss, grads = _loss_and_grad(params, consts)
+    grads, (_, loss) = torch.func.grad_and_value(_loss_sum, has_aux=True)(params, consts)
     b1, b2 = BETAS
     m = [b1 * mi + (1.0 - b1) * g for mi, g in zip(m, grads)]
     v = [b2 * vi + (1.0 - b2) * g * g for vi, g in zip(v, grads)]

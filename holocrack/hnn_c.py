@@ -1,11 +1,13 @@
 """The C training kernel of the HNN (``hnn_kernel.c``): build at first use, call with numpy.
 
-:func:`train` runs every epoch of every crack of a population in one call: the same loss,
-gradient and Adam step as the torch kernel (:func:`holocrack.hnn._epoch`, which stays the
-path for CUDA and complex64, and the reference of the tests), but with each block of four
-boundary points carried through the whole forward and reverse pass inside the L1 cache,
-and glibc's vector ``exp``, ``sin``, ``cos``. It is what makes a fresh 200-epoch
-evaluation cost a fraction of a second on one core (``make bench``).
+:func:`train` runs every epoch of every crack of a population in one call: the same loss
+and Adam step as the torch kernel (:func:`holocrack.hnn._epoch`, the path for CUDA,
+complex64 and CPUs without a C compiler), with the gradient by a hand-written reverse pass
+(the torch kernel's is autograd's; the tests hold both against autograd of the complex
+formulation) and each block of four boundary points carried through the whole forward
+and reverse pass inside the L1 cache, with glibc's vector ``exp``, ``sin``, ``cos``. It is
+what makes a fresh 200-epoch evaluation cost a fraction of a second on one core
+(``make bench``).
 
 The shared library is compiled with the C compiler (``$CC``, default ``gcc``,
 ``-O3 -march=native``) into ``$HOLOCRACK_CACHE`` (default ``~/.cache/holocrack``), once per

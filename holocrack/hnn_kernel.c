@@ -1,7 +1,8 @@
 /* The HNN training loop on the CPU: every epoch of every crack in one call.
  *
- * The same computation as holocrack.hnn._loss_and_grad + holocrack.hnn._epoch (the torch
- * kernel, which the tests hold against autograd): forward-mode propagation of the
+ * The same loss and Adam step as holocrack.hnn._epoch (the torch kernel, whose gradient
+ * is autograd's), with the one hand-written reverse pass of the HNN (the tests hold it
+ * against autograd of the complex formulation): forward-mode propagation of the
  * networks' values and first and second derivatives for the boundary points z (streams
  * h, h', h'') and their conjugates (h, h'), the Rice form (eq. rice_mod), the
  * roto-translated KM stresses (eqs. rototraslatedpotentials, km), the traction misfit

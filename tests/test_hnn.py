@@ -153,11 +153,17 @@ def test_adam_step_matches_torch_optim_adam():
     np.testing.assert_allclose(torch.complex(*params).detach(), p.detach(), rtol=1e-13)
 
 
-def test_hand_written_gradient_equals_autograd_of_the_complex_loss():
-    """The training kernel (real arithmetic, manual reverse mode) against torch autograd
-    through the independent complex formulation (nested ``potentials``, eq. km)."""
+@pytest.mark.parametrize("kernel", ["torch", "c"])
+def test_training_gradient_equals_autograd_of_the_complex_loss(kernel):
+    """Each training kernel's gradient against torch autograd through the independent
+    complex formulation (nested ``potentials``, eq. (9)), read from the first Adam moment
+    after one epoch from zero moments (``m = (1 - beta1) g``). The torch kernel
+    differentiates its real-arithmetic loss by autograd; the C kernel's reverse pass is
+    written by hand. Both agree to 2e-14 per entry; a dropped term or factor (tried: the
+    2 of ``2 chi' R'``, one of the C reverse pass's factors 2, the ``s'`` adjoint of the
+    first layer) is off by 3e-2 of the largest entry or more."""
     exp = hc.experiment(3, load_data=False)
-    model = hnn.HNNModel(exp.problem)
+    model = hnn.HNNModel(exp.problem, kernel=kernel, compile=False)
     cracks = [exp.crack, Crack(0.5 + 0.1j, -0.2 - 0.3j)]
     W, B, consts, _ = model._setup(cracks, [1, 2], [None, None])
     g = torch.Generator().manual_seed(5)
@@ -165,14 +171,16 @@ def test_hand_written_gradient_equals_autograd_of_the_complex_loss():
     W = [w.clone().requires_grad_() for w in W]
     B = [b.clone().requires_grad_() for b in B]
     ref = hnn._loss(W, B, *consts)
-    gW = torch.autograd.grad(ref.sum(), W + B)
-    loss, grads = hnn._loss_and_grad(
-        hnn._to_real([w.detach() for w in W], [b.detach() for b in B]), hnn._real_consts(*consts)
-    )
-    np.testing.assert_allclose(loss, ref.detach(), rtol=1e-12)
-    gW_hand, gB_hand = hnn._to_complex(grads)
-    for got, want in zip(gW_hand + gB_hand, gW):
-        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * float(want.abs().max()))
+    want = torch.autograd.grad(ref.sum(), W + B)
+    params = hnn._to_real([w.detach() for w in W], [b.detach() for b in B])
+    rc = hnn._real_consts(*consts)
+    train = model._train_c if kernel == "c" else model._train_torch
+    m0, v0 = ([torch.zeros_like(p) for p in params] for _ in range(2))
+    _, m, _ = train(params, m0, v0, torch.zeros(len(cracks), dtype=torch.float64), rc, 1)
+    got_W, got_B = hnn._to_complex([t / (1.0 - hnn.BETAS[0]) for t in m])
+    for got, w in zip(got_W + got_B, want):
+        np.testing.assert_allclose(got, w, rtol=1e-12, atol=1e-14 * float(w.abs().max()))
+    np.testing.assert_allclose(hnn._training_loss(params, rc), ref.detach(), rtol=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -348,8 +356,8 @@ def test_compiled_epoch_matches_eager_and_pads_populations():
 
 
 def test_c_kernel_equals_the_torch_kernel_to_round_off():
-    """The C training loop (hnn_kernel.c) against the torch kernel (itself held against
-    autograd), three cracks of experiment III, two network shapes: 5 fresh epochs then 3
+    """The C training loop (hnn_kernel.c, hand-written reverse pass) against the torch
+    kernel (autograd), three cracks of experiment III, two network shapes: 5 fresh epochs then 3
     transferred with the Adam state agree to round-off; after 200 + 30 epochs Adam has
     amplified the round-off to about 1e-11 (a wrong term would show at 1e-3)."""
     exp = hc.experiment(3, load_data=False)
