@@ -76,6 +76,7 @@ __all__ = [
     "outcomes",
     "run_key",
     "run_study",
+    "single_threaded_env",
 ]
 
 #: The environment variable naming a Dask scheduler that :func:`run_study` uses by default.
@@ -374,7 +375,7 @@ def _describe(e: BaseException) -> str:
 
 
 @contextmanager
-def _single_threaded_env() -> Iterator[None]:
+def single_threaded_env() -> Iterator[None]:
     """``THREAD_ENV`` set to 1 meanwhile: read by the workers' BLAS when they start."""
     saved = {k: os.environ.get(k) for k in THREAD_ENV}
     os.environ.update({k: "1" for k in THREAD_ENV})
@@ -406,7 +407,7 @@ def _pool_round(keys: list[str], width: int, c: _Collector) -> tuple[set[str], s
     ctx = multiprocessing.get_context("spawn")
     started = ctx.SimpleQueue()
     broken = None
-    with _single_threaded_env(), ProcessPoolExecutor(
+    with single_threaded_env(), ProcessPoolExecutor(
         width, mp_context=ctx, initializer=_init_worker, initargs=(started,)
     ) as pool:
         futures = {pool.submit(_compute, c.jobs[k]): k for k in keys}

@@ -7,6 +7,7 @@ import math
 import re
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import holocrack as hc
@@ -126,7 +127,26 @@ def test_scatter_interval_holds_99_percent_of_sample_deviations():
     s = np.random.default_rng(3).standard_normal((40000, 30)).std(axis=1, ddof=1)
     assert abs(np.mean((s > low) & (s < high)) - 0.99) < 0.002
     assert abs(np.mean(s <= low) - 0.005) < 0.0015
-    assert 0.6 < low < 0.7 < 1.3 < high < 1.4
+    # tabulated chi-square quantiles, 29 degrees of freedom: 13.121 (0.5 %), 52.336 (99.5 %)
+    assert abs(low - np.sqrt(13.121 / 29)) < 2e-4 and abs(high - np.sqrt(52.336 / 29)) < 2e-4
+    # 4 degrees of freedom, 95 %: 0.4844 and 11.143
+    low, high = scatter_interval(5, 0.95)
+    assert abs(low - np.sqrt(0.4844 / 4)) < 2e-4 and abs(high - np.sqrt(11.143 / 4)) < 2e-4
+    with pytest.raises(ValueError, match="draws must be at least 2"):
+        scatter_interval(1)
+
+
+def test_uncertainty_validation_in_workers_equals_serial_and_draws_apart():
+    """Worker processes give the serial table to the bit; every case of the list draws
+    its own noise (the same case listed twice scatters differently)."""
+    from holocrack.companion.beyond import uncertainty_validation
+
+    args = (["exp1", "exp1"], [0.05], 3)
+    serial = uncertainty_validation(*args, processes=1)
+    pooled = uncertainty_validation(*args, processes=2)
+    pd.testing.assert_frame_equal(serial, pooled)
+    first, second = serial.empirical.to_numpy().reshape(2, 4)
+    assert np.all(np.abs(first / second - 1) > 1e-6)
 
 
 def test_detection_without_a_target_stops_by_itself_and_refines():

@@ -25,6 +25,8 @@ import pandas as pd
 
 from ..experiments import experiment
 from ..objective import fitness
+from ..problem import Crack, Problem
+from ..study import single_threaded_env
 
 __all__ = [
     "accuracy_cost",
@@ -125,7 +127,7 @@ def generalisation_summary(df: pd.DataFrame, a: pd.Series) -> pd.DataFrame:
     })
 
 
-def _case(name: str):
+def _case(name: str) -> tuple[Problem, Crack]:
     """Problem and target crack of ``"exp1"``..``"exp3"`` or a case of :mod:`holocrack.cases`."""
     from ..cases import case
 
@@ -173,7 +175,7 @@ def uncertainty_validation(cases: Sequence[str], levels: Sequence[float], draws:
     width = min(processes or os.cpu_count() or 1, len(tasks))
     if width > 1:
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(width, mp_context=ctx) as pool:
+        with single_threaded_env(), ProcessPoolExecutor(width, mp_context=ctx) as pool:
             parts = list(pool.map(_validation_rows, *zip(*tasks)))
     else:
         parts = [_validation_rows(*t) for t in tasks]
@@ -187,6 +189,9 @@ def scatter_interval(draws: int, level: float = 0.99) -> tuple[float, float]:
     where the ratio empirical / predicted of a correct prediction lies by chance."""
     from scipy.stats import chi2
 
+    if draws < 2 or not 0.0 < level < 1.0:
+        raise ValueError(f"scatter_interval: draws must be at least 2 and level in (0, 1), "
+                         f"got draws={draws}, level={level}")
     nu = draws - 1
     lo, hi = chi2.ppf([(1 - level) / 2, (1 + level) / 2], nu)
     return float(np.sqrt(lo / nu)), float(np.sqrt(hi / nu))
@@ -203,7 +208,6 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
     two tips' position deviations; NaN where the crack is not identifiable or lies on a
     sensor. One row per experiment, angle and centre.
     """
-    from ..problem import Crack
     from ..refine import _Residuals, uncertainty
     from ..trefftz import TrefftzModel
 

@@ -63,6 +63,7 @@ POSITIONS: dict[str, tuple[complex, float, float]] = {
 
 
 def _cpu(fn: Callable[[], object]) -> tuple[object, float]:
+    """``fn()`` and the CPU seconds it took."""
     c = time.process_time()
     out = fn()
     return out, time.process_time() - c
@@ -357,13 +358,29 @@ def kernel_checks(population: int, reps: int, hnn: Mapping | None = None) -> dic
     evaluation with the torch kernel, not compiled (``torch.compile`` costs a minute or two
     on first use); the largest difference of the two kernels' sensor strains relative to the
     largest strain; the same between the population trained at once and its first crack
-    trained alone (C kernel).
+    trained alone (C kernel). Without a C compiler (:class:`holocrack.hnn_c.KernelUnavailable`)
+    every value is NaN, so the notebook still runs.
     """
     import torch
 
+    from ..hnn_c import KernelUnavailable
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _kernel_checks(population, reps, hnn)
+    except KernelUnavailable:
+        keys = ("c_fresh_ms", "c_transfer_ms", "torch_fresh_ms", "kernels_differ",
+                "population_differs", "epochs", "transfer_epochs")
+        return dict.fromkeys(keys, float("nan")) | {"population": population}
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _kernel_checks(population: int, reps: int, hnn: Mapping | None) -> dict[str, float]:
+    """:func:`kernel_checks` on one thread."""
     from ..hnn import HNNModel
 
-    torch.set_num_threads(1)
     exp = experiment(1, load_data=False)
     opts = {k: v for k, v in dict(hnn or {}).items() if k not in ("kernel", "compile")}
     c = HNNModel(exp.problem, kernel="c", **opts)
