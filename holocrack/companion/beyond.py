@@ -5,7 +5,8 @@
   of its resolution (FE meshes, XFEM element sizes, HNN epochs with and without the
   least-squares output layer, Trefftz degrees); :func:`pareto` marks the front.
 * :func:`generalisation_summary`: convergence rate, detection error and CPU time per
-  strategy over the cases of :mod:`holocrack.cases`.
+  strategy over the cases of :mod:`holocrack.cases`; :func:`true_crack_fitness` what the
+  Trefftz model gives their true cracks.
 * :func:`uncertainty_validation`: the linearised tip uncertainty of
   :mod:`holocrack.refine` against the scatter over noise draws, and
   :func:`scatter_interval` the range that scatter has by chance;
@@ -33,6 +34,7 @@ __all__ = [
     "generalisation_summary",
     "pareto",
     "scatter_interval",
+    "true_crack_fitness",
     "uncertainty_validation",
     "visibility_map",
 ]
@@ -155,6 +157,20 @@ def _validation_rows(name: str, m: float, draws: int, entropy: tuple[int, ...]) 
     return [{"case": name, "noise": m, "coordinate": coord, "empirical": emp[k],
              "predicted": pred[k], "ratio": emp[k] / pred[k]}
             for k, coord in enumerate(("x+", "y+", "x-", "y-"))]  # fmt: skip
+
+
+def true_crack_fitness(cases: Sequence[str]) -> float:
+    """The largest fitness F (eq. (13)) that the Trefftz model gives the true crack of
+    ``cases`` against their shipped reference-FE strains: how well the model could tell
+    each true crack apart; NaN for no case."""
+    from ..trefftz import TrefftzModel
+
+    values = []
+    for name in cases:
+        problem, crack = _case(name)
+        strains = TrefftzModel(problem).evaluate([crack]).strains[0]
+        values.append(fitness(strains, problem.sensors.strains))
+    return float(max(values)) if values else float("nan")
 
 
 def uncertainty_validation(cases: Sequence[str], levels: Sequence[float], draws: int,
