@@ -29,7 +29,7 @@ import pandas as pd
 
 from ..experiments import data_path, experiment
 from ..objective import fitness
-from ..problem import Crack, Plate
+from ..problem import Crack, Plate, Problem
 from .profiles import ROOT, settings, store_dir
 
 __all__ = [
@@ -306,16 +306,23 @@ def stored_best_cracks(n: int, profile: str, store: str | Path | None = None) ->
                "best_fitness", "detection_error"]].reset_index(drop=True)
 
 
-def _mutated(crack: Crack, problem, count: int, delta: float, seed: int) -> list[Crack]:
-    """``count`` cracks whose tip coordinates are ``crack``'s plus uniform draws in
-    ``[-delta, delta]`` (eq. (17)), redrawn until in the search space and off the sensors."""
+def _mutated(crack: Crack, problem: Problem, count: int, delta: float,
+             seed: int) -> list[Crack]:
+    """``count`` mutations of ``crack`` by the search's own eq. (17) (redrawn until in the
+    search space, :func:`holocrack.search._mutate`), redrawn again while on a sensor;
+    at most ``MAX_DRAWS`` draws a child."""
+    from ..search import MAX_DRAWS, _mutate
+
     rng = np.random.default_rng(seed)
     out: list[Crack] = []
-    while len(out) < count:
-        c = Crack.from_array(crack.as_array() + rng.uniform(-delta, delta, 4))
-        if problem.search.admits(c) and not problem.on_crack(c).any():
+    for _ in range(MAX_DRAWS * count):
+        c = Crack.from_array(_mutate(crack.as_array(), delta, problem.search, rng))
+        if not problem.on_crack(c).any():
             out.append(c)
-    return out
+            if len(out) == count:
+                return out
+    raise RuntimeError(f"only {len(out)} of {count} mutations of {crack} with delta {delta} "
+                       f"clear the sensors in {MAX_DRAWS * count} draws")
 
 
 def transfer(count: int, delta: float, hnn: Mapping | None = None,
