@@ -142,12 +142,11 @@ def _case(name: str) -> tuple[Problem, Crack]:
 def _validation_rows(name: str, m: float, draws: int, entropy: tuple[int, ...]) -> list[dict]:
     """One case and noise level of :func:`uncertainty_validation` (a picklable task)."""
     from ..objective import add_noise
-    from ..refine import refine
+    from ..refine import _frozen, refine
     from ..trefftz import TrefftzModel
 
     problem, crack = _case(name)
-    degree = TrefftzModel(problem).evaluate([crack]).states[0].degree
-    model = TrefftzModel(problem, degree=degree)
+    model = _frozen(TrefftzModel(problem), crack)  # refine's own freezing, done once
     rng = np.random.default_rng(entropy)
     refs = [refine(problem, add_noise(problem.sensors.strains, m, rng), crack, model, noise=m)
             for _ in range(draws)]  # fmt: skip
