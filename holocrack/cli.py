@@ -275,7 +275,7 @@ def run_detect(args: argparse.Namespace) -> int:
                 return fail("--data needs --problem FILE.json")
             problem, target = load_case(args.data, args.problem)
             level = read_noise_level(args.problem)
-        par = GAParameters()
+        par = GAParameters.defaults(args.strategy)
         if args.max_generations is not None:
             par = replace(par, max_generations=args.max_generations)
     except ValueError as e:

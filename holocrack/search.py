@@ -124,6 +124,17 @@ __all__ = [
 
 STRATEGIES = ("ga-hnn", "ga-xfem", "ga-xfem-modified", "ga-trefftz")
 MAX_DRAWS = 10_000
+#: Relative improvement of the best fitness below which the search counts as stalled
+#: (``GAParameters.restart``).
+RESTART_TOL = 0.01
+#: A fresh start draws this many times ``N_I`` random cracks and keeps the best ``N_I``.
+SCREEN = 10
+#: The most least-squares refinements one polish chains (``GAParameters.polish``).
+POLISH_ROUNDS = 4
+#: The GA-Trefftz defaults beyond Tab. 1 (``GAParameters.defaults``).
+TREFFTZ_SEARCH = {"restart": 10, "polish": True}
+#: ``GAParameters`` fields added after the paper's runs were stored (``GAParameters.record``).
+_LATER = ("restart", "polish")
 #: The largest noise level ``m`` accepted (eq. (19); 1 is 100 %).
 MAX_NOISE = 1.0
 
@@ -185,6 +196,15 @@ class GAParameters:
     data : ``"strains"`` or ``"displacements"``, what eq. (13) compares.
     long_only : stop where the short range would begin (stop reason ``switch``), for the
         long-range epoch study of Fig. 5.
+    restart : beyond the paper: after ``restart`` generations that lowered the best fitness
+        by less than :data:`RESTART_TOL` (relative) in all, the search starts again (polished
+        first, with ``polish``), the best crack so far kept aside (it is the result unless a
+        later one beats it); the fresh start is the best ``N_I`` of ``SCREEN x N_I`` random
+        cracks. ``None``: never.
+    polish : beyond the paper (needs ``restart``): at a fresh start, and once when the search
+        stalls before it restarts, the best crack is refined by least squares
+        (:func:`holocrack.refine.refine`, strains) and takes the place of the worst when it
+        is better.
     """
 
     n_initial: int = 9
@@ -204,14 +224,21 @@ class GAParameters:
     max_generations: int = 300
     data: str = "strains"
     long_only: bool = False
+    restart: int | None = None
+    polish: bool | None = None
 
     def __post_init__(self) -> None:
         for name in ("n_initial", "period", "n_survivors", "n_duplicates"):
             _integer(name, getattr(self, name), 1)
         for name in ("n_delta", "max_generations"):
             _integer(name, getattr(self, name), 0)
-        for name in ("epochs", "epochs_short"):
+        for name in ("epochs", "epochs_short", "restart"):
             _integer(name, getattr(self, name), 1, optional=True)
+        if self.polish is not None and not isinstance(self.polish, bool):
+            raise ValueError(f"GAParameters.polish must be True, False or None, got {self.polish!r}")
+        if self.polish and self.restart is None:
+            raise ValueError("GAParameters.polish acts when the search stalls, which "
+                             "GAParameters.restart defines: give restart too")
         for name in ("offspring_ratio", "delta", "delta_short", "p_mutation",
                      "f_switch", "f_target", "radius"):
             v = getattr(self, name)
@@ -238,6 +265,19 @@ class GAParameters:
                 f"{parents} parents and {children} offspring at the bottom of the sawtooth; "
                 f"crossover needs at least 2 and 1"
             )
+
+    @classmethod
+    def defaults(cls, strategy: str) -> GAParameters:
+        """Tab. 1 for the paper's strategies; for ``ga-trefftz`` Tab. 1 with
+        :data:`TREFFTZ_SEARCH` (the exact model rewards restarts and least squares)."""
+        _check_strategy(strategy)
+        return cls(**TREFFTZ_SEARCH) if strategy == "ga-trefftz" else cls()
+
+    def record(self) -> dict:
+        """The parameters as a dict for keys and records; ``restart`` and ``polish`` only when
+        set, so the records of the paper's runs (made before they existed) keep theirs."""
+        d = asdict(self)
+        return {k: v for k, v in d.items() if k not in _LATER or v is not None}
 
     def split(self, n_next: int) -> tuple[int, int]:
         """``(N_P, N_O)`` for ``n_next = N - N_Delta`` survivors: ``N_P = ceil(n'/(1+r))``."""
@@ -492,6 +532,9 @@ class _Search:
         self.target, self.rules, self.callback, self.clocks = target, rules, callback, clocks
         self.radius = None if target is None or par.radius is None else par.radius * target.a
         self.phase, self.generation, self.switch, self.hit = "long", 0, None, None
+        self.restarts, self.kept = 0, None  # restarts and the best crack kept aside
+        self.segment = 0  # index in gen_rows of the generation the current start began
+        self.mark, self.polished, self.resume = 0, False, "long"  # stall window, polish
         self.gen_rows: list[dict] = []
         self.pop_rows: list[dict] = []
 
@@ -533,18 +576,81 @@ class _Search:
             return "radius"
         if par.f_target is not None and pop[0].key < par.f_target:
             return "fitness"
-        history = [row["best_fitness"] for row in self.gen_rows]
+        history = [row["best_fitness"] for row in self.gen_rows[self.segment:]]
         reason = stop_reason(history, self.rules, self.evaluate.measured.size)
         if reason is not None:
             return reason
         if self.generation >= par.max_generations:
             return "max_generations"
+        if self.stalled():
+            if par.polish and not self.polished:
+                self.resume, self.phase = self.phase, "polish"
+                return None
+            if (self.kept is not None and self.rules.stagnation is not None
+                    and pop[0].key >= self.kept.key * (1.0 - self.rules.rel_tol)):
+                return "stagnation"  # a fresh start ended no better than the one before
+            self.restart()
+            return None
         n_good = 0 if par.f_switch is None else sum(m.key < par.f_switch for m in pop)
         if self.phase == "long" and self.two_stage and n_good >= par.n_survivors:
             if par.long_only:
                 return "switch"
-            self.phase, self.switch = "short", self.generation + 1
+            self.phase, self.switch = "short", self.switch or self.generation + 1
         return None
+
+    def stalled(self) -> bool:
+        """True when the last ``restart`` generations (since the last polish or fresh start)
+        lowered the best fitness by less than :data:`RESTART_TOL`."""
+        k = self.par.restart
+        if k is None:
+            return False
+        best = [r["best_fitness"] for r in self.gen_rows[self.mark:]]
+        return len(best) > k and best[-1 - k] - best[-1] <= RESTART_TOL * best[-1 - k]
+
+    def restart(self) -> None:
+        """Keep the best crack aside and start again in the long range with a fresh random
+        population, drawn and evaluated in the next generation (:meth:`run`)."""
+        if self.kept is None or self.pop[0].key < self.kept.key:
+            self.kept = self.pop[0]
+        self.phase, self.restarts = "restart", self.restarts + 1
+
+    def best(self) -> _Member:
+        """The best crack of the run: the population's, or one kept aside at a restart."""
+        if self.kept is not None and self.kept.key < self.pop[0].key:
+            return self.kept
+        return self.pop[0]
+
+    def polish(self) -> None:
+        """The best crack refined by least squares (:func:`holocrack.refine.refine`) takes
+        the place of the worst, when it is better than the best; the phase it interrupted goes
+        on in the same generation."""
+        from .refine import refine
+
+        crack, fit = Crack.from_array(self.pop[0].genes), self.pop[0].key
+        for _ in range(POLISH_ROUNDS):  # each round refreezes the model's degree at its start
+            ref = refine(self.problem, self.evaluate.measured, crack, self.evaluate.model)
+            self.evaluate.evaluations += ref.extra["evaluations"]
+            if not ref.fitness < fit * (1.0 - RESTART_TOL):
+                break
+            crack, fit = ref.crack, ref.fitness
+        new = self.evaluate([crack.as_array()], ["refined"], self.generation)
+        self.pop = _sorted(self.pop[:-1] + new) if new[0].key < self.pop[0].key else self.pop
+        self.phase, self.polished, self.mark = self.resume, True, len(self.gen_rows)
+
+    def fresh_start(self) -> None:
+        """The generation after a restart: the best ``N_I`` of ``SCREEN x N_I`` random cracks
+        (polished with ``polish``), the long range again."""
+        par = self.par
+        genes = [c.as_array() for c in random_cracks(par.n_initial * SCREEN, self.problem.search,
+                                                     self.rng)]  # fmt: skip
+        self.pop = _sorted(self.evaluate(genes, ["restart"] * len(genes), self.generation,
+                                         epochs=par.epochs))[: par.n_initial]  # fmt: skip
+        self.segment = len(self.gen_rows)
+        self.resume = "long"
+        if par.polish:
+            self.polish()
+        else:
+            self.phase, self.mark = "long", self.segment
 
     def long_range(self) -> None:
         """Elitism, crossover, mutation and (every ``T`` generations) refill (Fig. 2)."""
@@ -568,13 +674,12 @@ class _Search:
 
     def short_range(self) -> None:
         """``N_D`` mutated duplicates of each of the ``N_S`` best, with transfer (Fig. 3)."""
-        par, L = self.par, self.problem.plate.L
+        par, step = self.par, self.par.delta_short * self.problem.plate.L
         inputs = self.pop[: par.n_survivors]
         mutants, warm = [], []
         for m in inputs:
             for _ in range(par.n_duplicates):
-                mutants.append(_mutate(np.array(m.genes), par.delta_short * L,
-                                       self.problem.search, self.rng))  # fmt: skip
+                mutants.append(_mutate(np.array(m.genes), step, self.problem.search, self.rng))
                 warm.append(m.state)
         evaluated = self.evaluate(
             mutants, ["mutant"] * len(mutants), self.generation,
@@ -588,10 +693,11 @@ class _Search:
         while (stop := self.stop_test()) is None:
             self.generation += 1
             before = self.evaluate.evaluations
-            if self.phase == "long":
-                self.long_range()
-            else:
-                self.short_range()
+            if self.phase == "polish":
+                self.polish()
+            step = {"long": self.long_range, "short": self.short_range,
+                    "restart": self.fresh_start}[self.phase]  # fmt: skip
+            step()
             self.record(before)
         return stop
 
@@ -664,10 +770,13 @@ def detect(
     _check_strategy(strategy)
     seed, noise = check_seed(seed), check_noise(noise)
     try:
-        par = replace(parameters or GAParameters(), **overrides)
+        par = replace(parameters or GAParameters.defaults(strategy), **overrides)
     except TypeError as e:
         raise ValueError(f"detect: unknown GA parameter ({e}); known: "
                          f"{', '.join(GAParameters.__dataclass_fields__)}") from None
+    if par.polish and par.data != "strains":
+        raise ValueError("detect: GAParameters.polish refines on strains; use polish=False "
+                         "with data='displacements'")
     _check_searchable(problem, par, strategy != "ga-xfem", target)
     if stops is None:
         stops = PAPER_STOPS if target is not None else StopRules(noise=noise or None)
@@ -690,7 +799,7 @@ def detect(
                  (c0, t0))  # fmt: skip
     ga.start(init_rng)
     stop = ga.run()
-    best = ga.pop[0]
+    best = ga.best()
     if not math.isfinite(best.fitness):
         raise RuntimeError(
             f"no crack of {evaluate.evaluations} evaluated in {ga.generation} generations has a "
@@ -710,12 +819,13 @@ def detect(
         "cpu_seconds": time.process_time() - c0,
         "wall_seconds": time.perf_counter() - t0,
         "switch_generation": ga.switch,
+        **({"restarts": ga.restarts} if par.restart is not None else {}),
         "detection_error": None if target is None else detection_error(
             Crack.from_array(best.genes), target
         ),
         "target": None if target is None else target.as_array().tolist(),
         "hit": None if ga.hit is None else list(ga.hit.genes),
-        "parameters": asdict(par),
+        "parameters": par.record(),
     }
     if stops != PAPER_STOPS:
         outcome["stops"] = asdict(stops)

@@ -48,7 +48,7 @@ from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import pandas as pd
@@ -175,13 +175,18 @@ def load_spec_case(spec: RunSpec) -> tuple[Problem, Crack | None]:
     return load_case(spec.data, spec.problem)
 
 
+def _parameters(spec: RunSpec) -> GAParameters:
+    """The run's GA parameters: its strategy's defaults with the spec's overrides."""
+    return replace(GAParameters.defaults(spec.strategy), **spec.ga)
+
+
 def _canonical(problem: Problem, target: Crack | None, spec: RunSpec) -> dict:
     s = problem.sensors
     return {
         "strategy": spec.strategy,
         "seed": int(spec.seed),
         "noise": float(spec.noise),
-        "ga": asdict(GAParameters(**spec.ga)),
+        "ga": _parameters(spec).record(),
         "model": {"name": model_name(spec.strategy), **spec.model},
         "plate": problem.plate.to_dict(),
         "search": problem.search.to_dict(),
@@ -260,7 +265,7 @@ def _compute(job: _Job) -> str:
     model = make_model(name, job.problem, **spec.model)
     stops = None if spec.stops is None else StopRules(**spec.stops)
     run = detect(None, job.problem, spec.strategy, spec.seed, model=model, target=job.target,
-                 noise=spec.noise, parameters=GAParameters(**spec.ga), stops=stops)
+                 noise=spec.noise, parameters=_parameters(spec), stops=stops)
     run.outcome["key"] = job.key
     run.outcome["provenance"] = provenance(name, getattr(model, "kernel", None))
     return run.to_json()
@@ -276,7 +281,7 @@ def _mismatch(outcome, key: str, spec: RunSpec) -> str | None:
     if outcome.get("key") != key:
         return f"holds the run {outcome.get('key')!r}, not {key} (a record copied or renamed?)"
     expected = {"strategy": spec.strategy, "seed": int(spec.seed), "noise": float(spec.noise),
-                "parameters": asdict(GAParameters(**spec.ga))}
+                "parameters": _parameters(spec).record()}
     wrong = [k for k, v in expected.items() if outcome.get(k) != v]
     if wrong:
         return f"its {', '.join(wrong)} differ from the run of its key (an edited record?)"

@@ -297,3 +297,43 @@ def test_cli(exp1, tmp_path, capsys):
     (tmp_path / "p.json").write_text('{"load": {"traction": null, "x": 1}}')
     assert _cli("--data", str(data), "--problem", str(tmp_path / "p.json")) == 2
     assert "p.json, field load.x: unknown field" in capsys.readouterr().err
+
+
+def test_restart_and_polish_parameters_are_checked_and_keep_the_paper_records():
+    assert "restart" not in GAParameters().record() and "polish" not in GAParameters().record()
+    assert GAParameters.defaults("ga-hnn") == GAParameters()
+    tre = GAParameters.defaults("ga-trefftz")
+    assert (tre.restart, tre.polish) == (10, True) and tre.record()["polish"] is True
+    for bad, message in (({"restart": 0}, "GAParameters.restart must be a positive integer"),
+                         ({"polish": "yes"}, "GAParameters.polish must be True, False or None"),
+                         ({"polish": True}, "give restart too")):
+        with pytest.raises(ValueError, match=message):
+            GAParameters(**bad)
+
+
+@pytest.fixture(scope="module")
+def restarted(exp1):
+    """GA-Trefftz on experiment I with a short stall window, no target, a cheap fixed degree."""
+    return detect(None, exp1.problem, "ga-trefftz", 3, refine=False, restart=2,
+                  max_generations=10, f_switch=None, model_options={"degree": 12})
+
+
+def test_a_stalled_search_restarts_polished_and_reports_the_best_of_all(restarted, exp1):
+    o, pop = restarted.outcome, restarted.population
+    assert o["stop"] in ("stagnation", "max_generations") and o["restarts"] >= 1
+    # the reported crack is the best of every population, kept aside across restarts
+    assert o["best_fitness"] == pop.fitness.min()
+    # every fresh start is the best N_I of SCREEN x N_I random cracks, then polished
+    fresh = pop[pop.origin == "restart"]
+    assert fresh.generation.nunique() >= 1 and (pop.groupby("generation").size() <= 9).all()
+    refined = pop[pop.origin == "refined"]
+    assert len(refined) >= 1
+    # a polished crack is better than every crack of its generation's screen
+    for g in refined.generation.unique():
+        same = pop[pop.generation == g]
+        assert same[same.origin == "refined"].fitness.min() == same.fitness.min()
+    again = detect(None, exp1.problem, "ga-trefftz", 3, refine=False, restart=2,
+                   max_generations=10, f_switch=None, model_options={"degree": 12})
+    assert again.outcome["best_fitness"] == o["best_fitness"]
+    assert again.outcome["evaluations"] == o["evaluations"]
+
