@@ -20,7 +20,14 @@ Strategies
     the parent's networks; the ``N_S`` best of inputs and duplicates go on.
 ``ga-trefftz`` (beyond the paper)
     The two-stage search of GA-HNN with the Trefftz model (:mod:`holocrack.trefftz`),
-    deterministic, so there is nothing to transfer: as GA-XFEM (modified) with another model.
+    deterministic, so there is nothing to transfer, and two additions that the exact model
+    makes worth their cost (``GAParameters.defaults``): when ``restart`` generations lower the
+    best fitness by less than 1 %, the best crack is polished by least squares
+    (:func:`holocrack.refine.refine`); when it stalls again, the search restarts from the best
+    ``N_I`` of ``SCREEN x N_I`` random cracks, itself polished, the best crack so far kept
+    aside. Measured (noise-free, seeds 0-4, 300 generations): the paper's search alone met the
+    radius in 1 and 2 of 5 runs on the random cracks r06 and r09, settling in other basins of
+    the fitness; with both additions in 5 of 5.
 
 One long-range generation (population of ``N`` evaluated cracks, sorted by fitness)
 -----------------------------------------------------------------------------------
@@ -474,7 +481,8 @@ class StopRules:
     Parameters
     ----------
     stagnation : stop when the best fitness has improved by less than the relative
-        ``rel_tol`` over the last ``stagnation`` generations (``None``: off).
+        ``rel_tol`` over the last ``stagnation`` generations (``None``: off); with
+        ``GAParameters.restart``, when a fresh start ends no better than the best crack so far.
     rel_tol : that relative improvement (0.01).
     noise : the noise level ``m`` of the data, when known (eq. (19)): stop when the best
         fitness falls below the level the noise allows, ``F_t = m^2 (1 + 2 sqrt(2 / nu))``
@@ -577,7 +585,9 @@ class _Search:
         if par.f_target is not None and pop[0].key < par.f_target:
             return "fitness"
         history = [row["best_fitness"] for row in self.gen_rows[self.segment:]]
-        reason = stop_reason(history, self.rules, self.evaluate.measured.size)
+        # with restarts, stagnation is a fresh start that ends no better (below)
+        rules = self.rules if par.restart is None else replace(self.rules, stagnation=None)
+        reason = stop_reason(history, rules, self.evaluate.measured.size)
         if reason is not None:
             return reason
         if self.generation >= par.max_generations:
