@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from .io import atomic_write_text
+from .objective import detection_error
 from .problem import Crack
 
 __all__ = ["GENES", "Run"]
@@ -44,6 +45,40 @@ class Run:
     @property
     def best(self) -> Crack:
         return Crack.from_array([self.outcome[g] for g in GENES])
+
+    def truncated(self, generation: int) -> Run:
+        """The run as the same search with ``max_generations = generation`` would have
+        recorded it: a search is a pure function of its inputs and ``max_generations`` only
+        ends it, so its first ``generation`` generations are those of this run. ``self`` when
+        it stopped by then. The best crack is the fittest recorded up to ``generation``
+        (elitism and the crack kept aside at a restart make that the search's); CPU and wall
+        seconds and evaluations are the records' at ``generation``; ``refined`` (not
+        computed) and ``unconverged_evaluations`` (not recorded per generation) are left out.
+        """
+        o = self.outcome
+        if isinstance(generation, bool) or not isinstance(generation, int) or generation < 0:
+            raise ValueError(f"generation must be a non-negative integer, got {generation!r}")
+        if o["generations"] <= generation:
+            return self
+        gens = self.generations[self.generations.generation <= generation]
+        pop = self.population[self.population.generation <= generation]
+        best = pop.loc[pop.fitness.idxmin()]
+        last = gens.iloc[-1]
+        short = gens.generation[gens.phase == "short"]
+        crack = Crack.from_array(best[list(GENES)].to_numpy(dtype=float))
+        out = {k: v for k, v in o.items() if k not in ("refined", "unconverged_evaluations")}
+        out |= {g: float(best[g]) for g in GENES} | {
+            "best_fitness": float(best.fitness), "converged": False, "stop": "max_generations",
+            "generations": generation, "evaluations": int(last.total_evaluations),
+            "cpu_seconds": float(last.cpu_seconds), "wall_seconds": float(last.wall_seconds),
+            "switch_generation": int(short.iloc[0]) if len(short) else None, "hit": None,
+            "detection_error": None if o["target"] is None
+            else detection_error(crack, Crack.from_array(o["target"])),
+            "parameters": {**o["parameters"], "max_generations": generation},
+        }  # fmt: skip
+        if "restarts" in o:
+            out["restarts"] = int(pop[pop.origin == "restart"].born.nunique())
+        return Run(out, gens.reset_index(drop=True), pop.reset_index(drop=True))
 
     def to_json(self) -> str:
         """One JSON document (exact floats) that :meth:`from_json` reads back."""

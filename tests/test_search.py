@@ -337,3 +337,20 @@ def test_a_stalled_search_restarts_polished_and_reports_the_best_of_all(restarte
     assert again.outcome["best_fitness"] == o["best_fitness"]
     assert again.outcome["evaluations"] == o["evaluations"]
 
+
+
+def test_a_run_truncated_is_the_shorter_run(exp1):
+    kw = dict(target=exp1.crack, refine=False, restart=2, radius=None,
+              model_options={"degree": 12})
+    long = detect(None, exp1.problem, "ga-trefftz", 0, max_generations=16, **kw)
+    short = detect(None, exp1.problem, "ga-trefftz", 0, max_generations=9, **kw)
+    cut = long.truncated(9)
+    assert long.outcome["restarts"] > short.outcome["restarts"] >= 1
+    for k in (*GENES, "best_fitness", "stop", "converged", "generations", "evaluations",
+              "switch_generation", "restarts", "detection_error", "parameters"):
+        assert cut.outcome[k] == short.outcome[k], k
+    cols = ["generation", "rank", *GENES, "fitness", "born", "origin"]
+    assert cut.population[cols].equals(short.population[cols])
+    assert long.truncated(16) is long and "unconverged_evaluations" not in cut.outcome
+    with pytest.raises(ValueError, match="generation must be a non-negative integer"):
+        long.truncated(-1)
