@@ -136,6 +136,9 @@ MAX_DRAWS = 10_000
 RESTART_TOL = 0.01
 #: A fresh start draws this many times ``N_I`` random cracks and keeps the best ``N_I``.
 SCREEN = 10
+#: Target-free, a search ends after this many fresh starts in a row stalled above the best
+#: fitness so far (``StopRules.stagnation`` with ``GAParameters.restart``).
+FUTILE_STARTS = 3
 #: The most least-squares refinements one polish chains (``GAParameters.polish``).
 POLISH_ROUNDS = 4
 #: The GA-Trefftz defaults beyond Tab. 1 (``GAParameters.defaults``).
@@ -482,7 +485,9 @@ class StopRules:
     ----------
     stagnation : stop when the best fitness has improved by less than the relative
         ``rel_tol`` over the last ``stagnation`` generations (``None``: off); with
-        ``GAParameters.restart``, when a fresh start ends no better than the best crack so far.
+        ``GAParameters.restart``, when a fresh start stalls at the best fitness so far
+        (within ``rel_tol``: the same minimum found twice) or ``FUTILE_STARTS`` starts in a
+        row stall higher, in other basins.
     rel_tol : that relative improvement (0.01).
     noise : the noise level ``m`` of the data, when known (eq. (19)): stop when the best
         fitness falls below the level the noise allows, ``F_t = m^2 (1 + 2 sqrt(2 / nu))``
@@ -540,7 +545,7 @@ class _Search:
         self.target, self.rules, self.callback, self.clocks = target, rules, callback, clocks
         self.radius = None if target is None or par.radius is None else par.radius * target.a
         self.phase, self.generation, self.switch, self.hit = "long", 0, None, None
-        self.restarts, self.kept = 0, None  # restarts and the best crack kept aside
+        self.restarts, self.kept, self.futile = 0, None, 0  # restarts, best kept aside
         self.segment = 0  # index in gen_rows of the generation the current start began
         self.mark, self.polished, self.resume = 0, False, "long"  # stall window, polish
         self.gen_rows: list[dict] = []
@@ -596,9 +601,8 @@ class _Search:
             if par.polish and not self.polished:
                 self.resume, self.phase = self.phase, "polish"
                 return None
-            if (self.kept is not None and self.rules.stagnation is not None
-                    and pop[0].key >= self.kept.key * (1.0 - self.rules.rel_tol)):
-                return "stagnation"  # a fresh start ended no better than the one before
+            if self.rules.stagnation is not None and self.futile_start():
+                return "stagnation"
             self.restart()
             return None
         n_good = 0 if par.f_switch is None else sum(m.key < par.f_switch for m in pop)
@@ -616,6 +620,18 @@ class _Search:
             return False
         best = [r["best_fitness"] for r in self.gen_rows[self.mark:]]
         return len(best) > k and best[-1 - k] - best[-1] <= RESTART_TOL * best[-1 - k]
+
+    def futile_start(self) -> bool:
+        """Whether a stalled search should end rather than start again (target-free stops):
+        this start stalled at the best fitness so far (within ``rel_tol``: the same minimum
+        found twice), or :data:`FUTILE_STARTS` starts in a row stalled higher."""
+        if self.kept is None:
+            return False
+        best, kept, tol = self.pop[0].key, self.kept.key, self.rules.rel_tol
+        if abs(best - kept) <= tol * kept:
+            return True
+        self.futile = 0 if best < kept else self.futile + 1
+        return self.futile >= FUTILE_STARTS
 
     def restart(self) -> None:
         """Keep the best crack aside and start again in the long range with a fresh random
