@@ -114,6 +114,7 @@ from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Problem, SearchSpace, Sensors
 from .responses import Model
 from .run import GENES, Run
+from .trefftz import TrefftzModel
 
 __all__ = [
     "PAPER_STOPS",
@@ -732,7 +733,6 @@ def _refined(problem: Problem, measured: np.ndarray, best: Crack, model: Model,
              noise: float | None, target: Crack | None) -> dict:
     """The :func:`holocrack.refine.refine` of the search's best crack, as a record."""
     from .refine import refine
-    from .trefftz import TrefftzModel
 
     c0 = time.process_time()
     if not isinstance(model, TrefftzModel):
@@ -819,6 +819,10 @@ def detect(
         measured = add_noise(measured, noise, noise_rng)
     if model is None:
         model = make_model(model_name(strategy), problem, **(model_options or {}))
+    if par.polish and not isinstance(model, TrefftzModel):
+        raise ValueError(f"detect: GAParameters.polish refines by least squares through the "
+                         f"search's model, which needs the Trefftz model, not "
+                         f"{type(model).__name__}; use polish=False or ga-trefftz")
     transfer = strategy == "ga-hnn" and bool(getattr(model, "supports_transfer", False))
     evaluate = _Evaluator(model, measured, par.data, rng)
     ga = _Search(strategy, problem, par, evaluate, rng, transfer, target, stops, callback,

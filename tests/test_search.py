@@ -354,3 +354,9 @@ def test_a_run_truncated_is_the_shorter_run(exp1):
     assert long.truncated(16) is long and "unconverged_evaluations" not in cut.outcome
     with pytest.raises(ValueError, match="generation must be a non-negative integer"):
         long.truncated(-1)
+
+
+def test_polish_needs_the_trefftz_model(exp1):
+    with pytest.raises(ValueError, match="polish refines by least squares through the search's "
+                                         "model, which needs the Trefftz model, not XFEMModel"):
+        detect(None, exp1.problem, "ga-xfem-modified", 0, restart=5, polish=True)
