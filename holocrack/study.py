@@ -130,7 +130,7 @@ class RunSpec:
         check_seed(self.seed, "RunSpec.seed")
         check_noise(self.noise, "RunSpec.noise")
         try:
-            GAParameters(**self.ga)
+            _parameters(self)
         except TypeError as e:
             raise ValueError(f"RunSpec.ga: {e}") from None
 

@@ -51,6 +51,10 @@ def test_keys(tmp_path):
     assert len({k, *map(run_key, others)}) == 7
     # the full parameter set: a default spelled out is the same run
     assert run_key(RunSpec("ga-xfem", 0)) == run_key(RunSpec("ga-xfem", 0, ga={"delta": 0.1}))
+    # against the strategy's own defaults: GA-Trefftz's restarts are part of its key
+    tre = RunSpec("ga-trefftz", 0)
+    assert run_key(tre) == run_key(RunSpec("ga-trefftz", 0, ga={"polish": True, "restart": 10}))
+    assert run_key(tre) != run_key(RunSpec("ga-trefftz", 0, ga={"polish": False}))
     # a user case is keyed by content, not by file name
     e = experiment(1)
     for name in ("a", "b"):
