@@ -33,6 +33,7 @@ class Run:
     without a target), ``target`` (genes or ``None``), ``hit`` (genes of the
     fittest crack within the termination radius when the run stopped on it, else ``None``:
     with an inaccurate model it need not be the best crack) and ``parameters`` (the GA's);
+    ``restarts`` (the fresh starts, with ``GAParameters.restart``),
     ``stops`` (the target-free stop rules, when not the paper's) and ``refined`` (the
     least-squares refinement of the best crack and its uncertainty,
     :mod:`holocrack.refine`) when the run used them.
