@@ -527,12 +527,18 @@ def stop_reason(history: Sequence[float], rules: StopRules, n_components: int) -
     f_t = rules.threshold(n_components)
     if f_t is not None and best < f_t:
         return "noise"
-    k = rules.stagnation
-    if k is not None and len(history) > k:
-        old = history[-1 - k]
-        if math.isfinite(old) and old - best <= rules.rel_tol * old:
-            return "stagnation"
+    if rules.stagnation is not None and _stagnant(history, rules.stagnation, rules.rel_tol):
+        return "stagnation"
     return None
+
+
+def _stagnant(history: Sequence[float], k: int, rel_tol: float) -> bool:
+    """True when the last of ``history`` is less than ``rel_tol`` (relative) below the
+    finite value ``k`` entries before it."""
+    if len(history) <= k:
+        return False
+    old = history[-1 - k]
+    return math.isfinite(old) and old - history[-1] <= rel_tol * old
 
 
 class _Search:
@@ -616,11 +622,10 @@ class _Search:
     def stalled(self) -> bool:
         """True when the last ``restart`` generations (since the last polish or fresh start)
         lowered the best fitness by less than :data:`RESTART_TOL`."""
-        k = self.par.restart
-        if k is None:
+        if self.par.restart is None:
             return False
         best = [r["best_fitness"] for r in self.gen_rows[self.mark:]]
-        return len(best) > k and best[-1 - k] - best[-1] <= RESTART_TOL * best[-1 - k]
+        return _stagnant(best, self.par.restart, RESTART_TOL)
 
     def futile_start(self) -> bool:
         """Whether a stalled search should end rather than start again (target-free stops):
@@ -637,8 +642,7 @@ class _Search:
     def restart(self) -> None:
         """Keep the best crack aside and start again in the long range with a fresh random
         population, drawn and evaluated in the next generation (:meth:`run`)."""
-        if self.kept is None or self.pop[0].key < self.kept.key:
-            self.kept = self.pop[0]
+        self.kept = self.best()
         self.phase, self.restarts = "restart", self.restarts + 1
 
     def best(self) -> _Member:
