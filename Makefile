@@ -5,6 +5,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.stamp
 PROFILE ?= paper
 FRESH  ?= 0
+# JOBS: notebooks executing at once, each after those whose stored runs it reads
+JOBS   ?= 2
 # SCHEDULER=tcp://host:8786: compute the missing runs on that Dask cluster (HOLOCRACK_SCHEDULER)
 SCHEDULER ?=
 export OMP_NUM_THREADS ?= 1
@@ -28,8 +30,8 @@ bench: $(STAMP)  ## print the timing tables
 reference: $(STAMP)  ## regenerate the shipped reference FE data of experiments I-III
 	$(PY) -m holocrack reference
 
-figures: $(STAMP)  ## execute every notebook (PROFILE=paper|quick; FRESH=1 recomputes every run; SCHEDULER=tcp://host:8786)
-	$(if $(SCHEDULER),HOLOCRACK_SCHEDULER=$(SCHEDULER)) $(PY) -m holocrack.companion --profile $(PROFILE) --out book/results $(if $(filter 1,$(FRESH)),--fresh)
+figures: $(STAMP)  ## execute every notebook (PROFILE=paper|quick; FRESH=1 recomputes every run; JOBS=2; SCHEDULER=tcp://host:8786)
+	$(if $(SCHEDULER),HOLOCRACK_SCHEDULER=$(SCHEDULER)) $(PY) -m holocrack.companion --profile $(PROFILE) --out book/results --jobs $(JOBS) $(if $(filter 1,$(FRESH)),--fresh)
 
 book: $(STAMP)  ## build the HTML book from the executed notebooks (executes them when missing)
 	@test -f book/results/differences.ipynb || $(MAKE) figures

@@ -33,7 +33,7 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -47,7 +47,7 @@ from skfem.models.elasticity import linear_elasticity
 from .fracture import interaction_density, sif_from_interaction
 from .mesh import CrackMesh, mesh_plate
 from .problem import ON_CRACK_TOL, Crack, Plate, Problem
-from .responses import Responses
+from .responses import Responses, check_outputs
 
 __all__ = [
     "GRADING",
@@ -359,10 +359,13 @@ class FEModel:
         warm_start: Sequence[Any] | None = None,
         epochs: int | None = None,
         seed: int | Sequence[int] = 0,
+        outputs: Collection[str] | None = None,
     ) -> Responses:
         """Strains (N, n, 3), displacements (N, n, 2), SIFs (N, 2, 2) at ``points``
-        (complex, default the sensors); ``warm_start``, ``epochs``, ``seed`` are ignored."""
+        (complex, default the sensors), those of ``outputs`` (default all: a solve gives
+        them all); ``warm_start``, ``epochs``, ``seed`` are ignored."""
         t0, c0 = time.perf_counter(), time.process_time()
+        asked = check_outputs(outputs)
         z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"crack {k}")
@@ -376,7 +379,7 @@ class FEModel:
         return Responses(
             strains, disp, sif, np.full(n, np.nan), [None] * n,
             time.perf_counter() - t0, time.process_time() - c0,
-        )
+        ).keep(asked)
 
 
 def _atomic_write_npz(path: Path, **arrays: np.ndarray) -> None:

@@ -48,7 +48,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,7 +57,7 @@ import torch
 from . import hnn_c
 from .potentials import displacements_from_potentials, rice_potentials, stresses_from_potentials
 from .problem import Crack, Problem, strain_from_stress
-from .responses import Responses
+from .responses import Responses, check_outputs
 
 __all__ = [
     "HNNModel",
@@ -717,6 +717,7 @@ class HNNModel:
         warm_start: Sequence[HNNState | None] | None = None,
         epochs: int | None = None,
         seed: int | Sequence[int] = 0,
+        outputs: Collection[str] | None = None,
     ) -> Responses:
         """Train the two networks of every crack and return their responses at ``points``.
 
@@ -725,8 +726,11 @@ class HNNModel:
         ``None`` trains fresh for ``epochs`` (default 200). ``epochs`` overrides both.
         ``seed`` (one int for all, or one per crack) fixes crack ``k``'s boundary points
         and initial weights: crack ``k`` gives the same numbers alone or in any population.
+        Every output is computed (they cost little beside the training); ``outputs`` only
+        selects those returned.
         """
         t0, c0 = time.perf_counter(), time.process_time()
+        asked = check_outputs(outputs)
         cracks = list(cracks)
         if not cracks:
             raise ValueError("evaluate needs at least one crack")
@@ -784,7 +788,7 @@ class HNNModel:
             states=states,
             wall_seconds=time.perf_counter() - t0,
             cpu_seconds=time.process_time() - c0,
-        )
+        ).keep(asked)
 
 
 def warm_up(

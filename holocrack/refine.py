@@ -98,7 +98,7 @@ def _frozen(model: Model, crack: Crack) -> Model:
     from .trefftz import TrefftzModel
 
     if isinstance(model, TrefftzModel) and len(model.stages) > 1:
-        degree = model.evaluate([crack]).states[0].degree
+        degree = model.evaluate([crack], outputs=("strains",)).states[0].degree
         return TrefftzModel(model.problem, degree=degree, tol=model.tol)
     return model
 
@@ -115,7 +115,8 @@ class _Residuals:
 
     def _strains(self, ps: list[np.ndarray]) -> np.ndarray:
         self.evaluations += len(ps)
-        return self.model.evaluate([Crack.from_array(p) for p in ps]).strains
+        return self.model.evaluate([Crack.from_array(p) for p in ps],
+                                   outputs=("strains",)).strains
 
     def weigh(self, strains: np.ndarray) -> np.ndarray:
         return ((strains - self.measured) / self.rms).reshape(strains.shape[0], -1)

@@ -8,7 +8,7 @@ genetic search never knows which model it drives.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -16,7 +16,24 @@ import numpy as np
 
 from .problem import Crack, Problem
 
-__all__ = ["Model", "Responses"]
+__all__ = ["OUTPUTS", "Model", "Responses", "check_outputs"]
+
+#: The fields of :class:`Responses` that ``Model.evaluate(..., outputs=...)`` may ask for.
+OUTPUTS = ("strains", "displacements", "sif")
+
+
+def check_outputs(outputs: Collection[str] | None) -> frozenset[str]:
+    """The set of requested outputs: all of :data:`OUTPUTS` for ``None``; an unknown name or
+    an empty request is an error."""
+    if outputs is None:
+        return frozenset(OUTPUTS)
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    asked = frozenset(outputs)
+    unknown = sorted(asked - set(OUTPUTS))
+    if unknown or not asked:
+        raise ValueError(f"outputs must be a non-empty subset of {OUTPUTS}, got {outputs!r}")
+    return asked
 
 
 @dataclass
@@ -26,6 +43,8 @@ class Responses:
     Attributes
     ----------
     strains : (N, n, 3) ``eps_xx, eps_yy, gamma_xy`` (engineering shear), dimensionless.
+        This and the next two are ``None`` when the evaluation did not ask for them
+        (``outputs``): a model computes only what it is asked for.
     displacements : (N, n, 2) ``u_x, u_y`` (length), defined up to a rigid-body motion
         (each model removes it its own documented way).
     sif : (N, 2, 2) stress intensity factors, ``sif[k, t] = (K_I, K_II)`` at tip ``t``
@@ -40,9 +59,9 @@ class Responses:
         Models without such a check report True.
     """
 
-    strains: np.ndarray
-    displacements: np.ndarray
-    sif: np.ndarray
+    strains: np.ndarray | None
+    displacements: np.ndarray | None
+    sif: np.ndarray | None
     loss: np.ndarray
     states: list[Any] = field(default_factory=list)
     wall_seconds: float = 0.0
@@ -53,8 +72,16 @@ class Responses:
         if self.converged is None:
             self.converged = np.ones(len(self), dtype=bool)
 
+    def keep(self, asked: Collection[str]) -> Responses:
+        """This response with the outputs not in ``asked`` (:func:`check_outputs`) set to
+        ``None``: for models that compute every output at once."""
+        for name in OUTPUTS:
+            if name not in asked:
+                setattr(self, name, None)
+        return self
+
     def __len__(self) -> int:
-        return int(self.strains.shape[0])
+        return int(self.loss.shape[0])
 
 
 class Model(Protocol):
@@ -72,10 +99,13 @@ class Model(Protocol):
         warm_start: Sequence[Any] | None = None,
         epochs: int | None = None,
         seed: int | Sequence[int] = 0,
+        outputs: Collection[str] | None = None,
     ) -> Responses:
         """Responses of each crack at ``points`` (complex, default: the problem's sensors).
 
         ``warm_start`` (one state or ``None`` per crack), ``epochs`` and ``seed`` matter
-        only for trained models; deterministic solvers accept and ignore them.
+        only for trained models; deterministic solvers accept and ignore them. ``outputs``
+        (default: all of :data:`OUTPUTS`) names the fields to compute; the others are
+        ``None`` (the genetic search asks for the strains alone).
         """
         ...

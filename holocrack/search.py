@@ -404,6 +404,7 @@ class _Evaluator:
                 warm_start=states if any(s is not None for s in states) else None,
                 epochs=epochs,
                 seed=seeds,
+                outputs=(self.data,),
             )
             values = resp.strains if self.data == "strains" else resp.displacements
             F = fitness(values, self.measured)

@@ -40,9 +40,10 @@ eq. (9) in expectation).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,7 +51,7 @@ import numpy as np
 
 from .potentials import displacements_from_potentials, rice_potentials, stresses_from_potentials
 from .problem import Crack, Problem, strain_from_stress
-from .responses import Responses
+from .responses import Responses, check_outputs
 
 __all__ = [
     "MAX_DEGREE",
@@ -76,6 +77,14 @@ def _n_edge(K: int) -> int:
     return K + 16
 
 
+@functools.lru_cache(maxsize=128)
+def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on ``[-1, 1]`` (cached, read-only)."""
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
+
+
 def boundary_nodes(L: float, n_edge: int, traction: float):
     """Gauss-Legendre nodes on the four edges of ``[-L, L]^2``.
 
@@ -83,7 +92,7 @@ def boundary_nodes(L: float, n_edge: int, traction: float):
     ``nx, ny``, arc-length weights ``w`` (summing to the perimeter ``8 L``) and the prescribed
     tractions ``tx, ty`` (``(0, +T)`` on top, ``(0, -T)`` on the bottom, free sides).
     """
-    x, wg = np.polynomial.legendre.leggauss(int(n_edge))
+    x, wg = _gauss(int(n_edge))
     s, ws = x * L, wg * L
     z = np.concatenate([s + 1j * L, s - 1j * L, -L + 1j * s, L + 1j * s])
     nx = np.repeat([0.0, 0.0, -1.0, 1.0], n_edge)
@@ -276,14 +285,16 @@ def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int]):
     return keep, np.stack(res, axis=1), R, scale
 
 
-def _coefficients(keep, R, scale, k: int, K: int, n_total: int) -> np.ndarray:
-    """The real unknowns (4(K+1),) of crack ``k`` at degree ``K`` from the QR factor."""
+def _coefficients(keep, R, scale, K: int, n_total: int) -> tuple[np.ndarray, np.ndarray]:
+    """The coefficients ``c, d`` (N, n_total / 4) of every crack at degree ``K`` from the
+    QR factor, zero above ``K``."""
     p = int(np.searchsorted(keep, 4 * (K + 1)))
     n = R.shape[2] - 1
-    x = np.linalg.solve(R[k, :p, :p], R[k, :p, n]) / scale[k, :p]
-    full = np.zeros(n_total)
-    full[keep[:p]] = x
-    return full[: 4 * (K + 1)]
+    x = np.linalg.solve(R[:, :p, :p], R[:, :p, n, None])[:, :, 0] / scale[:, :p]
+    full = np.zeros((R.shape[0], n_total))
+    full[:, keep[:p]] = x
+    full = full.reshape(R.shape[0], -1, 4)
+    return full[:, :, 0] + 1j * full[:, :, 1], full[:, :, 2] + 1j * full[:, :, 3]
 
 
 def _pad(H: np.ndarray, K: int) -> np.ndarray:
@@ -386,31 +397,30 @@ class TrefftzModel:
         rel = res / math.sqrt(float(np.sum(w))) / abs(plate.traction)
         fits = []
         for j, Kj in enumerate(degrees):
-            row = []
-            for k, crack in enumerate(cracks):
-                x = _coefficients(keep, R, scale, k, Kj, A.shape[2])
-                x = np.concatenate([x, np.zeros(A.shape[2] - x.size)]).reshape(K + 1, 4)
-                c, d = x[:, 0] + 1j * x[:, 1], x[:, 2] + 1j * x[:, 3]
-                row.append(TrefftzState(crack, H[k], D[k], q0, c, d, Kj, float(rel[k, j])))
-            fits.append(row)
+            c, d = _coefficients(keep, R, scale, Kj, A.shape[2])
+            fits.append([TrefftzState(crack, H[k], D[k], q0, c[k], d[k], Kj, float(rel[k, j]))
+                         for k, crack in enumerate(cracks)])  # fmt: skip
         return fits
 
-    def fit(self, cracks: Sequence[Crack], points: np.ndarray) -> list[TrefftzState]:
-        """The fitted state of every crack, its degree chosen on the strains at ``points``.
+    def fit(self, cracks: Sequence[Crack], points: np.ndarray):
+        """The fitted state of every crack, its degree chosen on the strains at ``points``,
+        and those strains (N, P, 3).
 
         Per stage, the degrees are raised until the change (the fitness between the strains
         of two consecutive degrees) is at most ``tol`` (converged) or the boundary residual
         falls by less than a tenth (stalled: no later stage can help); a crack with neither
-        goes on to the next stage.
+        goes on to the next stage. The degrees of a stage share one basis, evaluated at the
+        points once.
         """
         chosen: list[TrefftzState] = [None] * len(cracks)  # type: ignore[list-item]
+        strains = np.zeros((len(cracks), points.size, 3))
         pending = list(range(len(cracks)))
         for stage in self.stages:
             if not pending:
                 break
             fits = self._fit_stage([cracks[i] for i in pending], stage)
             z = np.broadcast_to(points[None, :], (len(pending), points.size))
-            eps = [self._strains(f, z) for f in fits]
+            eps = self._stage_strains(fits, z)
             left = []
             for k, i in enumerate(pending):
                 for j in range(1, len(stage)):
@@ -422,32 +432,45 @@ class TrefftzModel:
                 else:
                     left.append(i)
                 chosen[i] = st
+                strains[i] = eps[j][k]
             pending = left
-        return chosen
+        return chosen, strains
 
-    def _potentials(self, states: Sequence[TrefftzState], z: np.ndarray, order: int = 2):
+    def _stage_strains(self, fits: list[list[TrefftzState]], z: np.ndarray) -> list[np.ndarray]:
+        """Strains (N, P, 3) at global points ``z`` (N, P) of each degree's fits of one
+        stage (:meth:`_fit_stage`), from one evaluation of the stage's basis."""
+        plate = self.problem.plate
+        H, D, _, _ = _stacked(fits[0])
+        zh, rot, zc, a = _crack_frame([s.crack for s in fits[0]], z)
+        basis = _point_basis(zh, H, D, fits[0][0].q0, 2)
+        out = []
+        for row in fits:
+            c, d = np.stack([s.c for s in row]), np.stack([s.d for s in row])
+            _, dphi, ddphi, _, domega = _potentials(basis, c, d, zh, a)
+            sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
+            out.append(np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1))
+        return out
+
+    def _state_potentials(self, states: Sequence[TrefftzState], z: np.ndarray, order: int):
         """Frames and crack-frame potentials of fitted cracks at global points ``z`` (N, P).
 
         ``order=1`` skips ``phi_hat''`` (returned as ``None``): what displacements need.
         """
-        rot, zc, a = _frames([s.crack for s in states])
-        zh = rot * (z - zc)
+        zh, rot, zc, a = _crack_frame([s.crack for s in states], z)
         H, D, c, d = _stacked(states)
-        q = _basis(zh, H, D, states[0].q0, order)
-        qc = _basis(zh, H.conj(), D.conj(), states[0].q0, 1)
-        chi = [np.einsum("nk,nkp->np", c, t) for t in q]
-        gam = [np.einsum("nk,nkp->np", d, t) for t in q]
-        chi_c = [np.einsum("nk,nkp->np", c.conj(), t) for t in qc]
-        gam_c = [np.einsum("nk,nkp->np", d.conj(), t) for t in qc]
-        pot = rice_potentials(*_rice(zh, a), chi, gam, chi_c, gam_c)
+        pot = _potentials(_point_basis(zh, H, D, states[0].q0, order), c, d, zh, a)
         return zh, rot, zc, pot
 
-    def _strains(self, states: Sequence[TrefftzState], z: np.ndarray) -> np.ndarray:
-        """Strains (N, P, 3) of fitted cracks at global points ``z`` (N, P)."""
-        plate = self.problem.plate
-        zh, rot, zc, (_, dphi, ddphi, _, domega) = self._potentials(states, z)
-        sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
-        return np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1)
+    def _displacements(self, states: Sequence[TrefftzState], z: np.ndarray) -> np.ndarray:
+        """Displacements (N, P, 2) of fitted cracks at points ``z`` (P,), the rigid motion
+        removed (:meth:`_rigid_motion`, recorded in each state)."""
+        zg = np.broadcast_to(z[None, :], (len(states), z.size))
+        zh, rot, zc, (phi, dphi, _, omega, _) = self._state_potentials(states, zg, order=1)
+        u = displacements_from_potentials(self.problem.plate, zg, zh, rot, zc, phi, dphi, omega)
+        for k, (s, rigid) in enumerate(zip(states, self._rigid_motion(states))):
+            s.rigid = rigid
+            u[k] -= rigid[0] + 1j * rigid[1] * z
+        return np.stack([u.real, u.imag], axis=-1)
 
     def _rigid_motion(self, states: Sequence[TrefftzState]) -> list[tuple[complex, float]]:
         """Mean translation and rotation of each fitted field over the plate (as the FE).
@@ -463,11 +486,11 @@ class TrefftzModel:
         K = max(s.degree for s in states)
         zb, nx, ny, w, _, _ = boundary_nodes(plate.L, _n_edge(K), plate.traction)
         zg = np.broadcast_to(zb[None, :], (len(states), zb.size))
-        zh, rot, zc, (phi_h, dphi, _, omega, _) = self._potentials(states, zg, order=1)
+        zh, rot, zc, (phi_h, dphi, _, omega, _) = self._state_potentials(states, zg, order=1)
         psi = rot * omega - (rot * zh + zc.conj()) * dphi
         dz = 1j * (nx + 1j * ny) * w
         integrals = [np.sum(g * dz, axis=1) for g in _green_terms(zg, phi_h / rot, dphi, psi)]
-        th, wt = np.polynomial.legendre.leggauss(K + 16)
+        th, wt = _gauss(K + 16)
         th, wt = (th + 1.0) * np.pi / 2.0, wt * np.pi / 2.0
         a = np.array([s.crack.a for s in states])[:, None]
         x = (a * np.cos(th)).astype(complex)
@@ -499,6 +522,7 @@ class TrefftzModel:
         warm_start: Sequence[Any] | None = None,
         epochs: int | None = None,
         seed: int | Sequence[int] = 0,
+        outputs: Collection[str] | None = None,
     ) -> Responses:
         """Fit every crack and return strains, displacements and SIFs at ``points``.
 
@@ -506,9 +530,11 @@ class TrefftzModel:
         Deterministic and not trained: ``warm_start`` and ``seed`` are ignored, ``epochs``
         is refused. ``Responses.converged[k]`` is False where crack ``k``'s fit did not meet
         ``tol`` (its state says by how much); ``loss`` is the mean squared boundary traction
-        misfit.
+        misfit. ``outputs`` (default all): the displacements (with the rigid motion's
+        quadrature, a fifth of the cost) and the SIFs are computed only when asked for.
         """
         t0, c0 = time.perf_counter(), time.process_time()
+        asked = check_outputs(outputs)
         cracks = list(cracks)
         if not cracks:
             raise ValueError("evaluate needs at least one crack")
@@ -519,20 +545,12 @@ class TrefftzModel:
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"cracks[{k}]")
             self.problem.check_off_crack(c, z, f"crack {k}")
-        states = self.fit(cracks, z)
-        zg = np.broadcast_to(z[None, :], (len(cracks), z.size))
-        zh, rot, zc, (phi, dphi, ddphi, omega, domega) = self._potentials(states, zg)
-        sxx, syy, sxy = stresses_from_potentials(zg, zh, rot, zc, dphi, ddphi, domega)
-        strains = np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1)
-        u = displacements_from_potentials(plate, zg, zh, rot, zc, phi, dphi, omega)
-        for k, (s, rigid) in enumerate(zip(states, self._rigid_motion(states))):
-            s.rigid = rigid
-            u[k] -= rigid[0] + 1j * rigid[1] * z
+        states, strains = self.fit(cracks, z)
         residual = np.array([s.residual for s in states])
         return Responses(
-            strains=strains,
-            displacements=np.stack([u.real, u.imag], axis=-1),
-            sif=_sif(states),
+            strains=strains if "strains" in asked else None,
+            displacements=self._displacements(states, z) if "displacements" in asked else None,
+            sif=_sif(states) if "sif" in asked else None,
             loss=(residual * plate.traction) ** 2,
             states=list(states),
             wall_seconds=time.perf_counter() - t0,
@@ -545,11 +563,39 @@ def _stacked(states: Sequence[TrefftzState]):
     """``H`` (N, K + 1, K), ``D`` (N, K + 1, K + 1) and the coefficients ``c, d`` (N, K + 1)
     of fitted cracks, padded to the largest ``K``."""
     K = max(s.H.shape[1] for s in states)
-    H = np.stack([_pad(s.H, K) for s in states])
-    D = np.stack([np.pad(s.D, (0, K + 1 - s.D.shape[0])) for s in states])
-    c = np.stack([np.pad(s.c, (0, K + 1 - s.c.size)) for s in states])
-    d = np.stack([np.pad(s.d, (0, K + 1 - s.d.size)) for s in states])
+    N = len(states)
+    H = np.zeros((N, K + 1, K), dtype=complex)
+    D = np.zeros((N, K + 1, K + 1), dtype=complex)
+    c, d = np.zeros((N, K + 1), dtype=complex), np.zeros((N, K + 1), dtype=complex)
+    for i, s in enumerate(states):
+        k = s.H.shape[1]
+        H[i] = s.H if k == K else _pad(s.H, K)
+        D[i, : k + 1, : k + 1] = s.D
+        c[i, : s.c.size], d[i, : s.d.size] = s.c, s.d
     return H, D, c, d
+
+
+def _crack_frame(cracks: Sequence[Crack], z: np.ndarray):
+    """Crack-frame points ``zh`` (N, P) of global points ``z`` (N, P), and the frames
+    ``rot, zc, a`` (:func:`_frames`)."""
+    rot, zc, a = _frames(cracks)
+    return rot * (z - zc), rot, zc, a
+
+
+def _point_basis(zh: np.ndarray, H, D, q0: float, order: int):
+    """``q_k`` with ``order`` derivatives and ``q_chk_k`` with one at crack-frame points."""
+    return _basis(zh, H, D, q0, order), _basis(zh, H.conj(), D.conj(), q0, 1)
+
+
+def _potentials(basis, c: np.ndarray, d: np.ndarray, zh: np.ndarray, a: np.ndarray):
+    """Crack-frame potentials (:func:`holocrack.potentials.rice_potentials`) of coefficients
+    ``c, d`` (N, K + 1) on a :func:`_point_basis` at ``zh``."""
+    q, qc = basis
+    chi = [np.einsum("nk,nkp->np", c, t) for t in q]
+    gam = [np.einsum("nk,nkp->np", d, t) for t in q]
+    chi_c = [np.einsum("nk,nkp->np", c.conj(), t) for t in qc]
+    gam_c = [np.einsum("nk,nkp->np", d.conj(), t) for t in qc]
+    return rice_potentials(*_rice(zh, a), chi, gam, chi_c, gam_c)
 
 
 def _sif(states: Sequence[TrefftzState]) -> np.ndarray:

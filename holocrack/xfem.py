@@ -50,7 +50,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
@@ -59,7 +59,7 @@ from scipy.sparse.linalg import splu
 
 from .fracture import interaction_density, sif_from_interaction
 from .problem import Crack, Problem
-from .responses import Responses
+from .responses import Responses, check_outputs
 
 __all__ = ["XFEMModel", "XFEMSolution"]
 
@@ -772,12 +772,16 @@ class XFEMModel:
         warm_start: Sequence[Any] | None = None,
         epochs: int | None = None,
         seed: int | Sequence[int] = 0,
+        outputs: Collection[str] | None = None,
     ) -> Responses:
         """Responses of each crack at ``points`` (default: the sensors); see :class:`Model`.
 
         ``warm_start``, ``epochs`` and ``seed`` are accepted and ignored (deterministic).
+        The SIFs (an interaction integral, a fifth of the cost) are computed only when
+        ``outputs`` asks for them.
         """
         t0, c0 = time.perf_counter(), time.process_time()
+        asked = check_outputs(outputs)
         z = self.problem.sensors.z if points is None else np.asarray(points, complex).ravel()
         N = len(cracks)
         strains, disp = np.zeros((N, z.size, 3)), np.zeros((N, z.size, 2))
@@ -787,7 +791,8 @@ class XFEMModel:
         for k, crack in enumerate(cracks):
             sol = self.solve(crack)
             disp[k], strains[k] = sol.fields(z)
-            sif[k] = sol.sif()
+            if "sif" in asked:
+                sif[k] = sol.sif()
         return Responses(
             strains=strains,
             displacements=disp,
@@ -796,5 +801,5 @@ class XFEMModel:
             states=[None] * N,
             wall_seconds=time.perf_counter() - t0,
             cpu_seconds=time.process_time() - c0,
-        )
+        ).keep(asked)
 

@@ -112,13 +112,38 @@ def companion(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("companion")
     shutil.copytree(hc.ROOT / "book", root / "book",
                     ignore=shutil.ignore_patterns("_build", "results"))
-    for name in hc.NOTEBOOKS:
-        declared = runner.notebook_parameters(name)
+
+    def parameters(name: str) -> dict:
         params = {"profile": "quick", "figures_dir": str(root / "figures")}
-        if "store" in declared:
+        if "store" in runner.notebook_parameters(name):
             params["store"] = str(root / "store")
-        runner.execute(name, root / "book" / "results", params, log=False)
+        return params
+
+    # two at once, as make figures runs them: each after the notebooks whose runs it reads
+    assert runner.execute_all(hc.NOTEBOOKS, root / "book" / "results", parameters, jobs=2) == {}
     return root
+
+
+def test_a_failed_notebook_stops_only_those_that_need_it(tmp_path):
+    """efficiency fails (a parameter it does not declare): fitness, which reads its runs,
+    is not run and says why; experiments, which needs nothing, runs."""
+    def parameters(name: str) -> dict:
+        return {"nonsense": 1} if name == "efficiency" else {"profile": "quick",
+                                                            "figures_dir": str(tmp_path)}
+    failed = runner.execute_all(["fitness", "efficiency", "experiments"], tmp_path, parameters,
+                                jobs=2)
+    assert failed == {"efficiency": "ValueError: notebook efficiency has no parameters ['nonsense']",
+                      "fitness": "not run: it needs efficiency, which did not run"}
+    assert (tmp_path / "experiments.ipynb").is_file()
+    assert not (tmp_path / "fitness.ipynb").exists()
+
+
+def test_start_order_and_needs_name_every_notebook_once():
+    assert sorted(runner.START_ORDER) == sorted(hc.NOTEBOOKS)
+    for name, needs in hc.NEEDS.items():
+        assert name in hc.NOTEBOOKS and set(needs) <= set(hc.NOTEBOOKS) - {name}
+        # a notebook starts after what it needs, so START_ORDER never waits on a later one
+        assert all(runner.START_ORDER.index(d) < runner.START_ORDER.index(name) for d in needs)
 
 
 def test_notebook_defaults_are_the_paper_profile():

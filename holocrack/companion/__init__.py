@@ -17,7 +17,7 @@
 """
 
 from .plotting import COLORS, LABELS, draw_crack, draw_plate, save, style
-from .profiles import NOTEBOOKS, PAPER, QUICK, ROOT, figures_dir, settings, store_dir
+from .profiles import NEEDS, NOTEBOOKS, PAPER, QUICK, ROOT, figures_dir, settings, store_dir
 from .report import comparison, publish
 from .store import load_runs, table
 from .studies import (
@@ -36,6 +36,7 @@ __all__ = [
     "EFFICIENCY_STRATEGIES",
     "LABELS",
     "NOISE_STRATEGIES",
+    "NEEDS",
     "NOTEBOOKS",
     "PAPER",
     "QUICK",

@@ -167,7 +167,7 @@ def true_crack_fitness(cases: Sequence[str]) -> float:
     values = []
     for name in cases:
         problem, crack = _case(name)
-        strains = TrefftzModel(problem).evaluate([crack]).strains[0]
+        strains = TrefftzModel(problem).evaluate([crack], outputs=("strains",)).strains[0]
         values.append(fitness(strains, problem.sensors.strains))
     return float(max(values)) if values else float("nan")
 
@@ -239,7 +239,7 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
                     crack = Crack.from_center(complex(x, y), a, np.radians(ang))
                     value = np.nan
                     if not problem.on_crack(crack).any():
-                        strains = model.evaluate([crack]).strains[0]
+                        strains = model.evaluate([crack], outputs=("strains",)).strains[0]
                         res = _Residuals(model, strains, problem.plate.L)
                         r, J = res.both(crack.as_array())
                         u = uncertainty(r, J, problem, noise, crack.as_array())

@@ -14,7 +14,7 @@ from typing import Any
 
 from ..cases import CASES, random_set
 
-__all__ = ["NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
+__all__ = ["NEEDS", "NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
 
 #: The repository root (the folder holding ``holocrack/``, ``notebooks/``, ``book/``).
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,6 +37,17 @@ NOTEBOOKS = (
     "uncertainty",
     "differences",
 )
+
+#: What each notebook waits for when several execute at once (``make figures JOBS=2``): the
+#: notebooks that compute stored runs it reads too (so that no two compute one run at once),
+#: and for the last page every other page's numbers.
+NEEDS: dict[str, tuple[str, ...]] = {
+    "fitness": ("efficiency",),
+    "snapshots": ("efficiency",),
+    "validation": ("efficiency",),
+    "beyond": ("efficiency", "noise"),
+    "differences": tuple(n for n in NOTEBOOKS if n != "differences"),
+}
 
 _HNN_PAPER = {"kernel": "c"}
 _HNN_QUICK = {"epochs": 20, "n_boundary": 100}

@@ -5,16 +5,24 @@ from __future__ import annotations
 
 import argparse
 import logging
+import multiprocessing
 import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 from .drawings import write_flowcharts
-from .profiles import NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
+from .profiles import NEEDS, NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
 
-__all__ = ["execute", "main", "notebook_parameters"]
+__all__ = ["START_ORDER", "execute", "execute_all", "main", "notebook_parameters"]
+
+#: The order notebooks start in when several execute at once: first the two whose runs
+#: the most others read, then the longest (the beyond page waits for both), the rest in
+#: the book's order. Every notebook of :data:`NOTEBOOKS` once.
+START_ORDER = ("efficiency", "noise", "beyond", "epochs", "uncertainty", "validation",
+               "accuracy_cost", "experiments", "accuracy", "fitness", "snapshots", "differences")
 
 
 def notebook_parameters(name: str) -> dict[str, str]:
@@ -61,6 +69,61 @@ def execute(name: str, out_dir: Path, parameters: dict[str, Any], log: bool = Tr
     return target
 
 
+def _execute_task(name: str, out_dir: str, parameters: dict[str, Any]) -> str | None:
+    """:func:`execute` in a worker process, its log lines marked with ``name``; the error
+    (its first line) instead of raising, so that a failure never has to cross processes."""
+    logging.basicConfig(level=logging.INFO, format=f"    {name}: %(message)s", force=True)
+    try:
+        execute(name, Path(out_dir), parameters)
+    except Exception as e:  # reported by name to the parent
+        first = str(e).strip().splitlines()
+        return f"{type(e).__name__}: {first[0] if first else ''}"
+    return None
+
+
+def execute_all(names: Sequence[str], out_dir: Path, parameters: Callable[[str], dict],
+                jobs: int) -> dict[str, str]:
+    """Execute ``names`` (:func:`execute`), up to ``jobs`` at once in worker processes, each
+    after the notebooks it :data:`~holocrack.companion.profiles.NEEDS` among ``names``, in
+    :data:`START_ORDER`. Progress goes to stdout. Returns the notebooks that failed, or were
+    not run because one they need failed, with the reason; the others still run.
+    """
+    waiting = [n for n in START_ORDER if n in names]
+    running: dict[Future, tuple[str, float]] = {}
+    done: set[str] = set()
+    failed: dict[str, str] = {}
+    t0 = time.perf_counter()
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max(1, min(jobs, len(waiting))), mp_context=ctx) as pool:
+        while waiting or running:
+            for name in list(waiting):
+                needs = [d for d in NEEDS.get(name, ()) if d in names]
+                lost = [d for d in needs if d in failed]
+                if lost:
+                    waiting.remove(name)
+                    failed[name] = f"not run: it needs {', '.join(lost)}, which did not run"
+                elif len(running) < jobs and all(d in done for d in needs):
+                    waiting.remove(name)
+                    print(f"[{time.perf_counter() - t0:5.0f} s] {name} starts", flush=True)
+                    future = pool.submit(_execute_task, name, str(out_dir), parameters(name))
+                    running[future] = (name, time.perf_counter())
+            if not running:
+                break
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                name, start = running.pop(future)
+                error = future.result()
+                took = f"{time.perf_counter() - start:.0f} s"
+                if error is None:
+                    done.add(name)
+                    print(f"[{time.perf_counter() - t0:5.0f} s] {name} done in {took}", flush=True)
+                else:
+                    failed[name] = error
+                    print(f"[{time.perf_counter() - t0:5.0f} s] {name} FAILED after {took}: "
+                          f"{error}", flush=True)
+    return failed
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m holocrack.companion",
                                      description="Execute the figure notebooks with papermill.")
@@ -71,28 +134,39 @@ def _parser() -> argparse.ArgumentParser:
                         help="delete the profile's run store first: recompute every run")
     parser.add_argument("--only", nargs="+", choices=NOTEBOOKS, help="these notebooks only")
     parser.add_argument("--processes", type=int, default=None, help="study worker processes")
+    parser.add_argument("--jobs", type=int, default=2,
+                        help="notebooks executing at once (default 2), each after those whose "
+                             "stored runs it reads")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Draw the book's flowcharts, execute the notebooks (``make figures``)."""
-    args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="    %(message)s")  # the notebooks' output
+    parser = _parser()
+    args = parser.parse_args(argv)
+    for flag in ("processes", "jobs"):
+        value = getattr(args, flag)
+        if value is not None and value < 1:
+            parser.error(f"--{flag} must be a positive integer, got {value}")
     write_flowcharts(ROOT / "book" / "images")
     store = store_dir(args.profile)
     if args.fresh and store.is_dir():
         print(f"FRESH: removing the run store {store}", flush=True)
         shutil.rmtree(store)
-    names = args.only or NOTEBOOKS
-    t0 = time.perf_counter()
-    for i, name in enumerate(names, 1):
-        t = time.perf_counter()
-        print(f"[{i}/{len(names)}] {name} (profile {args.profile})", flush=True)
+    names = tuple(dict.fromkeys(args.only or NOTEBOOKS))
+
+    def parameters(name: str) -> dict[str, Any]:
         params: dict[str, Any] = {"profile": args.profile}
         if args.processes is not None and "processes" in notebook_parameters(name):
             params["processes"] = args.processes
-        execute(name, Path(args.out), params)
-        print(f"[{i}/{len(names)}] {name} done in {time.perf_counter() - t:.0f} s", flush=True)
-    print(f"{len(names)} notebooks in {time.perf_counter() - t0:.0f} s; figures in "
-          f"{figures_dir(args.profile)}", flush=True)
-    return 0
+        return params
+
+    t0 = time.perf_counter()
+    print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once", flush=True)
+    failed = execute_all(names, Path(args.out), parameters, args.jobs)
+    print(f"{len(names) - len(failed)} of {len(names)} notebooks in "
+          f"{time.perf_counter() - t0:.0f} s; figures in {figures_dir(args.profile)}", flush=True)
+    for name, reason in failed.items():
+        print(f"FAILED {name}: {reason} (its executed cells: {Path(args.out) / name}.ipynb)",
+              flush=True)
+    return 1 if failed else 0
