@@ -62,12 +62,13 @@ def _trefftz_rows(reps: int) -> list[Row]:
     exp = experiment(1, load_data=False)
     model = TrefftzModel(exp.problem)
     rand = random_cracks(9, exp.problem.search, np.random.default_rng(0))
-    return [
-        ("trefftz, population 9 (experiment I's crack)",
-         1e3 * _per_eval(model, [exp.crack] * 9, reps), "ms"),
-        ("trefftz, population 9 (random admissible cracks, seed 0)",
-         1e3 * _per_eval(model, rand, reps), "ms"),
-    ]  # fmt: skip
+    rows: list[Row] = []
+    for label, cracks in (("experiment I's crack", [exp.crack] * 9),
+                          ("random admissible cracks, seed 0", rand)):
+        rows.append((f"trefftz, population 9 ({label})", 1e3 * _per_eval(model, cracks, reps), "ms"))
+        rows.append((f"trefftz, population 9 ({label}), strains only (as the search)",
+                     1e3 * _per_eval(model, cracks, reps, outputs=("strains",)), "ms"))
+    return rows
 
 
 def cost_rows(quick: bool = False) -> list[Row]:
@@ -81,6 +82,10 @@ def cost_rows(quick: bool = False) -> list[Row]:
     for h in (0.12, 0.06, 0.03):
         t = _per_eval(XFEMModel(exp.problem, mesh_size=h), [exp.crack] * 3, reps)
         rows.append((f"xfem, h = {h}L (experiment I's crack)", 1e3 * t, "ms"))
+    t = _per_eval(XFEMModel(exp.problem, mesh_size=0.06), [exp.crack] * 3, reps,
+                  outputs=("strains",))
+    rows.append(("xfem, h = 0.06L (experiment I's crack), strains only (as the search)", 1e3 * t,
+                 "ms"))
     if not quick:
         sol = solve(exp.problem.plate, exp.crack)
         rows.append(("reference fe solve (mesh, assemble, solve, SIFs), experiment I",

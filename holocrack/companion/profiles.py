@@ -39,13 +39,15 @@ NOTEBOOKS = (
 )
 
 #: What each notebook waits for when several execute at once (``make figures JOBS=2``): the
-#: notebooks that compute stored runs it reads too (so that no two compute one run at once),
-#: and for the last page every other page's numbers.
+#: notebook that computes stored runs it reads first (so that the two do not compute one run
+#: at once), and for the last page every other page's numbers. The beyond page, the longest,
+#: starts at once: it computes its own runs first and reads the efficiency and noise pages'
+#: runs last, by which time those pages, started beside it, have stored them (were one
+#: missing, it would compute it, the same run under the same key).
 NEEDS: dict[str, tuple[str, ...]] = {
     "fitness": ("efficiency",),
     "snapshots": ("efficiency",),
     "validation": ("efficiency",),
-    "beyond": ("efficiency", "noise"),
     "differences": tuple(n for n in NOTEBOOKS if n != "differences"),
 }
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import logging
 import multiprocessing
+import os
 import shutil
 import time
 from collections.abc import Callable, Sequence
@@ -18,10 +19,10 @@ from .profiles import NEEDS, NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
 
 __all__ = ["START_ORDER", "execute", "execute_all", "main", "notebook_parameters"]
 
-#: The order notebooks start in when several execute at once: first the two whose runs
-#: the most others read, then the longest (the beyond page waits for both), the rest in
-#: the book's order. Every notebook of :data:`NOTEBOOKS` once.
-START_ORDER = ("efficiency", "noise", "beyond", "epochs", "uncertainty", "validation",
+#: The order notebooks start in when several execute at once: the longest first (the beyond
+#: page, about two fifths of the paper-scale work), then the two whose runs others read, then
+#: the longer of the rest. Every notebook of :data:`NOTEBOOKS` once.
+START_ORDER = ("beyond", "efficiency", "noise", "epochs", "uncertainty", "validation",
                "accuracy_cost", "experiments", "accuracy", "fitness", "snapshots", "differences")
 
 
@@ -133,7 +134,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--fresh", action="store_true",
                         help="delete the profile's run store first: recompute every run")
     parser.add_argument("--only", nargs="+", choices=NOTEBOOKS, help="these notebooks only")
-    parser.add_argument("--processes", type=int, default=None, help="study worker processes")
+    parser.add_argument("--processes", type=int, default=None,
+                        help="worker processes of each notebook's studies (default: the CPU "
+                             "count shared among the --jobs notebooks, at least 1)")
     parser.add_argument("--jobs", type=int, default=2,
                         help="notebooks executing at once (default 2), each after those whose "
                              "stored runs it reads")
@@ -155,14 +158,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         shutil.rmtree(store)
     names = tuple(dict.fromkeys(args.only or NOTEBOOKS))
 
+    # as many busy processes as CPUs: more only slow each run (cache sharing, switches)
+    processes = args.processes or max(1, (os.cpu_count() or 1) // args.jobs)
+
     def parameters(name: str) -> dict[str, Any]:
         params: dict[str, Any] = {"profile": args.profile}
-        if args.processes is not None and "processes" in notebook_parameters(name):
-            params["processes"] = args.processes
+        if "processes" in notebook_parameters(name):
+            params["processes"] = processes
         return params
 
     t0 = time.perf_counter()
-    print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once", flush=True)
+    print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once, "
+          f"{processes} study process(es) each", flush=True)
     failed = execute_all(names, Path(args.out), parameters, args.jobs)
     print(f"{len(names) - len(failed)} of {len(names)} notebooks in "
           f"{time.perf_counter() - t0:.0f} s; figures in {figures_dir(args.profile)}", flush=True)
