@@ -225,6 +225,19 @@ def efficiency_numbers(med: pd.DataFrame, strategies: tuple[str, ...]) -> dict[s
     return numbers
 
 
+def unconverged_text(df: pd.DataFrame, labels: dict[str, str]) -> str:
+    """Which runs of a :func:`~.store.table` did not converge, in words: ``"every one of the
+    45 runs converges"`` or ``"all but 1 of the 45 runs converge (not: GA-XFEM on experiment
+    III, seed 2, stopped at 300 generations)"``."""
+    bad = df[~df.converged.astype(bool)]
+    if bad.empty:
+        return f"every one of the {len(df)} runs converges"
+    which = "; ".join(f"{labels[r.strategy]} on experiment {experiment(r.experiment).name}, "
+                      f"seed {r.seed}, stopped at {r.generations} generations"
+                      for r in bad.itertuples())
+    return f"all but {len(bad)} of the {len(df)} runs converge (not: {which})"
+
+
 def noise_means(df: pd.DataFrame) -> pd.DataFrame:
     """Mean detection error per noise level (rows) and strategy (columns), and the same
     normalised by the noise-free mean (columns ``("mean E" | "normalised", strategy)``)."""

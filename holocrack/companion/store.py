@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ..run import Run
-from ..study import RunSpec, outcomes, run_study
+from ..study import RunSpec, outcomes, run_key, run_study
 
 __all__ = ["load_runs", "long_range", "table"]
 
@@ -24,12 +24,13 @@ def load_runs(specs: Sequence[RunSpec], store: Path, processes: int | None = Non
     log shows it, the book (which drops stderr) does not.
     """
     store = Path(store)
-    before = {p.name for p in store.glob("*.json")} if store.is_dir() else set()
+    keys = {run_key(s) for s in specs}  # what was stored before, whoever else writes meanwhile
+    stored = sum((store / f"{k}.json").is_file() for k in keys)
     t0 = time.perf_counter()
     runs = run_study(specs, store, processes=processes)
-    new = {p.name for p in store.glob("*.json")} - before
-    print(f"{len(specs)} runs: {len(specs) - len(new)} from the store {store.name}/, "
-          f"{len(new)} computed in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    print(f"{len(specs)} runs: {stored} from the store {store.name}/, "
+          f"{len(keys) - stored} computed in {time.perf_counter() - t0:.0f} s",
+          file=sys.stderr, flush=True)
     return runs
 
 
