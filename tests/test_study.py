@@ -15,6 +15,7 @@ import pytest
 from holocrack.experiments import experiment
 from holocrack.io import write_sensors
 from holocrack.problem_io import write_problem
+from holocrack.provenance import differences, source_files
 from holocrack.search import detect
 from holocrack.study import RunSpec, load_spec_case, outcomes, run_key, run_study
 
@@ -125,12 +126,18 @@ def test_a_stored_paper_run_is_read_back_untouched_and_recomputes_to_round_off(c
     stamp = path.stat().st_mtime_ns
     (stored,) = run_study([STORED], PAPER_STORE, progress=False)
     assert path.stat().st_mtime_ns == stamp and not list(PAPER_STORE.glob("*.corrupt*"))
-    assert "1 of 1 stored runs, provenance unknown" in capsys.readouterr().err
+    # the committed store records the code that computed it; a run that other code computed
+    # is reported, never silently taken for this code's
+    prov = stored.outcome["provenance"]
+    assert prov["model"] == "xfem" and set(prov["sources"]) == set(source_files("xfem"))
+    changed = differences(prov, "xfem")
+    report = capsys.readouterr().err
+    assert ("1 of 1 stored runs, other code" in report) == bool(changed), report
     problem, target = load_spec_case(STORED)
     run = detect(None, problem, STORED.strategy, STORED.seed, target=target,
                  model_options=STORED.model)
     for k, v in stored.outcome.items():
-        if k in TIMING or k == "key":
+        if k in TIMING or k in ("key", "provenance"):
             continue
         if isinstance(v, float | list):
             assert run.outcome[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
