@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.stamp
 PROFILE ?= paper
 FRESH  ?= 0
-# JOBS: notebooks executing at once, each after those whose stored runs it reads
+# JOBS: notebooks executing at once (which waits for which: holocrack/companion/profiles.py NEEDS)
 JOBS   ?= 2
 # SCHEDULER=tcp://host:8786: compute the missing runs on that Dask cluster (HOLOCRACK_SCHEDULER)
 SCHEDULER ?=

@@ -138,8 +138,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="worker processes of each notebook's studies (default: the CPU "
                              "count shared among the --jobs notebooks, at least 1)")
     parser.add_argument("--jobs", type=int, default=2,
-                        help="notebooks executing at once (default 2), each after those whose "
-                             "stored runs it reads")
+                        help="notebooks executing at once (default 2), each after those it "
+                             "needs (profiles.NEEDS)")
     return parser
 
 
