@@ -3,14 +3,13 @@
 The open companion of Hund, Cuenca, Andriollo, Eng. Fract. Mech. 2026.
 """
 
+from .detection import detect
 from .experiments import Experiment, experiment
 from .objective import add_noise, detection_error, fitness
 from .problem import Crack, Plate, Problem, SearchSpace, Sensors, strain_from_stress
 from .responses import Model, Responses
 from .run import Run
-from .search import detect
-
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = [
     "Crack",
@@ -21,6 +20,7 @@ __all__ = [
     "Responses",
     "Run",
     "SearchSpace",
+    "__version__",
     "Sensors",
     "add_noise",
     "detect",

@@ -15,9 +15,17 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from .detection import detect
 from .experiments import experiment
+from .fem import solve
+from .ga import random_cracks
+from .hnn import HNNModel
+from .models import make_model
 from .objective import fitness
 from .problem import Crack
+from .strategies import STRATEGIES
+from .trefftz import TrefftzModel
+from .xfem import XFEMModel
 
 __all__ = ["accuracy_rows", "cost_rows", "detection_rows", "run_bench"]
 
@@ -40,8 +48,6 @@ def _per_eval(model, cracks: list[Crack], reps: int, **kw) -> float:
 
 
 def _hnn_rows(reps: int) -> list[Row]:
-    from .hnn import HNNModel
-
     exp = experiment(1, load_data=False)
     rows: list[Row] = []
     for kernel, sizes in (("c", (1, 9, 27)), ("torch", (9,))):
@@ -56,9 +62,6 @@ def _hnn_rows(reps: int) -> list[Row]:
 
 
 def _trefftz_rows(reps: int) -> list[Row]:
-    from .search import random_cracks
-    from .trefftz import TrefftzModel
-
     exp = experiment(1, load_data=False)
     model = TrefftzModel(exp.problem)
     rand = random_cracks(9, exp.problem.search, np.random.default_rng(0))
@@ -73,8 +76,6 @@ def _trefftz_rows(reps: int) -> list[Row]:
 
 def cost_rows(quick: bool = False) -> list[Row]:
     """CPU milliseconds per evaluation of every forward model, and the HNN/Trefftz ratio."""
-    from .fem import solve
-    from .xfem import XFEMModel
 
     reps = 2 if quick else 3
     exp = experiment(1, load_data=False)
@@ -100,7 +101,6 @@ def cost_rows(quick: bool = False) -> list[Row]:
 
 def accuracy_rows() -> list[Row]:
     """F (eq. (13)) at the true cracks against the shipped reference FE."""
-    from .models import make_model
 
     rows: list[Row] = []
     for n in (1, 2, 3):
@@ -115,7 +115,6 @@ def accuracy_rows() -> list[Row]:
 
 def detection_rows(seed: int = 0) -> list[Row]:
     """One full experiment-I detection per strategy: CPU seconds, generations, evaluations."""
-    from .search import STRATEGIES, detect
 
     exp = experiment(1)
     rows: list[Row] = []

@@ -25,7 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from .experiments import experiment
-from .problem import Crack, Problem
+from .fem import reference_record, solve
+from .io import atomic_write_text, write_sensors
+from .problem import Crack, Problem, Sensors
+from .problem_io import load_case, write_problem
 
 __all__ = [
     "CASES",
@@ -106,7 +109,6 @@ def case_paths(name: str, folder: Path | None = None) -> tuple[Path, Path]:
 
 def case(name: str) -> tuple[Problem, Crack]:
     """Problem (with the shipped measured strains) and target crack of case ``name``."""
-    from .problem_io import load_case
 
     data, problem = case_paths(name)
     loaded, target = load_case(data, problem)
@@ -117,10 +119,6 @@ def case(name: str) -> tuple[Problem, Crack]:
 
 def make_case_data(out_dir: str | Path | None = None, names: tuple[str, ...] = CASES) -> None:
     """Solve every case with the reference FE and write its CSV, problem JSON and record."""
-    from .fem import reference_record, solve
-    from .io import atomic_write_text, write_sensors
-    from .problem import Sensors
-    from .problem_io import write_problem
 
     folder = Path(out_dir) if out_dir is not None else case_paths(CASES[0])[0].parent
     folder.mkdir(parents=True, exist_ok=True)

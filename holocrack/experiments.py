@@ -19,6 +19,7 @@ from importlib import resources
 
 import numpy as np
 
+from .io import read_sensors
 from .problem import Crack, Plate, Problem, SearchSpace, Sensors
 
 __all__ = ["Experiment", "data_path", "experiment", "sensor_positions", "true_crack"]
@@ -82,8 +83,6 @@ def experiment(n: int, plate: Plate | None = None, load_data: bool = True) -> Ex
     sensors = Sensors(z)
     path = data_path(n)
     if load_data and plate == Plate() and path.is_file():
-        from .io import read_sensors
-
         sensors = read_sensors(path)
         if not np.allclose(sensors.z, z):
             raise ValueError(f"{path}: sensor positions differ from experiment {n}'s layout")

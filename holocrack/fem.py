@@ -39,15 +39,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import skfem
 from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
+from .experiments import experiment
 from .fracture import interaction_density, sif_from_interaction
+from .io import atomic_write_text, write_sensors
 from .mesh import CrackMesh, mesh_plate
-from .problem import ON_CRACK_TOL, Crack, Plate, Problem
+from .problem import ON_CRACK_TOL, Crack, Plate, Problem, Sensors
 from .responses import Responses, check_outputs
+from .version import __version__
 
 __all__ = [
     "GRADING",
@@ -202,8 +206,10 @@ def _locate(m: skfem.MeshTri, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return elem, lam_b
 
 
-def _sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap: float):
-    """(K_I, K_II) at both tips by the interaction integral over an annulus around each tip.
+def _sif(
+    basis: skfem.CellBasis, u: np.ndarray, plate: Plate, crack: Crack, gap: float
+) -> np.ndarray:
+    """(K_I, K_II) at both tips, (2, 2), by the interaction integral over an annulus around each tip.
 
     The domain form of :mod:`holocrack.fracture` with ``q`` a smooth ramp from 1
     (``r < r_in``) to 0 (``r > r_out``), ``r_out = 0.8 min(a, gap)``, ``r_in = r_out / 4``.
@@ -279,21 +285,36 @@ def solve(
         h_sensor=h_sensor,
     )
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
-    elem = skfem.ElementVector(skfem.ElementTriP2())
-    basis = skfem.Basis(m, elem, intorder=2)  # exact for the P2 stiffness on straight triangles
+    # intorder 2: exact for the P2 stiffness on straight triangles
+    basis = skfem.Basis(m, skfem.ElementVector(skfem.ElementTriP2()), intorder=2)
     K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
+    u, reaction = _solve_supported(basis, K, _traction_load(basis, plate, H), W, H)
+    u = _remove_rigid_motion(basis, u)
+    sif = _sif(basis, u, plate, crack, gap)
+    return FESolution(plate, crack, cm, basis, u, reaction, sif, time.perf_counter() - t0)
 
+
+def _traction_load(basis: skfem.CellBasis, plate: Plate, H: float) -> np.ndarray:
+    """Consistent load vector (n_dofs,) of the traction ``(0, +-T)`` on the edges ``y = +-H``."""
+    m = basis.mesh
     mid = m.p[:, m.facets].mean(axis=1)
     loaded = m.boundary_facets()
     loaded = loaded[np.abs(np.abs(mid[1, loaded]) - H) < 1e-9 * H]
-    fb = skfem.FacetBasis(m, elem, facets=loaded, intorder=2)
+    fb = skfem.FacetBasis(m, basis.elem, facets=loaded, intorder=2)
 
     @skfem.LinearForm
     def traction(v, w):
         return plate.traction * np.sign(w.x[1]) * v[1]
 
-    f = skfem.asm(traction, fb)
+    return skfem.asm(traction, fb)
 
+
+def _solve_supported(
+    basis: skfem.CellBasis, K: sp.spmatrix, f: np.ndarray, W: float, H: float
+) -> tuple[np.ndarray, float]:
+    """``K u = f`` with ``u_x = u_y = 0`` at the corner ``(-W, -H)`` and ``u_y = 0`` at
+    ``(W, -H)``: the displacement (n_dofs,) and the largest absolute support reaction."""
+    m = basis.mesh
     corner = [int(np.argmin(np.abs(m.p[0] - s * W) + np.abs(m.p[1] + H))) for s in (-1, 1)]
     fixed = np.array([basis.nodal_dofs[0, corner[0]], basis.nodal_dofs[1, corner[0]],
                       basis.nodal_dofs[1, corner[1]]])
@@ -304,10 +325,7 @@ def solve(
     )
     u = np.zeros(K.shape[0])
     u[free] = lu.solve(f[free])
-    reaction = float(np.max(np.abs((K @ u - f)[fixed])))
-    u = _remove_rigid_motion(basis, u)
-    sif = _sif(basis, u, plate, crack, gap)
-    return FESolution(plate, crack, cm, basis, u, reaction, sif, time.perf_counter() - t0)
+    return u, float(np.max(np.abs((K @ u - f)[fixed])))
 
 
 def _remove_rigid_motion(basis: skfem.CellBasis, u: np.ndarray) -> np.ndarray:
@@ -337,6 +355,8 @@ class FEModel:
     """
 
     supports_transfer = False
+    #: The least-squares refinement needs the smooth, deterministic Trefftz model.
+    supports_least_squares = False
 
     def __init__(self, problem: Problem, **options: Any) -> None:
         allowed = {"h_boundary", "h_tip", "grading", "h_sensor"}
@@ -345,6 +365,10 @@ class FEModel:
             raise ValueError(f"FEModel: unknown option(s) {sorted(bad)}; allowed {sorted(allowed)}")
         self.problem = problem
         self.options = options
+
+    def frozen(self, crack: Crack) -> FEModel:
+        """This model: it meshes every crack by the same rules, nothing to fix."""
+        return self
 
     def solve(self, crack: Crack) -> FESolution:
         """The full solution for one crack (sensors refined when ``h_sensor`` is given)."""
@@ -417,8 +441,6 @@ def field_grid(sol: FESolution, n: int = GRID_POINTS) -> dict[str, np.ndarray]:
 
 def reference_record(sol: FESolution, number: int) -> dict:
     """The JSON record of what produced experiment ``number``'s shipped data."""
-    from . import __version__
-
     plate, crack = sol.plate, sol.crack
     L = plate.L
     tips = {"tip_plus": crack.tip_plus, "tip_minus": crack.tip_minus}
@@ -460,10 +482,6 @@ def make_reference(out_dir: str | os.PathLike | None = None) -> None:
     ``experiment{n}_field.npz`` (:func:`field_grid`) into ``out_dir`` (default: the package's
     data folder), atomically. Default plate (plane stress, ``lam = mu = 1``, traction 1).
     """
-    from .experiments import experiment
-    from .io import atomic_write_text, write_sensors
-    from .problem import Sensors
-
     out = Path(out_dir) if out_dir is not None else Path(__file__).parent / "data"
     out.mkdir(parents=True, exist_ok=True)
     for n in (1, 2, 3):

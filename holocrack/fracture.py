@@ -25,7 +25,9 @@ from .problem import Plate, strain_from_stress
 __all__ = ["interaction_density", "sif_from_interaction", "williams_aux"]
 
 
-def williams_aux(r: np.ndarray, theta: np.ndarray, mu: float, kappa: float, mode: int):
+def williams_aux(
+    r: np.ndarray, theta: np.ndarray, mu: float, kappa: float, mode: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Williams' leading near-tip field for ``K = 1`` of ``mode`` 1 or 2, in the tip frame.
 
     Parameters: polar coordinates ``r`` (length), ``theta`` in ``(-pi, pi]`` from the crack
@@ -63,8 +65,9 @@ def interaction_density(plate: Plate, sig: np.ndarray, du1: np.ndarray, x1: np.n
                         x2: np.ndarray, dq: np.ndarray, mode: int) -> np.ndarray:
     """The integrand of the interaction integral at points of the tip frame, mode 1 or 2.
 
-    Parameters (tip frame, P points; any trailing shape works)
+    Parameters
     ----------
+    (at P points of the tip frame; any trailing shape works)
     sig : (3, P) the solution's stresses ``(s11, s22, s12)``.
     du1 : (2, P) its ``(du1/dx1, du2/dx1)``.
     x1, x2 : (P,) the points' coordinates relative to the tip (length).

@@ -1,7 +1,7 @@
 """The C training kernel of the HNN (``hnn_kernel.c``): build at first use, call with numpy.
 
 :func:`train` runs every epoch of every crack of a population in one call: the same loss
-and Adam step as the torch kernel (:func:`holocrack.hnn._epoch`, the path for CUDA,
+and Adam step as the torch kernel (:func:`holocrack.hnn_torch.epoch`, the path for CUDA,
 complex64 and CPUs without a C compiler), with the gradient by a hand-written reverse pass
 (the torch kernel's is autograd's; the tests hold both against autograd of the complex
 formulation) and each block of four boundary points carried through the whole forward
@@ -122,8 +122,9 @@ def train(
     params, m, v : (N, n_params) float64, C-contiguous, the torch kernel's
         ``[Wr, Wi, br, bi]`` per layer flattened per crack; Adam's moments alike.
     step0 : (N,) Adam step counts before the call.
-    consts : (N, 12, P) float64, the crack-frame constants of :func:`holocrack.hnn._real_consts`
-        (``x, R, R', R'', A, B``, real and imaginary parts), ``P`` a multiple of :data:`LANES`.
+    consts : (N, 12, P) float64, the crack-frame constants of
+        :func:`holocrack.hnn_torch.real_consts` (``x, R, R', R'', A, B``, real and imaginary
+        parts), ``P`` a multiple of :data:`LANES`.
     bnd : (4, P) float64, the points' outward normals ``nx, ny`` and tractions ``tx, ty``.
 
     Returns the per-crack loss of the last epoch (before its step), (N,).

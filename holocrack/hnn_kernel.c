@@ -1,6 +1,6 @@
 /* The HNN training loop on the CPU: every epoch of every crack in one call.
  *
- * The same loss and Adam step as holocrack.hnn._epoch (the torch kernel, whose gradient
+ * The same loss and Adam step as holocrack.hnn_torch.epoch (the torch kernel, whose gradient
  * is autograd's), with the one hand-written reverse pass of the HNN (the tests hold it
  * against autograd of the complex formulation): forward-mode propagation of the
  * networks' values and first and second derivatives for the boundary points z (streams

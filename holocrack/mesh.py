@@ -13,6 +13,7 @@ since every boundary and the crack are straight.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import gmsh
 import numpy as np
@@ -41,7 +42,7 @@ class CrackMesh:
     half_height: float
 
 
-def _threshold(field, points: list[int], size_min: float, size_max: float, radius: float) -> int:
+def _threshold(field: Any, points: list[int], size_min: float, size_max: float, radius: float) -> int:
     """A gmsh size field growing linearly from ``size_min`` at ``points`` to ``size_max``."""
     d = field.add("Distance")
     field.setNumbers(d, "PointsList", points)
@@ -97,37 +98,8 @@ def mesh_plate(
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.NumThreads", 1)
         gmsh.model.add("holocrack")
-        geo = gmsh.model.geo
-        corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W, -H), (W, -H), (W, H), (-W, H))]
-        edges = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
-        surface = geo.addPlaneSurface([geo.addCurveLoop(edges)])
-        tips = [geo.addPoint(z.real, z.imag, 0.0) for z in (crack.tip_plus, crack.tip_minus)]
-        line = geo.addLine(tips[0], tips[1])
-        extra = []
-        if sensors is not None and h_sensor is not None:
-            extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
-        geo.synchronize()
-        gmsh.model.mesh.embed(1, [line], 2, surface)
-        if extra:
-            gmsh.model.mesh.embed(0, extra, 2, surface)
-        gmsh.model.addPhysicalGroup(1, [line], _CRACK_GROUP)
-        gmsh.model.addPhysicalGroup(2, [surface], 1)
-
-        field = gmsh.model.mesh.field
-        fields = [_threshold(field, tips, h_tip, h_boundary, (h_boundary - h_tip) / grading)]
-        if extra:
-            r = max(h_boundary - h_sensor, 0.0) / grading + h_sensor
-            fields.append(_threshold(field, extra, h_sensor, h_boundary, r))
-        fmin = field.add("Min")
-        field.setNumbers(fmin, "FieldsList", fields)
-        field.setAsBackgroundMesh(fmin)
-        for opt in (
-            "Mesh.MeshSizeExtendFromBoundary",
-            "Mesh.MeshSizeFromPoints",
-            "Mesh.MeshSizeFromCurvature",
-        ):
-            gmsh.option.setNumber(opt, 0)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", h_boundary)
+        tips, extra = _geometry(crack, W, H, sensors if h_sensor is not None else None)
+        _sizes(tips, extra, h_tip, h_boundary, grading, h_sensor)
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.mesh.generate(2)
@@ -142,6 +114,54 @@ def mesh_plate(
         gmsh.model.remove()
         if owner:
             gmsh.finalize()
+    return _triangulation(tags, xyz, types, nodes, W, H)
+
+
+def _geometry(crack: Crack, W: float, H: float, sensors: np.ndarray | None) -> tuple[list[int], list[int]]:
+    """The plate, the crack embedded as a physical line and the ``sensors`` as embedded points
+    in the current gmsh model; returns the point tags of the tips and of the sensors."""
+    geo = gmsh.model.geo
+    corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W, -H), (W, -H), (W, H), (-W, H))]
+    edges = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+    surface = geo.addPlaneSurface([geo.addCurveLoop(edges)])
+    tips = [geo.addPoint(z.real, z.imag, 0.0) for z in (crack.tip_plus, crack.tip_minus)]
+    line = geo.addLine(tips[0], tips[1])
+    extra = []
+    if sensors is not None:
+        extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
+    geo.synchronize()
+    gmsh.model.mesh.embed(1, [line], 2, surface)
+    if extra:
+        gmsh.model.mesh.embed(0, extra, 2, surface)
+    gmsh.model.addPhysicalGroup(1, [line], _CRACK_GROUP)
+    gmsh.model.addPhysicalGroup(2, [surface], 1)
+    return tips, extra
+
+
+def _sizes(tips: list[int], extra: list[int], h_tip: float, h_boundary: float, grading: float,
+           h_sensor: float | None) -> None:
+    """The element size of the current gmsh model: graded from the tips (and the sensors
+    ``extra``), at most ``h_boundary``, from nothing else (see :func:`mesh_plate`)."""
+    field = gmsh.model.mesh.field
+    fields = [_threshold(field, tips, h_tip, h_boundary, (h_boundary - h_tip) / grading)]
+    if extra:
+        r = max(h_boundary - h_sensor, 0.0) / grading + h_sensor
+        fields.append(_threshold(field, extra, h_sensor, h_boundary, r))
+    fmin = field.add("Min")
+    field.setNumbers(fmin, "FieldsList", fields)
+    field.setAsBackgroundMesh(fmin)
+    for opt in (
+        "Mesh.MeshSizeExtendFromBoundary",
+        "Mesh.MeshSizeFromPoints",
+        "Mesh.MeshSizeFromCurvature",
+    ):
+        gmsh.option.setNumber(opt, 0)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h_boundary)
+
+
+def _triangulation(tags: np.ndarray, xyz: np.ndarray, types: list[int], nodes: list[np.ndarray],
+                   W: float, H: float) -> CrackMesh:
+    """The :class:`CrackMesh` of gmsh's nodes and 2-D elements: used vertices only, counter-clockwise."""
     (k,) = [i for i, ty in enumerate(types) if ty == 2]
     tri = np.asarray(nodes[k], dtype=np.int64).reshape(-1, 3)
     used, t = np.unique(tri, return_inverse=True)

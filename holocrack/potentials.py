@@ -12,16 +12,51 @@ global ``phi, psi`` (eq. (7)) and give stresses and displacements by
 eq. (3). Both forward models built on the representation use these functions: the HNN
 (:mod:`holocrack.hnn`, ``chi, gamma`` two small networks, torch tensors) and the Trefftz
 model (:mod:`holocrack.trefftz`, ``chi, gamma`` polynomials fitted by least squares, numpy).
-Only arithmetic, ``.conj()`` and ``.real``/``.imag`` are used, so either array type works.
+Only arithmetic, ``.conj()`` and ``.real``/``.imag`` are used, so either array type works;
+:func:`rice` takes the array namespace (``numpy`` or ``torch``) for its square roots, and
+:func:`crack_frames` gives numpy arrays, which the HNN casts to its device and dtype.
+:func:`traction_columns` (numpy) writes the boundary tractions as linear in the real
+coefficients of ``chi, gamma`` on given bases: the least-squares system of the Trefftz model
+and of the HNN's least-squares output layer.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from types import ModuleType
+
+import numpy as np
+
+from .problem import Crack
+
 __all__ = [
+    "crack_frames",
     "displacements_from_potentials",
+    "rice",
     "rice_potentials",
     "stresses_from_potentials",
+    "traction_columns",
 ]
+
+
+def crack_frames(cracks: Sequence[Crack]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``rot = exp(-i alpha)``, ``z_c`` and ``a`` of each crack (eq. (8)), each (N, 1).
+
+    ``rot`` and ``z_c`` complex128, ``a`` float64 (length units); the crack frame of a
+    global point ``z`` is ``z_hat = rot (z - z_c)``.
+    """
+    rot = np.array([np.exp(-1j * c.alpha) for c in cracks])[:, None]
+    zc = np.array([c.z_c for c in cracks])[:, None]
+    a = np.array([c.a for c in cracks], dtype=float)[:, None]
+    return rot, zc, a
+
+
+def rice(zh, a, xp: ModuleType):
+    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` at crack-frame points
+    ``zh`` (eq. (6)), principal branches (cut on the crack); ``a`` the half length,
+    broadcastable. ``xp`` is the array namespace of ``zh``: ``numpy`` or ``torch``."""
+    R = xp.sqrt(zh - a) * xp.sqrt(zh + a)
+    return R, zh / R, -(a * a) / (R * R * R)
 
 
 def rice_potentials(R, dR, ddR, chi, gam, chi_c, gam_c):
@@ -71,3 +106,36 @@ def displacements_from_potentials(plate, z, zh, rot, zc, phi, dphi, omega):
     ph = phi / rot
     psi = rot * omega - (rot * zh + zc.conj()) * dphi
     return (plate.kappa * ph - z * dphi.conj() - psi.conj()) / (2.0 * plate.mu)
+
+
+def traction_columns(chi_basis, gamma_basis, zb, zh, a, rot, zc, nx, ny, sw):
+    """Boundary tractions (times ``sqrt(w)``) of every real unknown of Rice's representation.
+
+    ``chi = sum_j c_j f_j`` and ``gamma = sum_j d_j g_j`` (eq. (6)) with complex
+    ``c_j, d_j``: the stresses are R-linear in them, since ``chi_chk = sum_j conj(c_j)
+    f_chk_j``. ``chi_basis`` is ``(f, f', f'', f_chk, f_chk')`` at the crack-frame nodes
+    ``zh`` (N, M), each (N, J, M), and ``gamma_basis`` the same for ``g``. Returns the
+    columns of ``Re c_j, Im c_j`` and of ``Re d_j, Im d_j``, each (N, 2M, J, 2): rows ``t_x``
+    at the M nodes, then ``t_y``. With ``A = conj(z) phi'' + psi' = A_c phi_hat'' + B_c
+    (omega_hat' - phi_hat')`` (:func:`stresses_from_potentials`) and
+    ``p = 2 Re phi'``: ``sxx = p - Re A``, ``syy = p + Re A``, ``sxy = Im A``; an imaginary
+    unit coefficient multiplies ``phi_hat`` by ``i`` and ``omega_hat`` by ``conj(i) = -i``.
+    """
+    f, df, ddf, fc, dfc = chi_basis
+    _, dg, ddg, _, dgc = gamma_basis
+    R, dR, ddR = (t[:, None, :] for t in rice(zh, a, np))
+    Ac = (rot * (zb.conj() - rot * zh - zc.conj()))[:, None, :]
+    Bc = (rot * rot)[:, :, None]
+    P1 = df * R + f * dR  # phi_hat' of chi = f_j
+    X = Ac * (ddf * R + 2.0 * df * dR + f * ddR) - Bc * P1
+    Y = Bc * (dfc * R + fc * dR)
+    Xg, Yg = Ac * ddg - Bc * dg, Bc * dgc  # gamma = g_j
+
+    def columns(variants):
+        tx = np.stack([(p - A.real) * nx + A.imag * ny for p, A in variants], axis=-1)
+        ty = np.stack([A.imag * nx + (p + A.real) * ny for p, A in variants], axis=-1)
+        return np.swapaxes(np.concatenate([tx * sw[:, None], ty * sw[:, None]], axis=2), 1, 2)
+
+    chi_cols = columns(((2.0 * P1.real, X + Y), (-2.0 * P1.imag, 1j * (X - Y))))
+    gamma_cols = columns(((2.0 * dg.real, Xg - Yg), (-2.0 * dg.imag, 1j * (Xg + Yg))))
+    return chi_cols, gamma_cols

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import check_noise
 from .io import atomic_write_text, read_sensors, read_text
 from .problem import Crack, Plate, Problem, SearchSpace
 
@@ -77,6 +78,16 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
     mistyped fields, and values the constructors reject.
     """
     path = Path(str(path))
+    doc = _document(path)
+    get = {s: doc.get(s, {}) for s in SECTIONS}
+    plate = _plate(path, get)
+    search = _search(path, get, plate.L)
+    target = _target(path, get["target"], plate, search) if "target" in doc else None
+    return plate, search, target
+
+
+def _document(path: Path) -> dict:
+    """The problem JSON as a dict of known sections holding known fields."""
     text = read_text(path, "the problem")
     try:
         doc = json.loads(text, object_pairs_hook=_no_duplicates(path))
@@ -97,7 +108,10 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
                     f"{path}, field {section}.{key}: unknown field; expected "
                     f"{', '.join(SECTIONS[section])}"
                 )
-    get = {s: doc.get(s, {}) for s in SECTIONS}
+    return doc
+
+
+def _plate(path: Path, get: dict) -> Plate:
     L = _number(path, "plate.L", get["plate"].get("L", 1.0))
     lam = _number(path, "material.lam", get["material"].get("lam", 1.0))
     mu = _number(path, "material.mu", get["material"].get("mu", 1.0))
@@ -106,9 +120,12 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
     if traction is not None:
         traction = _number(path, "load.traction", traction)
     try:
-        plate = Plate(L=L, lam=lam, mu=mu, plane=plane, traction=traction)
+        return Plate(L=L, lam=lam, mu=mu, plane=plane, traction=traction)
     except ValueError as e:
         raise ValueError(f"{path}, field plate/material/load: {e}") from None
+
+
+def _search(path: Path, get: dict, L: float) -> SearchSpace:
     box = SearchSpace.default(L).to_dict()
     for key, value in get["search"].items():
         box[key] = _number(path, f"search.{key}", value)
@@ -120,20 +137,21 @@ def read_problem(path) -> tuple[Plate, SearchSpace, Crack | None]:
         raise ValueError(
             f"{path}, field search: the search space must lie strictly inside the plate"
         )
-    target = None
-    if "target" in doc:
-        for key in SECTIONS["target"]:
-            if key not in get["target"]:
-                raise ValueError(f"{path}, field target.{key}: missing")
-        try:
-            tips = (_point(path, f"target.{k}", get["target"][k]) for k in SECTIONS["target"])
-            target = Crack(*tips)
-            Problem(plate, search=search).check_crack(target, "target")
-        except ValueError as e:
-            if str(e).startswith(str(path)):
-                raise
-            raise ValueError(f"{path}, field target: {e}") from None
-    return plate, search, target
+    return search
+
+
+def _target(path: Path, body: dict, plate: Plate, search: SearchSpace) -> Crack:
+    for key in SECTIONS["target"]:
+        if key not in body:
+            raise ValueError(f"{path}, field target.{key}: missing")
+    try:
+        target = Crack(*(_point(path, f"target.{k}", body[k]) for k in SECTIONS["target"]))
+        Problem(plate, search=search).check_crack(target, "target")
+    except ValueError as e:
+        if str(e).startswith(str(path)):
+            raise
+        raise ValueError(f"{path}, field target: {e}") from None
+    return target
 
 
 def write_problem(path, plate: Plate, search: SearchSpace, target: Crack | None = None) -> None:
@@ -184,8 +202,7 @@ def load_case(data, problem) -> tuple[Problem, Crack | None]:
 def read_noise_level(path) -> float | None:
     """The noise level ``m`` (eq. (19)) a problem JSON gives in ``"noise": {"level": m}``,
     ``None`` when it gives none: what the data's noise is, for the target-free stop and
-    the uncertainty of the detected crack (:class:`holocrack.search.StopRules`)."""
-    from .search import check_noise
+    the uncertainty of the detected crack (:class:`holocrack.stops.StopRules`)."""
 
     read_problem(path)  # the whole file is valid
     doc = json.loads(read_text(Path(str(path)), "a problem JSON"))

@@ -4,12 +4,18 @@ Every run a study computes carries ``outcome["provenance"]`` (see :func:`provena
 
 * ``version``: ``holocrack.__version__``;
 * ``model``: the forward model's name (``hnn``, ``xfem``, ...);
-* ``sources``: ``{file: sha256 hex}`` of the code the run executed (:func:`source_files`);
+* ``modules``: the modules the run's computation entered: the package (whose ``__init__``
+  imports the search) and the module of every forward model built while it ran, measured by
+  :func:`holocrack.models.built_models`;
+* ``sources``: ``{file: sha256 hex}``, paths relative to the package, of those modules and
+  of every module they import, at module level or inside a function, transitively, in any
+  subfolder (:func:`source_files`), and the non-Python files they read (the C kernel);
 * ``kernel``: the HNN's training kernel (``c`` or ``torch``), ``None`` for other models;
 * ``cpu``: the CPU's model name.
 
-:func:`differences` compares a stored run's provenance with the code at hand, so a run store
-can report runs computed by other code (or recorded before provenance existed: "unknown").
+:func:`differences` compares a stored run's provenance with the code at hand (the same
+modules' closure now), so a run store can report runs computed by other code (or recorded
+before provenance existed: "unknown").
 """
 
 from __future__ import annotations
@@ -17,60 +23,74 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import importlib.util
 import platform
+from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["current", "differences", "provenance", "source_files"]
+from .models import MODELS
+from .version import __version__
+
+__all__ = ["current", "differences", "module_file", "provenance", "source_files"]
 
 PACKAGE = Path(__file__).resolve().parent
-#: The modules every detection runs besides its model: the genetic search.
-SEARCH_MODULE = "search"
-#: Files a module reads besides Python code (the C kernel compiled by ``hnn_c``).
-EXTRA_SOURCES = {"hnn_c": ("hnn_kernel.c",)}
+ROOT = __name__.rsplit(".", 1)[0]
+#: Files a module reads besides Python code (the C kernel that ``hnn_c`` compiles).
+EXTRA_SOURCES = {f"{ROOT}.hnn_c": ("hnn_kernel.c",)}
 #: The fields :func:`differences` compares (``kernel`` and ``cpu`` are recorded, not compared).
 COMPARED = ("version", "sources")
 
 
-def _imports(module: str, nested: bool) -> set[str]:
-    """The ``holocrack`` modules that ``holocrack/<module>.py`` imports (relative imports)."""
-    tree = ast.parse((PACKAGE / f"{module}.py").read_text())
-    nodes = ast.walk(tree) if nested else tree.body
+def module_file(name: str) -> Path | None:
+    """The source file of the package's module ``name`` (``holocrack.a.b``), ``None`` when
+    it is not one of the package's modules."""
+    parts = name.split(".")
+    if parts[0] != ROOT:
+        return None
+    base = PACKAGE.joinpath(*parts[1:])
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _parents(name: str) -> list[str]:
+    """``holocrack.a.b`` -> ``[holocrack, holocrack.a, holocrack.a.b]``: importing a module
+    runs every enclosing package's ``__init__``."""
+    parts = name.split(".")
+    return [".".join(parts[: k + 1]) for k in range(len(parts))]
+
+
+def _imports(name: str) -> set[str]:
+    """The package's modules that module ``name`` imports, anywhere in its code."""
+    path = module_file(name)
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     found: set[str] = set()
-    for node in nodes:
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            if node.module is not None:
-                found.add(node.module.split(".")[0])
-            else:  # from . import hnn_c
-                found.update(a.name for a in node.names if (PACKAGE / f"{a.name}.py").is_file())
-    return found
-
-
-def _closure(start: str, nested: bool) -> set[str]:
-    """``start`` and every module it imports, transitively (at most every module once)."""
-    seen: set[str] = set()
-    todo = [start]
-    while todo:
-        module = todo.pop()
-        if module in seen or not (PACKAGE / f"{module}.py").is_file():
-            continue
-        seen.add(module)
-        todo.extend(_imports(module, nested))
-    return seen
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package) \
+                if node.level else node.module
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names)  # from pkg import module
+    return {p for n in found for p in _parents(n) if module_file(p) is not None}
 
 
 @functools.cache
-def source_files(model: str) -> tuple[str, ...]:
-    """The files (relative to the package) whose code a detection with ``model`` runs.
-
-    The model's module and every module it imports, also inside functions; the search
-    (:data:`SEARCH_MODULE`) and its module-level imports (its function-level imports are the
-    command line's and the other models'); the non-Python sources of :data:`EXTRA_SOURCES`.
-    """
-    if not (PACKAGE / f"{model}.py").is_file():
-        raise ValueError(f"model {model!r} has no module holocrack/{model}.py")
-    modules = _closure(model, nested=True) | _closure(SEARCH_MODULE, nested=False)
-    files = {f"{m}.py" for m in modules}
-    for m in modules:
+def source_files(modules: tuple[str, ...]) -> tuple[str, ...]:
+    """The files (relative to the package) of ``modules`` and every module they import,
+    transitively, with the non-Python sources of :data:`EXTRA_SOURCES`."""
+    seen: set[str] = set()
+    todo = [p for m in modules for p in _parents(m)]
+    while todo:
+        name = todo.pop()
+        if name in seen or module_file(name) is None:
+            continue
+        seen.add(name)
+        todo.extend(_imports(name))
+    files = {module_file(m).relative_to(PACKAGE).as_posix() for m in seen}
+    for m in seen:
         files.update(EXTRA_SOURCES.get(m, ()))
     return tuple(sorted(files))
 
@@ -91,22 +111,31 @@ def _cpu() -> str:
     return platform.processor() or platform.machine()
 
 
-def current(model: str) -> dict:
+def current(modules: Iterable[str]) -> dict:
     """The compared fields of :func:`provenance` for the code at hand: version and sources."""
-    from . import __version__
-
-    return {
-        "version": __version__,
-        "sources": {f: _sha256(PACKAGE / f) for f in source_files(model)},
-    }
+    entries = tuple(sorted(set(modules) | {ROOT}))
+    return {"version": __version__,
+            "sources": {f: _sha256(PACKAGE / f) for f in source_files(entries)}}
 
 
-def provenance(model: str, kernel: str | None) -> dict:
-    """The provenance record of a run computed here with ``model`` (and HNN ``kernel``)."""
-    return {"model": model, **current(model), "kernel": kernel, "cpu": _cpu()}
+def provenance(model: str, modules: Iterable[str], kernel: str | None) -> dict:
+    """The provenance record of a run computed here with ``model`` (and HNN ``kernel``)
+    whose computation entered ``modules`` (module names)."""
+    entries = sorted(set(modules) | {ROOT})
+    return {"model": model, "modules": entries, **current(entries), "kernel": kernel,
+            "cpu": _cpu()}
 
 
-def differences(stored: dict | None, model: str) -> list[str]:
+def _stored_modules(stored: dict) -> list[str]:
+    """The modules a stored provenance names; records made before ``modules`` existed: the
+    package and their model's module."""
+    if "modules" in stored:
+        return list(stored["modules"])
+    model = MODELS.get(stored.get("model"), (ROOT,))[0]
+    return [ROOT, model]
+
+
+def differences(stored: dict | None) -> list[str]:
     """How a stored provenance differs from the code at hand: ``[]`` when it does not.
 
     ``["unknown"]`` for a record without provenance; else one phrase per difference,
@@ -114,7 +143,7 @@ def differences(stored: dict | None, model: str) -> list[str]:
     """
     if not stored:
         return ["unknown"]
-    now = current(model)
+    now = current(_stored_modules(stored))
     out = []
     if stored.get("version") != now["version"]:
         out.append(f"version {stored.get('version')}")

@@ -30,7 +30,7 @@ from scipy.optimize import least_squares
 from .problem import Crack, Problem
 from .responses import Model
 
-__all__ = ["CHI2_95_2D", "COND_LIMIT", "Refinement", "Uncertainty", "refine", "uncertainty"]
+__all__ = ["CHI2_95_2D", "COND_LIMIT", "Refinement", "Residuals", "Uncertainty", "refine", "uncertainty"]
 
 #: The 95 % quantile of the chi-square distribution with two degrees of freedom: the
 #: squared Mahalanobis radius of a tip's 95 % ellipse.
@@ -93,17 +93,7 @@ class Refinement:
     extra: dict = field(default_factory=dict)
 
 
-def _frozen(model: Model, crack: Crack) -> Model:
-    """``model`` with its automatic resolution fixed at the one it picks for ``crack``."""
-    from .trefftz import TrefftzModel
-
-    if isinstance(model, TrefftzModel) and len(model.stages) > 1:
-        degree = model.evaluate([crack], outputs=("strains",)).states[0].degree
-        return TrefftzModel(model.problem, degree=degree, tol=model.tol)
-    return model
-
-
-class _Residuals:
+class Residuals:
     """Weighted residuals ``(eps(p) - eps_meas) / (m rms_c)`` (with ``m = 1``) and their
     central-difference Jacobian, one population per call."""
 
@@ -128,7 +118,7 @@ class _Residuals:
         return w[0], jac
 
 
-def _fitness(r: np.ndarray, res: _Residuals) -> float:
+def _fitness(r: np.ndarray, res: Residuals) -> float:
     """F of eq. (13) from weighted residuals."""
     n = res.measured.shape[0]
     return float(np.sum((r.reshape(n, 3) * res.rms) ** 2) / np.sum(res.measured**2))
@@ -148,7 +138,7 @@ def refine(
     s = problem.search
     lo = np.array([s.x_min, s.y_min, s.x_min, s.y_min])
     hi = np.array([s.x_max, s.y_max, s.x_max, s.y_max])
-    res = _Residuals(_frozen(model, start), measured, problem.plate.L)
+    res = Residuals(model.frozen(start), measured, problem.plate.L)
     cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def both(p):

@@ -90,6 +90,14 @@ class Model(Protocol):
     problem: Problem
     #: True when ``warm_start`` states shorten later evaluations (transfer learning).
     supports_transfer: bool
+    #: True when the responses are deterministic and smooth in the tips, so that least squares
+    #: through them converges (the refinement, the GA's polish).
+    supports_least_squares: bool
+
+    def frozen(self, crack: Crack) -> Model:
+        """This model with its automatic resolution fixed at the one it picks for ``crack``
+        (itself when it has none): smooth residuals for least squares near ``crack``."""
+        ...
 
     def evaluate(
         self,

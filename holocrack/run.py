@@ -24,7 +24,7 @@ class Run:
     ``outcome``: strategy, seed, noise, best crack (``x_plus, y_plus, x_minus, y_minus``),
     ``best_fitness``, ``converged``, ``stop`` (``radius``, ``fitness`` or
     ``max_generations``; ``stagnation`` or ``noise`` for the target-free stops of
-    :class:`~holocrack.search.StopRules`, ``switch`` for a long-range-only run),
+    :class:`~holocrack.stops.StopRules`, ``switch`` for a long-range-only run),
     ``generations`` (index of the last one), ``evaluations``,
     ``unconverged_evaluations`` (those the model flagged as not meeting its own accuracy
     check, :attr:`~holocrack.responses.Responses.converged`), ``cpu_seconds``,

@@ -14,13 +14,13 @@ boundary) is a linear least-squares problem in the ``4 (K + 1)`` real unknowns
 ``Im d_1``). This is the classical Trefftz method.
 
 The basis ``q_k`` is the Vandermonde-with-Arnoldi basis (Brubeck, Nakatsukasa and Trefethen,
-SIAM Review 2021): the polynomials orthonormal on the boundary nodes of each crack's frame,
-built by the Arnoldi recurrence ``h_{k+1,k} q_{k+1} = z q_k - sum_{j<=k} h_{jk} q_j`` and
-evaluated anywhere (values, first and second derivatives) by the same recurrence; the double
-conjugates ``q_chk`` follow it with ``conj(h)``. The boundary nodes are Gauss-Legendre points on
-each edge (clustered toward the plate corners, where the solution is weakly singular), and the
-rows carry the square roots of the Gauss weights, so that the residual norm is the boundary
-integral of the squared traction misfit.
+SIAM Review 2021; :mod:`holocrack.trefftz_basis`): the polynomials orthonormal on the
+boundary nodes of each crack's frame, evaluated anywhere by the Arnoldi recurrence. The
+boundary nodes (:mod:`holocrack.boundary`) are Gauss-Legendre points on each edge (clustered
+toward the plate corners, where the solution is weakly singular), and the rows carry the
+square roots of the Gauss weights, so that the residual norm is the boundary integral of the
+squared traction misfit; the columns are those of Rice's representation
+(:func:`holocrack.potentials.traction_columns`).
 
 Degree. One QR factorisation of the column-scaled system at the largest degree, with the
 right-hand side appended, gives the residual of every smaller degree (the columns are ordered
@@ -40,7 +40,6 @@ eq. (9) in expectation).
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Collection, Sequence
@@ -49,9 +48,18 @@ from typing import Any
 
 import numpy as np
 
-from .potentials import displacements_from_potentials, rice_potentials, stresses_from_potentials
+from .boundary import boundary_nodes, gauss_legendre
+from .potentials import (
+    crack_frames,
+    displacements_from_potentials,
+    rice,
+    rice_potentials,
+    stresses_from_potentials,
+    traction_columns,
+)
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
+from .trefftz_basis import arnoldi, basis_at, derivative_matrix, point_basis, stacked
 
 __all__ = [
     "MAX_DEGREE",
@@ -75,104 +83,6 @@ TOL = 1e-6
 def _n_edge(K: int) -> int:
     """Default Gauss nodes per edge for degree ``K``: about twice the unknowns per edge, in rows."""
     return K + 16
-
-
-@functools.lru_cache(maxsize=128)
-def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights on ``[-1, 1]`` (cached, read-only)."""
-    x, w = np.polynomial.legendre.leggauss(int(n))
-    x.flags.writeable = w.flags.writeable = False
-    return x, w
-
-
-def boundary_nodes(L: float, n_edge: int, traction: float):
-    """Gauss-Legendre nodes on the four edges of ``[-L, L]^2``.
-
-    Returns ``z`` (4 n_edge,) complex (order: top, bottom, left, right), outward normals
-    ``nx, ny``, arc-length weights ``w`` (summing to the perimeter ``8 L``) and the prescribed
-    tractions ``tx, ty`` (``(0, +T)`` on top, ``(0, -T)`` on the bottom, free sides).
-    """
-    x, wg = _gauss(int(n_edge))
-    s, ws = x * L, wg * L
-    z = np.concatenate([s + 1j * L, s - 1j * L, -L + 1j * s, L + 1j * s])
-    nx = np.repeat([0.0, 0.0, -1.0, 1.0], n_edge)
-    ny = np.repeat([1.0, -1.0, 0.0, 0.0], n_edge)
-    ty = np.repeat([traction, -traction, 0.0, 0.0], n_edge)
-    return z, nx, ny, np.tile(ws, 4), np.zeros_like(ty), ty
-
-
-def _arnoldi(zh: np.ndarray, w: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Polynomials orthonormal on nodes ``zh`` (N, M) with weights ``w`` (M,), degree <= K.
-
-    Returns their values ``Q`` (N, K + 1, M), the Hessenberg matrices ``H`` (N, K + 1, K)
-    of the recurrence, complex, and ``q0``, the constant of degree 0. Classical
-    Gram-Schmidt, twice per step (Brubeck et al. 2021).
-    """
-    N, M = zh.shape
-    q0 = 1.0 / math.sqrt(float(np.sum(w)))
-    Q = np.zeros((N, K + 1, M), dtype=complex)  # basis on the middle axis: contiguous slices
-    Q[:, 0] = q0
-    H = np.zeros((N, K + 1, K), dtype=complex)
-    for k in range(K):
-        v = (zh * Q[:, k])[:, :, None]
-        Qk = Q[:, : k + 1]
-        for _ in range(2):
-            h = Qk.conj() @ (w[:, None] * v)
-            v = v - np.swapaxes(Qk, 1, 2) @ h
-            H[:, : k + 1, k] += h[:, :, 0]
-        norm = np.sqrt(np.einsum("nm,m->n", (v[:, :, 0] * v[:, :, 0].conj()).real, w))
-        H[:, k + 1, k] = norm
-        Q[:, k + 1] = v[:, :, 0] / norm[:, None]
-    return Q, H, q0
-
-
-def _values(z: np.ndarray, H: np.ndarray, q0: float) -> np.ndarray:
-    """``q_k(z)`` (N, K + 1, P) at points ``z`` (N, P) by the Arnoldi recurrence
-    ``h_{k+1,k} q_{k+1} = z q_k - sum_{j<=k} h_{jk} q_j``. Pass ``conj(H)`` for ``q_chk``."""
-    N, P = z.shape
-    K = H.shape[2]
-    q = np.zeros((N, K + 1, P), dtype=complex)
-    q[:, 0] = q0
-    Ht = np.swapaxes(H, 1, 2)[:, :, None, :]  # (N, K, 1, K + 1)
-    scale = 1.0 / H[:, 1:, :].diagonal(axis1=1, axis2=2).real  # (N, K)
-    for k in range(K):
-        v = z * q[:, k] - (Ht[:, k, :, : k + 1] @ q[:, : k + 1])[:, 0]
-        q[:, k + 1] = v * scale[:, k, None]
-    return q
-
-
-def _derivative(H: np.ndarray) -> np.ndarray:
-    """``D`` (N, K + 1, K + 1) with ``q'_k = sum_j D_jk q_j``: the recurrence differentiated,
-    ``h_{k+1,k} q'_{k+1} = q_k + z q'_k - sum_{j<=k} h_{jk} q'_j``, in coefficient space
-    (``z q_i = sum_l h_{li} q_l``), so derivatives anywhere cost one matrix product."""
-    N, K1, K = H.shape
-    Hz = np.zeros((N, K1, K1), dtype=complex)
-    Hz[:, :, :K] = H
-    D = np.zeros((N, K1, K1), dtype=complex)
-    for k in range(K):
-        v = Hz @ D[:, :, k : k + 1] - D[:, :, : k + 1] @ H[:, : k + 1, k : k + 1]
-        v[:, k, 0] += 1.0
-        D[:, :, k + 1] = v[:, :, 0] / H[:, k + 1, k].real[:, None]
-    return D
-
-
-def _basis(z, H, D, q0: float, order: int, q=None) -> list[np.ndarray]:
-    """``q_k`` and its first ``order`` derivatives at ``z`` (N, P): each (N, K + 1, P).
-
-    ``D`` from :func:`_derivative`; ``q``: the values when known (the Arnoldi nodes). Pass
-    ``conj(H), conj(D)`` for the double conjugates ``q_chk``.
-    """
-    out = [_values(z, H, q0) if q is None else q]
-    Dt = np.swapaxes(D, 1, 2)
-    for _ in range(order):
-        out.append(Dt @ out[-1])
-    return out
-
-
-def _rice(zh: np.ndarray, a: np.ndarray):
-    """``R = sqrt(z-a) sqrt(z+a)``, ``R' = z/R``, ``R'' = -a^2/R^3`` (eq. (6))."""
-    R = np.sqrt(zh - a) * np.sqrt(zh + a)
-    return R, zh / R, -(a * a) / (R * R * R)
 
 
 @dataclass
@@ -209,51 +119,11 @@ def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
             z * zb * psi]
 
 
-def _frames(cracks: Sequence[Crack]):
-    rot = np.array([np.exp(-1j * c.alpha) for c in cracks])[:, None]
-    zc = np.array([c.z_c for c in cracks])[:, None]
-    a = np.array([c.a for c in cracks], dtype=float)[:, None]
-    return rot, zc, a
-
-
-def traction_columns(chi_basis, gamma_basis, zb, zh, a, rot, zc, nx, ny, sw):
-    """Boundary tractions (times ``sqrt(w)``) of every real unknown of Rice's representation.
-
-    ``chi = sum_j c_j f_j`` and ``gamma = sum_j d_j g_j`` (eq. (6)) with complex
-    ``c_j, d_j``: the stresses are R-linear in them, since ``chi_chk = sum_j conj(c_j)
-    f_chk_j``. ``chi_basis`` is ``(f, f', f'', f_chk, f_chk')`` at the crack-frame nodes
-    ``zh`` (N, M), each (N, J, M), and ``gamma_basis`` the same for ``g``. Returns the
-    columns of ``Re c_j, Im c_j`` and of ``Re d_j, Im d_j``, each (N, 2M, J, 2): rows ``t_x``
-    at the M nodes, then ``t_y``. With ``A = conj(z) phi'' + psi' = A_c phi_hat'' + B_c
-    (omega_hat' - phi_hat')`` (:func:`holocrack.potentials.stresses_from_potentials`) and
-    ``p = 2 Re phi'``: ``sxx = p - Re A``, ``syy = p + Re A``, ``sxy = Im A``; an imaginary
-    unit coefficient multiplies ``phi_hat`` by ``i`` and ``omega_hat`` by ``conj(i) = -i``.
-    """
-    f, df, ddf, fc, dfc = chi_basis
-    _, dg, ddg, _, dgc = gamma_basis
-    R, dR, ddR = (t[:, None, :] for t in _rice(zh, a))
-    Ac = (rot * (zb.conj() - rot * zh - zc.conj()))[:, None, :]
-    Bc = (rot * rot)[:, :, None]
-    P1 = df * R + f * dR  # phi_hat' of chi = f_j
-    X = Ac * (ddf * R + 2.0 * df * dR + f * ddR) - Bc * P1
-    Y = Bc * (dfc * R + fc * dR)
-    Xg, Yg = Ac * ddg - Bc * dg, Bc * dgc  # gamma = g_j
-
-    def columns(variants):
-        tx = np.stack([(p - A.real) * nx + A.imag * ny for p, A in variants], axis=-1)
-        ty = np.stack([A.imag * nx + (p + A.real) * ny for p, A in variants], axis=-1)
-        return np.swapaxes(np.concatenate([tx * sw[:, None], ty * sw[:, None]], axis=2), 1, 2)
-
-    chi_cols = columns(((2.0 * P1.real, X + Y), (-2.0 * P1.imag, 1j * (X - Y))))
-    gamma_cols = columns(((2.0 * dg.real, Xg - Yg), (-2.0 * dg.imag, 1j * (Xg + Yg))))
-    return chi_cols, gamma_cols
-
-
 def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw):
     """The Trefftz least-squares matrix (N, 2M, 4(K+1)), columns ordered by degree: ``4k + j``
     for ``j = 0..3`` the unknowns ``Re c_k, Im c_k, Re d_k, Im d_k`` (:func:`traction_columns`
     with the Arnoldi basis for both ``chi`` and ``gamma``)."""
-    basis = (*_basis(zh, H, D, q0, 2, q=Q), *_basis(zh, H.conj(), D.conj(), q0, 1))
+    basis = (*basis_at(zh, H, D, q0, 2, q=Q), *basis_at(zh, H.conj(), D.conj(), q0, 1))
     chi_cols, gamma_cols = traction_columns(basis, basis, zb, zh, a, rot, zc, nx, ny, sw)
     N, M2, K1, _ = chi_cols.shape
     return np.concatenate([chi_cols, gamma_cols], axis=3).reshape(N, M2, 4 * K1)
@@ -297,16 +167,6 @@ def _coefficients(keep, R, scale, K: int, n_total: int) -> tuple[np.ndarray, np.
     return full[:, :, 0] + 1j * full[:, :, 1], full[:, :, 2] + 1j * full[:, :, 3]
 
 
-def _pad(H: np.ndarray, K: int) -> np.ndarray:
-    """``H`` (k + 1, k) grown to (K + 1, K) with unit subdiagonal: the added polynomials get
-    zero coefficients, so any nonzero ``h_{j+1,j}`` will do."""
-    k = H.shape[1]
-    out = np.zeros((K + 1, K), dtype=complex)
-    out[: k + 1, :k] = H
-    out[np.arange(k + 1, K + 1), np.arange(k, K)] = 1.0
-    return out
-
-
 def _change(new: np.ndarray, old: np.ndarray) -> float:
     """``sum |new - old|^2 / sum |new|^2``: the fitness (eq. (13)) between two fits."""
     return float(np.sum((new - old) ** 2) / max(np.sum(new**2), np.finfo(float).tiny))
@@ -331,6 +191,9 @@ class TrefftzModel:
     """
 
     supports_transfer = False
+    #: Deterministic and smooth in the crack: the least-squares refinement and the GA polish
+    #: apply (with the degree frozen, :meth:`frozen`).
+    supports_least_squares = True
 
     def __init__(
         self,
@@ -378,6 +241,15 @@ class TrefftzModel:
             for st in self.stages
         }  # fmt: skip
 
+    def frozen(self, crack: Crack) -> TrefftzModel:
+        """The model to refine ``crack`` with: its automatic degree fixed at the one it picks
+        for ``crack`` (so that the strains are smooth in the crack), itself when the degree
+        is fixed already."""
+        if len(self.stages) == 1:
+            return self
+        degree = self.evaluate([crack], outputs=("strains",)).states[0].degree
+        return TrefftzModel(self.problem, degree=degree, tol=self.tol)
+
     def _fit_stage(self, cracks: Sequence[Crack], degrees: Sequence[int]):
         """Least-squares fits of every crack at every degree of one stage.
 
@@ -386,10 +258,10 @@ class TrefftzModel:
         plate = self.problem.plate
         K = degrees[-1]
         zb, nx, ny, w, tx, ty = self._nodes[K]
-        rot, zc, a = _frames(cracks)
+        rot, zc, a = crack_frames(cracks)
         zh = rot * (zb[None, :] - zc)
-        Q, H, q0 = _arnoldi(zh, w, K)
-        D = _derivative(H)
+        Q, H, q0 = arnoldi(zh, w, K)
+        D = derivative_matrix(H)
         sw = np.sqrt(w)
         A = _columns(Q, zb[None, :], zh, a, rot, zc, H, D, q0, nx, ny, sw)
         b = np.broadcast_to(np.concatenate([tx * sw, ty * sw]), A.shape[:2])
@@ -440,9 +312,9 @@ class TrefftzModel:
         """Strains (N, P, 3) at global points ``z`` (N, P) of each degree's fits of one
         stage (:meth:`_fit_stage`), from one evaluation of the stage's basis."""
         plate = self.problem.plate
-        H, D, _, _ = _stacked(fits[0])
+        H, D, _, _ = stacked(fits[0])
         zh, rot, zc, a = _crack_frame([s.crack for s in fits[0]], z)
-        basis = _point_basis(zh, H, D, fits[0][0].q0, 2)
+        basis = point_basis(zh, H, D, fits[0][0].q0, 2)
         out = []
         for row in fits:
             c, d = np.stack([s.c for s in row]), np.stack([s.d for s in row])
@@ -457,8 +329,8 @@ class TrefftzModel:
         ``order=1`` skips ``phi_hat''`` (returned as ``None``): what displacements need.
         """
         zh, rot, zc, a = _crack_frame([s.crack for s in states], z)
-        H, D, c, d = _stacked(states)
-        pot = _potentials(_point_basis(zh, H, D, states[0].q0, order), c, d, zh, a)
+        H, D, c, d = stacked(states)
+        pot = _potentials(point_basis(zh, H, D, states[0].q0, order), c, d, zh, a)
         return zh, rot, zc, pot
 
     def _displacements(self, states: Sequence[TrefftzState], z: np.ndarray) -> np.ndarray:
@@ -490,14 +362,14 @@ class TrefftzModel:
         psi = rot * omega - (rot * zh + zc.conj()) * dphi
         dz = 1j * (nx + 1j * ny) * w
         integrals = [np.sum(g * dz, axis=1) for g in _green_terms(zg, phi_h / rot, dphi, psi)]
-        th, wt = _gauss(K + 16)
+        th, wt = gauss_legendre(K + 16)
         th, wt = (th + 1.0) * np.pi / 2.0, wt * np.pi / 2.0
         a = np.array([s.crack.a for s in states])[:, None]
         x = (a * np.cos(th)).astype(complex)
         sn2 = (a * np.sin(th)) ** 2  # sqrt(a^2 - x^2) times dx/dtheta
-        H, D, c, _ = _stacked(states)
-        q, dq = _basis(x, H, D, states[0].q0, 1)
-        (qc,) = _basis(x, H.conj(), D.conj(), states[0].q0, 0)
+        H, D, c, _ = stacked(states)
+        q, dq = basis_at(x, H, D, states[0].q0, 1)
+        (qc,) = basis_at(x, H.conj(), D.conj(), states[0].q0, 0)
         chi, dchi = (np.einsum("nk,nkp->np", c, t) for t in (q, dq))
         chi_c = np.einsum("nk,nkp->np", c.conj(), qc)
         jphi = 2j * chi * sn2
@@ -559,50 +431,29 @@ class TrefftzModel:
         )
 
 
-def _stacked(states: Sequence[TrefftzState]):
-    """``H`` (N, K + 1, K), ``D`` (N, K + 1, K + 1) and the coefficients ``c, d`` (N, K + 1)
-    of fitted cracks, padded to the largest ``K``."""
-    K = max(s.H.shape[1] for s in states)
-    N = len(states)
-    H = np.zeros((N, K + 1, K), dtype=complex)
-    D = np.zeros((N, K + 1, K + 1), dtype=complex)
-    c, d = np.zeros((N, K + 1), dtype=complex), np.zeros((N, K + 1), dtype=complex)
-    for i, s in enumerate(states):
-        k = s.H.shape[1]
-        H[i] = s.H if k == K else _pad(s.H, K)
-        D[i, : k + 1, : k + 1] = s.D
-        c[i, : s.c.size], d[i, : s.d.size] = s.c, s.d
-    return H, D, c, d
-
-
 def _crack_frame(cracks: Sequence[Crack], z: np.ndarray):
     """Crack-frame points ``zh`` (N, P) of global points ``z`` (N, P), and the frames
-    ``rot, zc, a`` (:func:`_frames`)."""
-    rot, zc, a = _frames(cracks)
+    ``rot, zc, a`` (:func:`holocrack.potentials.crack_frames`)."""
+    rot, zc, a = crack_frames(cracks)
     return rot * (z - zc), rot, zc, a
-
-
-def _point_basis(zh: np.ndarray, H, D, q0: float, order: int):
-    """``q_k`` with ``order`` derivatives and ``q_chk_k`` with one at crack-frame points."""
-    return _basis(zh, H, D, q0, order), _basis(zh, H.conj(), D.conj(), q0, 1)
 
 
 def _potentials(basis, c: np.ndarray, d: np.ndarray, zh: np.ndarray, a: np.ndarray):
     """Crack-frame potentials (:func:`holocrack.potentials.rice_potentials`) of coefficients
-    ``c, d`` (N, K + 1) on a :func:`_point_basis` at ``zh``."""
+    ``c, d`` (N, K + 1) on a :func:`holocrack.trefftz_basis.point_basis` at ``zh``."""
     q, qc = basis
     chi = [np.einsum("nk,nkp->np", c, t) for t in q]
     gam = [np.einsum("nk,nkp->np", d, t) for t in q]
     chi_c = [np.einsum("nk,nkp->np", c.conj(), t) for t in qc]
     gam_c = [np.einsum("nk,nkp->np", d.conj(), t) for t in qc]
-    return rice_potentials(*_rice(zh, a), chi, gam, chi_c, gam_c)
+    return rice_potentials(*rice(zh, a, np), chi, gam, chi_c, gam_c)
 
 
 def _sif(states: Sequence[TrefftzState]) -> np.ndarray:
     """``(K_I, K_II)`` at ``tip_plus`` and ``tip_minus``, (N, 2, 2): ``K_I - i K_II =
     2 sqrt(pi a) chi(+-a)``, each in its tip's frame (as :meth:`holocrack.hnn.HNNModel.sif`)."""
     a = np.array([s.crack.a for s in states])
-    H, D, c, _ = _stacked(states)
-    q = _basis(np.stack([a, -a], axis=1).astype(complex), H, D, states[0].q0, 0)[0]
+    H, D, c, _ = stacked(states)
+    q = basis_at(np.stack([a, -a], axis=1).astype(complex), H, D, states[0].q0, 0)[0]
     K = 2.0 * np.sqrt(np.pi * a)[:, None] * np.einsum("nk,nkp->np", c, q)
     return np.stack([K.real, -K.imag], axis=-1)

@@ -183,6 +183,14 @@ def test_model_protocol_and_symmetry():
     assert np.all(r.sif[0, :, 0] > 0) and np.all(r.sif[0, :, 1] > 0)  # mixed mode, 40 deg
 
 
+def test_capabilities():
+    """No warm starts, no least-squares refinement (it needs the Trefftz model), nothing to
+    freeze: ``frozen`` is the model itself."""
+    model = FEModel(Problem(Plate(), Sensors(sensor_positions(1))), **COARSE)
+    assert model.supports_transfer is False and model.supports_least_squares is False
+    assert model.frozen(true_crack(1)) is model
+
+
 def test_errors():
     problem = Problem(Plate(), Sensors(sensor_positions(1)))
     model = FEModel(problem, **COARSE)

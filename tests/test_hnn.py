@@ -10,7 +10,7 @@ import pytest
 import torch
 
 import holocrack as hc
-from holocrack import hnn, potentials
+from holocrack import hnn, hnn_c, hnn_network, hnn_torch, potentials
 from holocrack.problem import Crack, Plate, Problem, Sensors
 
 torch.set_num_threads(1)
@@ -43,7 +43,7 @@ def _griffith(crack: Crack, z: np.ndarray, sigma: float):
     chi = [sigma / 2 * one, zero, zero]
     gam = [c * zh, c * one, zero]
     phi, dphi, ddphi, omega, domega = potentials.rice_potentials(
-        *hnn._rice(zh, a), chi, gam, chi, gam
+        *potentials.rice(zh, a, torch), chi, gam, chi, gam
     )
     rot = torch.tensor(
         [[complex(math.cos(crack.alpha), -math.sin(crack.alpha))]], dtype=torch.complex128
@@ -142,12 +142,12 @@ def test_adam_step_matches_torch_optim_adam():
     for t in range(1, 6):
         pr = [q.clone().requires_grad_() for q in params]
         grads = torch.autograd.grad(loss(torch.complex(*pr)), pr)
-        b1, b2 = hnn.BETAS
+        b1, b2 = hnn_torch.BETAS
         m = [b1 * mi + (1 - b1) * gi for mi, gi in zip(m, grads)]
         v = [b2 * vi + (1 - b2) * gi * gi for vi, gi in zip(v, grads)]
         c1, c2 = 1 - b1**t, math.sqrt(1 - b2**t)
         params = [
-            q - (1e-2 / c1) * mi / (vi.sqrt() / c2 + hnn.ADAM_EPS)
+            q - (1e-2 / c1) * mi / (vi.sqrt() / c2 + hnn_torch.ADAM_EPS)
             for q, mi, vi in zip(params, m, v)
         ]
     np.testing.assert_allclose(torch.complex(*params).detach(), p.detach(), rtol=1e-13)
@@ -170,17 +170,17 @@ def test_training_gradient_equals_autograd_of_the_complex_loss(kernel):
     B = [b + 0.05 * torch.randn(b.shape, generator=g, dtype=b.dtype) for b in B]  # non-zero biases
     W = [w.clone().requires_grad_() for w in W]
     B = [b.clone().requires_grad_() for b in B]
-    ref = hnn._loss(W, B, *consts)
+    ref = hnn_network.traction_loss(W, B, *consts)
     want = torch.autograd.grad(ref.sum(), W + B)
-    params = hnn._to_real([w.detach() for w in W], [b.detach() for b in B])
-    rc = hnn._real_consts(*consts)
+    params = hnn_torch.to_real([w.detach() for w in W], [b.detach() for b in B])
+    rc = hnn_torch.real_consts(*consts)
     train = model._train_c if kernel == "c" else model._train_torch
     m0, v0 = ([torch.zeros_like(p) for p in params] for _ in range(2))
     _, m, _ = train(params, m0, v0, torch.zeros(len(cracks), dtype=torch.float64), rc, 1)
-    got_W, got_B = hnn._to_complex([t / (1.0 - hnn.BETAS[0]) for t in m])
+    got_W, got_B = hnn_torch.to_complex([t / (1.0 - hnn_torch.BETAS[0]) for t in m])
     for got, w in zip(got_W + got_B, want):
         np.testing.assert_allclose(got, w, rtol=1e-12, atol=1e-14 * float(w.abs().max()))
-    np.testing.assert_allclose(hnn._training_loss(params, rc), ref.detach(), rtol=1e-12)
+    np.testing.assert_allclose(hnn_torch.training_loss(params, rc), ref.detach(), rtol=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -395,9 +395,9 @@ def test_kernel_choice_and_missing_compiler(tmp_path, monkeypatch):
     assert hnn.HNNModel(exp.problem, dtype=torch.complex64).kernel == "torch"
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("HOLOCRACK_CACHE", str(tmp_path / "cache"))
-    hnn.hnn_c.load.cache_clear()
+    hnn_c.load.cache_clear()
     try:
-        with pytest.raises(hnn.hnn_c.KernelUnavailable, match="no-such-cc"):
+        with pytest.raises(hnn_c.KernelUnavailable, match="no-such-cc"):
             hnn.HNNModel(exp.problem, kernel="c")
         with pytest.warns(UserWarning, match="torch kernel"):
             model = hnn.HNNModel(exp.problem, epochs=2)
@@ -405,7 +405,7 @@ def test_kernel_choice_and_missing_compiler(tmp_path, monkeypatch):
         assert np.all(np.isfinite(model.evaluate([exp.crack]).strains))
         assert not list((tmp_path / "cache").glob("*"))  # no half-written library left
     finally:
-        hnn.hnn_c.load.cache_clear()
+        hnn_c.load.cache_clear()
 
 
 def test_least_squares_output_layer_rescues_the_short_training():
@@ -423,3 +423,28 @@ def test_least_squares_output_layer_rescues_the_short_training():
     assert np.all(runs["lstsq"].loss < runs["adam"].loss)
     with pytest.raises(ValueError, match="output must be 'adam' or 'lstsq', got 'svd'"):
         hnn.HNNModel(exp.problem, output="svd")
+
+
+def test_rice_and_the_crack_frames_serve_numpy_and_torch_alike():
+    """One formula each (eqs. (6), (8)) for both models: ``potentials.rice`` on torch tensors
+    equals it on numpy arrays to round-off (the two complex square roots may differ in the
+    last bit), and the HNN's frames are the numpy frames cast to its dtype."""
+    rng = np.random.default_rng(1)
+    cracks = [Crack(0.5 + 0.1j, -0.2 - 0.3j), Crack.from_center(0.1 - 0.2j, 0.3, 2.0)]
+    rot, zc, a = potentials.crack_frames(cracks)
+    zh = rot * (rng.uniform(-1, 1, (1, 50)) + 1j * rng.uniform(-1, 1, (1, 50)) - zc)
+    ours = potentials.rice(torch.from_numpy(zh), torch.from_numpy(a).to(torch.complex128), torch)
+    for t, n in zip(ours, potentials.rice(zh, a, np)):
+        np.testing.assert_allclose(t.numpy(), n, rtol=1e-14)
+    for dtype in (torch.complex128, torch.complex64):
+        frames = hnn._crack_frames(cracks, torch.device("cpu"), dtype)
+        for t, n in zip(frames, (rot, zc, a)):
+            assert t.dtype == dtype and t.shape == (2, 1)
+            np.testing.assert_array_equal(t.numpy(), n.astype(t.numpy().dtype))
+
+
+def test_the_hnn_declares_no_least_squares_and_freezes_to_itself():
+    exp = hc.experiment(1, load_data=False)
+    model = hnn.HNNModel(exp.problem, epochs=1)
+    assert model.supports_transfer and not model.supports_least_squares
+    assert model.frozen(exp.crack) is model

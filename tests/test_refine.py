@@ -11,9 +11,10 @@ import pandas as pd
 import pytest
 
 import holocrack as hc
+from holocrack import detect
 from holocrack.problem import Crack, Plate, Problem, SearchSpace
 from holocrack.refine import CHI2_95_2D, refine, uncertainty
-from holocrack.search import PAPER_STOPS, StopRules, detect, stop_reason
+from holocrack.stops import PAPER_STOPS, StopRules, stop_reason
 from holocrack.trefftz import TrefftzModel
 
 

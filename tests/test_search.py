@@ -12,14 +12,16 @@ import math
 import numpy as np
 import pytest
 
+from holocrack import detect
 from holocrack.cli import add_detect_arguments, run_detect
 from holocrack.experiments import experiment
+from holocrack.ga import GAParameters, crossover, mutate, random_cracks
 from holocrack.hnn import HNNModel
 from holocrack.io import write_sensors
 from holocrack.problem import Crack, SearchSpace
 from holocrack.problem_io import load_case, read_problem, write_problem
 from holocrack.run import GENES, Run
-from holocrack.search import GAParameters, _crossover, _mutate, detect, random_cracks
+from holocrack.strategies import strategy
 from holocrack.xfem import XFEMModel
 
 SEARCH = SearchSpace.square(0.8, 0.1)
@@ -88,7 +90,7 @@ def test_crossover_is_arithmetic_and_redrawn():
     p2 = np.array([-0.3, 0.02, 0.3, 0.02])
     betas = []
     for _ in range(2000):
-        c = _crossover([p1, p2], SEARCH, rng)
+        c = crossover([p1, p2], SEARCH, rng)
         assert SEARCH.admits(Crack.from_array(c))
         # eq. crossover: one beta for all four coordinates (either parent order)
         b = (c - p2) / (p1 - p2)
@@ -104,7 +106,7 @@ def test_crossover_is_arithmetic_and_redrawn():
 def test_mutation_is_per_tip_bounded_and_admissible():
     rng = np.random.default_rng(1)
     g = np.array([0.78, 0.78, 0.7, 0.72])  # near the corner: many draws leave P
-    m = np.array([_mutate(g, 0.1, SEARCH, rng) for _ in range(2000)])
+    m = np.array([mutate(g, 0.1, SEARCH, rng) for _ in range(2000)])
     assert np.all(np.abs(m - g) <= 0.1)
     assert all(SEARCH.admits(Crack.from_array(x)) for x in m)
     # independent deltas per tip: the length and the angle change (eq. mutation read
@@ -301,8 +303,8 @@ def test_cli(exp1, tmp_path, capsys):
 
 def test_restart_and_polish_parameters_are_checked_and_keep_the_paper_records():
     assert "restart" not in GAParameters().record() and "polish" not in GAParameters().record()
-    assert GAParameters.defaults("ga-hnn") == GAParameters()
-    tre = GAParameters.defaults("ga-trefftz")
+    assert strategy("ga-hnn").defaults == GAParameters()
+    tre = strategy("ga-trefftz").defaults
     assert (tre.restart, tre.polish) == (10, True) and tre.record()["polish"] is True
     for bad, message in (({"restart": 0}, "GAParameters.restart must be a positive integer"),
                          ({"polish": "yes"}, "GAParameters.polish must be True, False or None"),
@@ -357,6 +359,7 @@ def test_a_run_truncated_is_the_shorter_run(exp1):
 
 
 def test_polish_needs_the_trefftz_model(exp1):
-    with pytest.raises(ValueError, match="polish refines by least squares through the search's "
-                                         "model, which needs the Trefftz model, not XFEMModel"):
+    with pytest.raises(ValueError, match=r"polish refines by least squares through the search's "
+                                         r"model, which needs one that supports it \(the Trefftz "
+                                         r"model\), not XFEMModel"):
         detect(None, exp1.problem, "ga-xfem-modified", 0, restart=5, polish=True)

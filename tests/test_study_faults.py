@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from holocrack import study
+from holocrack import executors, study
 from holocrack.io import atomic_write_text
 from holocrack.study import RunSpec, StudyError, run_key, run_study
 
@@ -27,7 +27,7 @@ import sys
 if os.environ.get("HOLOCRACK_TEST_NO_TORCH"):  # a broken install: import torch fails
     sys.modules["torch"] = None
 if os.environ.get("HOLOCRACK_TEST_KILL_SEED"):  # the run of that seed kills its worker
-    import holocrack.study as _study
+    import holocrack.executors as _study
 
     _detect, _seed = _study.detect, int(os.environ["HOLOCRACK_TEST_KILL_SEED"])
     _marker = os.environ.get("HOLOCRACK_TEST_KILL_ONCE")
@@ -212,7 +212,7 @@ def test_dask_local_cluster_equals_processes_record_for_record(reference, tmp_pa
 
 def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr(study, "CONNECT_TIMEOUT", 1)
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT", 1)
     monkeypatch.setenv(study.SCHEDULER_ENV, "tcp://127.0.0.1:9")
     with pytest.raises(ValueError) as e:
         run_study(SPECS[:1], tmp_path, progress=False)

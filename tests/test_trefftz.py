@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import holocrack as hc
-from holocrack import cases, trefftz
+from holocrack import cases, trefftz, trefftz_basis
 from holocrack.problem import Crack, Plate, Problem, Sensors
 from holocrack.trefftz import TrefftzModel
 
@@ -98,8 +98,8 @@ def test_every_generalisation_case_agrees_with_the_reference_fe(name):
     assert r.converged.all()
     assert hc.fitness(r.strains[0], problem.sensors.strains) <= 1e-5
     s = r.states[0]
-    H, _, c, _ = trefftz._stacked([s])
-    q = trefftz._values(crack.to_local(problem.sensors.z)[None], H, s.q0)[0]
+    H, _, c, _ = trefftz_basis.stacked([s])
+    q = trefftz_basis.values(crack.to_local(problem.sensors.z)[None], H, s.q0)[0]
     assert np.max(np.abs(c[0, :, None] * q).sum(0) / np.abs(c[0] @ q)) < 1e8
 
 
@@ -169,3 +169,22 @@ def test_bad_evaluations_are_refused_by_name():
         model.evaluate([exp.crack], points=np.array([0.1 + 0j]))
     with pytest.raises(ValueError, match="at least one crack"):
         model.evaluate([])
+
+
+def test_capabilities_and_the_frozen_degree():
+    """The least-squares refinement's model: ``frozen`` fixes the automatic degree at the one
+    picked for the crack (one stage). Experiment I's crack picks 20, the end of the first
+    stage: the frozen model fits on the same nodes, so its strains are the same, exactly;
+    experiment III's picks 28, inside a stage (other nodes): the same to round-off of the
+    fit. A fixed degree is frozen already."""
+    for n, degree, rtol in ((1, 20, 0.0), (3, 28, 1e-9)):
+        exp = hc.experiment(n)
+        model = TrefftzModel(exp.problem)
+        assert model.supports_least_squares and not model.supports_transfer
+        auto = model.evaluate([exp.crack])
+        frozen = model.frozen(exp.crack)
+        assert auto.states[0].degree == degree and len(frozen.stages) == 1
+        assert frozen.stages[0][-1] == degree and frozen.tol == model.tol
+        np.testing.assert_allclose(frozen.evaluate([exp.crack]).strains, auto.strains, rtol=rtol, atol=0)
+        fixed = TrefftzModel(exp.problem, degree=28)
+        assert fixed.frozen(exp.crack) is fixed

@@ -10,12 +10,11 @@ import numpy as np
 import pytest
 
 import holocrack as hc
-from holocrack import cli
-from holocrack.companion import plotting
+from holocrack import cli, cli_detect, detect
+from holocrack.ga import GAParameters
 from holocrack.io import read_sensors, write_sensors
 from holocrack.problem import Plate, Problem, SearchSpace
 from holocrack.problem_io import load_case, read_problem, write_problem
-from holocrack.search import GAParameters, detect
 from holocrack.xfem import XFEMModel
 
 E1 = hc.experiment(1)
@@ -97,7 +96,7 @@ def test_a_failed_write_after_the_search_keeps_the_result(capsys, tmp_path, monk
     def broken(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(plotting, "plot_detection", broken)
+    monkeypatch.setattr(cli_detect, "plot_detection", broken)
     records = tmp_path / "run.json"
     rc, out, err = _cli(capsys, "detect", "--experiment", "1", "--strategy", "ga-xfem",
                         "--max-generations", "1", "--json", "--plot", str(tmp_path / "p.png"),

@@ -114,6 +114,13 @@ def test_evaluate_interface():
         model.evaluate([Crack(0.5, 1.5)])
 
 
+def test_capabilities(coarse):
+    """No warm starts, no least-squares refinement (it needs the Trefftz model), nothing to
+    freeze: ``frozen`` is the model itself."""
+    assert coarse.supports_transfer is False and coarse.supports_least_squares is False
+    assert coarse.frozen(EXP1.crack) is coarse
+
+
 def _degenerate_cases(m: XFEMModel) -> dict[str, Crack]:
     h = m.h
     far = node(m, 12, 14) + 0.3 * h * (1 + 0.7j)

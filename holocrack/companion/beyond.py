@@ -15,19 +15,22 @@
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
+from scipy.stats import chi2
 
+from ..cases import case
+from ..executors import parallel_map
 from ..experiments import experiment
-from ..objective import fitness
+from ..fem import solve
+from ..models import make_model
+from ..objective import add_noise, fitness
 from ..problem import Crack, Problem
-from ..study import single_threaded_env
+from ..refine import Residuals, refine, uncertainty
+from ..trefftz import TrefftzModel
 
 __all__ = [
     "accuracy_cost",
@@ -47,8 +50,6 @@ def _timed(fn):
 
 
 def _fe_rows(exp, meshes: Sequence[float]) -> list[dict]:
-    from ..fem import solve
-
     rows = []
     for h in meshes:
         sol, cpu = _timed(lambda h=h: solve(exp.problem.plate, exp.crack, h_boundary=h))
@@ -60,7 +61,6 @@ def _fe_rows(exp, meshes: Sequence[float]) -> list[dict]:
 def _model_rows(exp, name: str, label: str, settings: Sequence[tuple[str, dict]],
                 seeds: int = 1) -> list[dict]:
     """Median F over ``seeds`` evaluations of one batch, CPU per evaluation (best of two)."""
-    from ..models import make_model
 
     rows = []
     for setting, options in settings:
@@ -131,7 +131,6 @@ def generalisation_summary(df: pd.DataFrame, a: pd.Series) -> pd.DataFrame:
 
 def _case(name: str) -> tuple[Problem, Crack]:
     """Problem and target crack of ``"exp1"``..``"exp3"`` or a case of :mod:`holocrack.cases`."""
-    from ..cases import case
 
     if name.startswith("exp"):
         exp = experiment(int(name[3:]))
@@ -141,12 +140,9 @@ def _case(name: str) -> tuple[Problem, Crack]:
 
 def _validation_rows(name: str, m: float, draws: int, entropy: tuple[int, ...]) -> list[dict]:
     """One case and noise level of :func:`uncertainty_validation` (a picklable task)."""
-    from ..objective import add_noise
-    from ..refine import _frozen, refine
-    from ..trefftz import TrefftzModel
 
     problem, crack = _case(name)
-    model = _frozen(TrefftzModel(problem), crack)  # refine's own freezing, done once
+    model = TrefftzModel(problem).frozen(crack)  # refine's own freezing, done once
     rng = np.random.default_rng(entropy)
     refs = [refine(problem, add_noise(problem.sensors.strains, m, rng), crack, model, noise=m)
             for _ in range(draws)]  # fmt: skip
@@ -162,7 +158,6 @@ def true_crack_fitness(cases: Sequence[str]) -> float:
     """The largest fitness F (eq. (13)) that the Trefftz model gives the true crack of
     ``cases`` against their shipped reference-FE strains: how well the model could tell
     each true crack apart; NaN for no case."""
-    from ..trefftz import TrefftzModel
 
     values = []
     for name in cases:
@@ -187,13 +182,7 @@ def uncertainty_validation(cases: Sequence[str], levels: Sequence[float], draws:
     """
     tasks = [(name, float(m), int(draws), (int(seed), i, j))
              for i, name in enumerate(cases) for j, m in enumerate(levels)]  # fmt: skip
-    width = min(processes or os.cpu_count() or 1, len(tasks))
-    if width > 1:
-        ctx = multiprocessing.get_context("spawn")
-        with single_threaded_env(), ProcessPoolExecutor(width, mp_context=ctx) as pool:
-            parts = list(pool.map(_validation_rows, *zip(*tasks)))
-    else:
-        parts = [_validation_rows(*t) for t in tasks]
+    parts = parallel_map(_validation_rows, tasks, processes)
     return pd.DataFrame([row for part in parts for row in part])
 
 
@@ -202,7 +191,6 @@ def scatter_interval(draws: int, level: float = 0.99) -> tuple[float, float]:
     ``s`` of ``draws`` Gaussian values of standard deviation ``sigma``
     (``(draws - 1) s^2 / sigma^2`` is chi-square with ``draws - 1`` degrees of freedom):
     where the ratio empirical / predicted of a correct prediction lies by chance."""
-    from scipy.stats import chi2
 
     if draws < 2 or not 0.0 < level < 1.0:
         raise ValueError(f"scatter_interval: draws must be at least 2 and level in (0, 1), "
@@ -223,8 +211,6 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
     two tips' position deviations; NaN where the crack is not identifiable or lies on a
     sensor. One row per experiment, angle and centre.
     """
-    from ..refine import _Residuals, uncertainty
-    from ..trefftz import TrefftzModel
 
     rows = []
     for n in experiments:
@@ -240,7 +226,7 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
                     value = np.nan
                     if not problem.on_crack(crack).any():
                         strains = model.evaluate([crack], outputs=("strains",)).strains[0]
-                        res = _Residuals(model, strains, problem.plate.L)
+                        res = Residuals(model, strains, problem.plate.L)
                         r, J = res.both(crack.as_array())
                         u = uncertainty(r, J, problem, noise, crack.as_array())
                         if u.identifiable:

@@ -10,7 +10,9 @@ import cmath
 from dataclasses import dataclass
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import FancyBboxPatch
 
 from ..experiments import experiment
 from .numbering import ref
@@ -31,7 +33,6 @@ class Step:
 
 def _box(ax, x: float, y: float, w: float, h: float, text: str, kind: str) -> None:
     """A box centred at ``(x, y)`` with ``text``; rounded for start and end."""
-    from matplotlib.patches import FancyBboxPatch
 
     style_ = "round,pad=0,rounding_size=0.12" if kind in ("start", "end") else "square,pad=0"
     ax.add_patch(FancyBboxPatch((x - w / 2, y - h / 2), w, h, boxstyle=style_,
@@ -47,7 +48,6 @@ def _arrow(ax, start: tuple[float, float], end: tuple[float, float]) -> None:
 def draw_flowchart(steps: list[Step], loop_to: int):
     """A flowchart: ``steps`` top to bottom; the decision's "yes" leads right to the
     detected crack, its "no" down; the last step loops back to ``steps[loop_to]``."""
-    import matplotlib.pyplot as plt
 
     w, h, gap = 5.6, 0.62, 0.38
     fig, ax = plt.subplots(figsize=(6.6, 0.55 + (h + gap) * len(steps) * 0.8))
@@ -110,7 +110,6 @@ def draw_body_with_crack():
     """Fig. 1 of the paper: the plate of experiment III with its crack, tips ``z+`` and
     ``z-``, half length ``a``, centre ``z_c``, angle ``alpha``, the global frame ``(x, y)``
     and the crack frame ``(x^, y^)``, the traction ``t_0`` on the loaded edges."""
-    import matplotlib.pyplot as plt
 
     exp = experiment(3, load_data=False)
     L, c = exp.problem.plate.L, exp.crack
@@ -158,7 +157,6 @@ def draw_body_with_crack():
 def write_flowcharts(out: Path) -> list[Path]:
     """Write Fig. 1 (``body_with_crack.svg``) and the flowcharts of Figs. 2 and 3
     (``ga_xfem.svg``, ``short_range.svg``) into ``out``; text as paths."""
-    import matplotlib.pyplot as plt
 
     style()
     out = Path(out)

@@ -125,33 +125,18 @@ def derive(tex: str) -> dict[str, str]:
     out: dict[str, str] = {}
     for m in _TOKEN.finditer(text):
         if m["sec"]:
-            if m["star"]:
-                continue
-            if m["sec"] == "section":
-                count["section"] += 1
-                count["subsection"] = 0
-                current = str(count["section"])
-            else:
-                count["subsection"] += 1
-                current = f"{count['section']}.{count['subsection']}"
+            if not m["star"]:
+                current = _section(count, m["sec"])
         elif m["begin"]:
-            kind = m["begin"]
-            env.append(kind)
-            if kind == "equation":
-                count["equation"] += 1
-                current = str(count["equation"])
-            elif kind == "align":
+            env.append(m["begin"])
+            if m["begin"] == "align":
                 align_rows, align_numbered = [], True
-            elif kind == "figure":
-                count["figure"] += 1
-                sub = 0
-                current = str(count["figure"])
-            elif kind == "subfigure":
+            elif m["begin"] == "subfigure":
                 sub += 1
                 current = f"{count['figure']}{'abcdefghij'[sub - 1]}"
-            elif kind == "table":
-                count["table"] += 1
-                current = str(count["table"])
+            elif m["begin"] in count:
+                count[m["begin"]] += 1
+                sub, current = (0 if m["begin"] == "figure" else sub), str(count[m["begin"]])
         elif m["end"]:
             if m["end"] == "align":
                 _close_align_row(count, align_rows, align_numbered, out)
@@ -172,6 +157,16 @@ def derive(tex: str) -> dict[str, str]:
             else:
                 out[m["label"]] = current
     return out
+
+
+def _section(count: dict[str, int], kind: str) -> str:
+    """Count a ``section`` or ``subsection``; its number."""
+    if kind == "section":
+        count["section"] += 1
+        count["subsection"] = 0
+        return str(count["section"])
+    count["subsection"] += 1
+    return f"{count['section']}.{count['subsection']}"
 
 
 def _close_align_row(count: dict[str, int], labels: list[str], numbered: bool,

@@ -121,7 +121,8 @@ COMPARISONS: dict[str, tuple[Row, ...]] = {
 #: Values of the authors' code (github.com/jonashund/holomorphic_crack_detection) where it
 #: differs from the paper's text: mutation magnitude in the long and the short range (/L),
 #: the termination radius as a fraction of the crack length 2a.
-AUTHORS_CODE: dict[str, float] = {"delta_long": 0.2, "delta_short": 0.03, "radius_factor": 0.05}
+AUTHORS_CODE: dict[str, float] = {"delta_long": 0.2, "delta_short": 0.03, "radius_factor": 0.05,
+                                 "max_generations": 60}
 
 
 def paper_vs_ours(numbers_dir: str | Path) -> pd.DataFrame:

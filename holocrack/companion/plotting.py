@@ -1,82 +1,16 @@
-"""One plotting style: rcParams, colours, the plate and a crack, and the figure files."""
+"""The companion's figures: the core's style and drawings (:mod:`holocrack.plot`), and the
+figure files."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
-from ..problem import Crack, Problem
+from ..plot import COLORS, LABELS, draw_crack, draw_plate, plot_detection, plot_types, style
 
 __all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "plot_detection", "plot_types", "save",
            "style"]
-
-#: One colour per strategy, and the paper's colours of Fig. 7 (population snapshots).
-COLORS = {
-    "ga-hnn": "#0072b2",
-    "ga-xfem": "#d55e00",
-    "ga-xfem-modified": "#e69f00",
-    "ga-trefftz": "#009e73",
-    "target": "#7fc8f8",
-    "fittest": "#f2b705",
-    "population": "#9a9a9a",
-    "sensor": "#d62728",
-}
-#: Display names of the strategies.
-LABELS = {"ga-hnn": "GA-HNN", "ga-xfem": "GA-XFEM", "ga-xfem-modified": "GA-XFEM (modified)",
-          "ga-trefftz": "GA-Trefftz (beyond the paper)"}
-
-
-def style() -> None:
-    """The one plotting style of every figure (matplotlib rcParams); SVG text as paths."""
-    import matplotlib as mpl
-
-    mpl.rcParams.update({
-        "figure.dpi": 110,
-        "savefig.dpi": 200,
-        "savefig.bbox": "tight",
-        "svg.fonttype": "path",
-        "svg.hashsalt": "holocrack",
-        "font.size": 9,
-        "axes.titlesize": 9,
-        "axes.labelsize": 9,
-        "legend.fontsize": 8,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "axes.spines.top": False,
-        "axes.spines.right": False,
-        "image.cmap": "viridis",
-    })
-
-
-def draw_plate(ax, problem: Problem, *, sensors: bool = True, search: bool = True) -> None:
-    """Plate outline, the search space (red dashed box) and the sensors (red crosses)."""
-    L, s = problem.plate.L, problem.search
-    ax.plot([-L, L, L, -L, -L], [-L, -L, L, L, -L], "k-", lw=1.2, zorder=1)
-    if search:
-        ax.plot([s.x_min, s.x_max, s.x_max, s.x_min, s.x_min],
-                [s.y_min, s.y_min, s.y_max, s.y_max, s.y_min], "--", color=COLORS["sensor"],
-                lw=0.9, zorder=1)
-    if sensors:
-        z = problem.sensors.z
-        ax.plot(z.real, z.imag, "x", color=COLORS["sensor"], ms=6, mew=1.5, zorder=4)
-    ax.set_aspect("equal")
-    ax.set_xlim(-1.08 * L, 1.08 * L)
-    ax.set_ylim(-1.08 * L, 1.08 * L)
-    ax.grid(False)
-    for spine in ax.spines.values():
-        spine.set_visible(False)
-
-
-def draw_crack(ax, crack: Crack | Sequence[float], color: str, lw: float = 2.0,
-               zorder: int = 3, **kw: Any) -> None:
-    """A crack (a :class:`Crack` or the genes ``x+, y+, x-, y-``) as a segment."""
-    c = crack if isinstance(crack, Crack) else Crack.from_array(crack)
-    ax.plot([c.tip_plus.real, c.tip_minus.real], [c.tip_plus.imag, c.tip_minus.imag], "-",
-            color=color, lw=lw, solid_capstyle="round", zorder=zorder, **kw)
 
 
 def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> None:
@@ -87,52 +21,3 @@ def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> None:
     fig.savefig(out / f"{name}.pdf")
     if data is not None:
         data.to_csv(out / f"{name}.csv", index=False)
-
-
-def plot_types() -> tuple[str, ...]:
-    """The file types (extensions) :func:`plot_detection` can write."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    return tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
-
-
-def plot_detection(path, run, problem: Problem, target: Crack | None = None) -> None:
-    """The plate, search space, sensors, the target, the detected crack of a
-    :class:`~holocrack.run.Run` and, when it was refined, the refined crack with the 95 %
-    ellipse of each tip (:mod:`holocrack.refine`), written to ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Ellipse
-
-    from ..run import GENES
-
-    style()
-    L, o = problem.plate.L, run.outcome
-    fig, ax = plt.subplots(figsize=(5, 5.4))
-    draw_plate(ax, problem)
-    ax.plot([], [], "x", color=COLORS["sensor"], label="sensors")
-    if target is not None:
-        draw_crack(ax, target, COLORS["target"], lw=6, zorder=2, label="target")
-    draw_crack(ax, run.best, COLORS["fittest"], lw=2.5,
-               label=f"genetic search (F = {o['best_fitness']:.2e})")
-    ref = o.get("refined")
-    if ref is not None:
-        genes = [ref[g] for g in GENES]
-        draw_crack(ax, genes, "k", lw=1.2, zorder=5, label=f"refined (F = {ref['fitness']:.2e})")
-        unc = ref["uncertainty"]
-        for tip, (major, minor, angle) in zip((genes[:2], genes[2:]), unc["ellipses_95"]):
-            if unc["identifiable"]:
-                ax.add_patch(Ellipse(tip, 2 * major, 2 * minor, angle=math.degrees(angle),
-                                     fill=False, color="k", lw=0.8, zorder=6))
-        ax.plot([], [], "o", mfc="none", mec="k", label="95 % region of each tip"
-                if unc["identifiable"] else "tips not identifiable (no ellipse)")
-    ax.set_xlim(-1.08 * L, 1.08 * L)
-    ax.set_ylim(-1.08 * L, 1.08 * L)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7)
-    ax.set_title(f"{o['strategy']}, seed {o['seed']}, {o['generations']} generations "
-                 f"({o['stop']})", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pandas as pd
+from myst_nb import glue
 
 from .paper import COMPARISONS, PAPER_NUMBERS
 
@@ -32,7 +33,6 @@ def publish(name: str, numbers: Mapping[str, float], out: Path,
     ``texts`` are statements computed on the page (a verdict, an ordering); they are glued
     and written to the JSON beside the numbers. Returns the numbers as plain floats.
     """
-    from myst_nb import glue
 
     clean = {k: _clean(v) for k, v in numbers.items()}
     words = dict(texts or {})

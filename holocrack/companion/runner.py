@@ -14,6 +14,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any
 
+import nbformat
+import papermill
+
 from .drawings import write_flowcharts
 from .profiles import NEEDS, NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
 
@@ -28,7 +31,6 @@ START_ORDER = ("beyond", "efficiency", "noise", "epochs", "uncertainty", "valida
 
 def notebook_parameters(name: str) -> dict[str, str]:
     """The parameters of ``notebooks/<name>.ipynb``: name to its default (source text)."""
-    import papermill
 
     found = papermill.inspect_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"))
     return {k: v["default"] for k, v in found.items()}
@@ -36,7 +38,6 @@ def notebook_parameters(name: str) -> dict[str, str]:
 
 def _fold_injected_parameters(target: Path) -> None:
     """Fold the parameter cell papermill injected, as every code cell of the book."""
-    import nbformat
 
     nb = nbformat.read(target, as_version=4)
     for cell in nb.cells:
@@ -53,7 +54,6 @@ def execute(name: str, out_dir: Path, parameters: dict[str, Any], log: bool = Tr
     parameter the notebook does not declare is an error. With ``log`` the notebook's
     output (stderr included: run-store lines, progress) goes to this process's log.
     """
-    import papermill
 
     unknown = sorted(set(parameters) - set(notebook_parameters(name)))
     if unknown:

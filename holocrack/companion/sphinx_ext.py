@@ -18,6 +18,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import jupyter_server_mathjax
 from docutils import nodes
 from sphinx.application import Sphinx
 from sphinx.domains.math import MathDomain
@@ -60,7 +61,6 @@ def _copy_mathjax(app: Sphinx, exc: Exception | None) -> None:
     """Copy the packaged MathJax into the built HTML's ``_static/mathjax``."""
     if exc is not None or app.builder.format != "html":
         return
-    import jupyter_server_mathjax
 
     source = Path(jupyter_server_mathjax.__file__).parent / "static"
     target = Path(app.outdir) / "_static" / "mathjax"

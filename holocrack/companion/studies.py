@@ -1,4 +1,4 @@
-"""The study definitions: which :class:`~holocrack.study.RunSpec` each figure needs.
+"""The study definitions: which :class:`~holocrack.spec.RunSpec` each figure needs.
 
 The strategies a figure compares are module constants (:data:`EFFICIENCY_STRATEGIES`,
 :data:`NOISE_STRATEGIES`) and a keyword of the spec functions, so a new strategy joins a
@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ..search import model_name
-from ..study import RunSpec
+from ..cases import case_paths
+from ..spec import RunSpec
+from ..strategies import strategy as resolve
 
 __all__ = [
     "EFFICIENCY_STRATEGIES",
@@ -39,9 +40,9 @@ def single_spec(
 
 
 def model_options(strategy: str, models: dict[str, dict]) -> dict:
-    """The options of the forward model of ``strategy`` (:func:`~holocrack.search.model_name`)
+    """The options of the forward model of ``strategy`` (its :attr:`~holocrack.strategies.Strategy.model`)
     from ``models``, keyed by model name (``{"hnn": {...}, "xfem": {...}}``); ``{}`` if absent."""
-    return dict(models.get(model_name(strategy), {}))
+    return dict(models.get(resolve(strategy).model, {}))
 
 
 def epoch_specs(
@@ -93,7 +94,6 @@ def case_specs(
     """The generalisation study (beyond the paper): every case of :mod:`holocrack.cases`
     (its shipped reference-FE data and problem JSON) under each strategy of ``seeds`` at
     seeds ``0 .. seeds[strategy] - 1``; ``models``: options by model name."""
-    from ..cases import case_paths
 
     specs = []
     for strategy, n in seeds.items():
@@ -111,10 +111,9 @@ def user_specs(names: Sequence[str], levels: Sequence[float], seeds: int,
                strategy: str = "ga-trefftz") -> list[RunSpec]:
     """Detections as a user with no target runs them (beyond the paper): every case of
     :mod:`holocrack.cases` at each noise level ``m``, seeds ``0 .. seeds - 1``, the radius
-    stop off and the target-free stops of :class:`~holocrack.search.StopRules` with the
+    stop off and the target-free stops of :class:`~holocrack.stops.StopRules` with the
     noise level known; the refinement is the strategy's default (on for GA-Trefftz). The
     target is used only to score the result."""
-    from ..cases import case_paths
 
     specs = []
     for name in names:

@@ -26,11 +26,20 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import torch
 
 from ..experiments import data_path, experiment
+from ..fem import solve
+from ..ga import MAX_DRAWS, mutate
+from ..hnn import HNNModel
+from ..hnn_c import KernelUnavailable
 from ..objective import fitness
 from ..problem import Crack, Plate, Problem
+from ..trefftz import TrefftzModel
+from ..xfem import XFEMModel
 from .profiles import ROOT, settings, store_dir
+from .store import load_runs, table
+from .studies import efficiency_specs
 
 __all__ = [
     "ABAQUS_EXP1",
@@ -97,7 +106,6 @@ def fe_convergence(levels: Sequence[tuple[float, float]], n: int = 1) -> pd.Data
     ``||eps - eps_ref|| / ||eps_ref||`` and of ``K_I`` at ``tip_plus`` against the shipped
     reference (``h_boundary = 0.01L``, ``h_tip = 5e-5L``).
     """
-    from ..fem import solve
 
     exp = experiment(n)
     ref = exp.problem.sensors.strains
@@ -122,7 +130,6 @@ def tada_strip(mesh: tuple[float, float] | None) -> tuple[float, float]:
     tada = (1 - 0.025 * lam**2 + 0.06 * lam**4) * math.sqrt(1 / math.cos(math.pi * lam / 2))
     if mesh is None:
         return float("nan"), tada
-    from ..fem import solve
 
     sol = solve(Plate(), Crack(0.5, -0.5), half_height=3.0, h_boundary=mesh[0], h_tip=mesh[1])
     return float(np.mean(sol.sif[:, 0]) / math.sqrt(math.pi * 0.5)), tada
@@ -162,7 +169,6 @@ def xfem_table(sizes: Sequence[float], experiments: Sequence[int] = (1, 3),
     experiment I's crack (best of ``reps`` after one untimed), F against the reference at the
     true crack of each of ``experiments`` (columns ``F_exp<n>``), and the relative error of
     ``K_I`` at experiment I's ``tip_plus`` against the reference, in per cent."""
-    from ..xfem import XFEMModel
 
     k_ref = _record(1)["sif"]["tip_plus"]["K_I"]
     rows = []
@@ -187,7 +193,6 @@ def hnn_accuracy(settings_: Sequence[tuple[int, int]], options: Mapping | None =
     against the shipped reference (``F_ref``) and against the authors' Abaqus strains
     (``F_abaqus``, NaN without their file), ``K_I`` at ``tip_plus``, the final loss.
     ``options``: :class:`~holocrack.hnn.HNNModel` options (their ``epochs`` is overridden)."""
-    from ..hnn import HNNModel
 
     exp = experiment(1)
     ab = _abaqus(abaqus)
@@ -238,7 +243,6 @@ def hnn_loss(cracks: Mapping[str, Crack], epochs: Sequence[int], seeds: int,
     crack label, seed and epoch count; ``options``: :class:`~holocrack.hnn.HNNModel`
     options (their ``epochs`` is overridden).
     """
-    from ..hnn import HNNModel
 
     problem = experiment(1, load_data=False).problem
     opts = {k: v for k, v in dict(options or {}).items() if k not in ("epochs", "transfer_adam")}
@@ -270,8 +274,6 @@ def misfit_at(n: int, cracks: Mapping[str, Crack], epochs: Sequence[int], seeds:
     median over seeds ``0 .. seeds-1`` of the HNN's F after each of ``epochs`` (fresh
     training; columns ``hnn_<epochs>``) and the XFEM's F at ``xfem_size`` (``xfem``).
     """
-    from ..hnn import HNNModel
-    from ..xfem import XFEMModel
 
     exp = experiment(n)
     data = exp.problem.sensors.strains
@@ -295,8 +297,6 @@ def stored_best_cracks(n: int, profile: str, store: str | Path | None = None) ->
     """The GA-HNN runs of the efficiency study (Figs. 8, 9) on experiment ``n`` at
     ``profile``, read from the run store (computed when missing): seed, converged,
     generations, the best crack's tips and its detection error E (eq. (20))."""
-    from .store import load_runs, table
-    from .studies import efficiency_specs
 
     p = settings("efficiency", profile)
     specs = [s for s in efficiency_specs([n], p.runs, {"hnn": p.hnn, "xfem": p.xfem}, p.ga,
@@ -309,14 +309,12 @@ def stored_best_cracks(n: int, profile: str, store: str | Path | None = None) ->
 def _mutated(crack: Crack, problem: Problem, count: int, delta: float,
              seed: int) -> list[Crack]:
     """``count`` mutations of ``crack`` by the search's own eq. (17) (redrawn until in the
-    search space, :func:`holocrack.search._mutate`), redrawn again while on a sensor;
+    search space, :func:`holocrack.ga.mutate`), redrawn again while on a sensor;
     at most ``MAX_DRAWS`` draws a child."""
-    from ..search import MAX_DRAWS, _mutate
-
     rng = np.random.default_rng(seed)
     out: list[Crack] = []
     for _ in range(MAX_DRAWS * count):
-        c = Crack.from_array(_mutate(crack.as_array(), delta, problem.search, rng))
+        c = Crack.from_array(mutate(crack.as_array(), delta, problem.search, rng))
         if not problem.on_crack(c).any():
             out.append(c)
             if len(out) == count:
@@ -336,8 +334,6 @@ def transfer(count: int, delta: float, hnn: Mapping | None = None,
     crack (the reference, as no FE data exist there). Returns one row per child and the
     Trefftz model's own F against the reference FE at experiment I's crack.
     """
-    from ..hnn import HNNModel
-    from ..trefftz import TrefftzModel
 
     exp = experiment(1)
     opts = {k: v for k, v in dict(hnn or {}).items() if k != "transfer_adam"}
@@ -368,9 +364,6 @@ def kernel_checks(population: int, reps: int, hnn: Mapping | None = None) -> dic
     trained alone (C kernel). Without a C compiler (:class:`holocrack.hnn_c.KernelUnavailable`)
     every value is NaN, so the notebook still runs.
     """
-    import torch
-
-    from ..hnn_c import KernelUnavailable
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -386,7 +379,6 @@ def kernel_checks(population: int, reps: int, hnn: Mapping | None = None) -> dic
 
 def _kernel_checks(population: int, reps: int, hnn: Mapping | None) -> dict[str, float]:
     """:func:`kernel_checks` on one thread."""
-    from ..hnn import HNNModel
 
     exp = experiment(1, load_data=False)
     opts = {k: v for k, v in dict(hnn or {}).items() if k not in ("kernel", "compile")}
