@@ -33,7 +33,7 @@ from .problem import Crack, Problem, Sensors
 from .refine import refine as least_squares
 from .responses import Model
 from .run import GENES, Run
-from .search import Search
+from .search import Search, distinct
 from .stops import PAPER_STOPS, StopRules
 from .strategies import Strategy
 from .strategies import strategy as resolve
@@ -162,7 +162,15 @@ def _outcome(ga: Search, stop: str, seed: int, noise: float, clocks: tuple[float
         "target": None if target is None else target.as_array().tolist(),
         "hit": None if ga.hit is None else list(ga.hit.genes),
         "parameters": par.record(),
-    } | ({} if ga.rules == PAPER_STOPS else {"stops": asdict(ga.rules)})
+    } | ({} if ga.rules == PAPER_STOPS else {"stops": asdict(ga.rules),
+                                               "candidates": _candidates(ga)})
+
+
+def _candidates(ga: Search) -> list[dict]:
+    """The distinct cracks the starts of a target-free search ended at, best first: the
+    basins a posterior sampler starts from."""
+    return [{**dict(zip(GENES, m.genes, strict=True)), "fitness": m.fitness}
+            for m in distinct([*ga.minima, ga.best()])]
 
 
 def _refined(problem: Problem, measured: np.ndarray, best: Crack, model: Model,

@@ -36,7 +36,7 @@ from .run import GENES
 from .stops import FUTILE_STARTS, StopRules, stagnant, stop_reason
 from .strategies import Strategy
 
-__all__ = ["POLISH_ROUNDS", "RESTART_TOL", "SCREEN", "Search"]
+__all__ = ["AGREE", "POLISH_ROUNDS", "RESTART_TOL", "SCREEN", "Search", "distinct"]
 
 #: Relative improvement of the best fitness below which the search counts as stalled
 #: (``GAParameters.restart``).
@@ -45,12 +45,31 @@ RESTART_TOL = 0.01
 SCREEN = 10
 #: The most least-squares refinements one polish chains (``GAParameters.polish``).
 POLISH_ROUNDS = 4
+#: Two starts found the same crack when their best cracks' tips lie within this many half
+#: lengths of each other (either tip order), the termination radius of the benchmarks.
+AGREE = 0.1
 
 
 def _within(member: Member, target: Crack, r: float) -> bool:
     p, m = complex(*member.genes[:2]), complex(*member.genes[2:])
     t1, t2 = target.tip_plus, target.tip_minus
     return (abs(p - t1) <= r and abs(m - t2) <= r) or (abs(p - t2) <= r and abs(m - t1) <= r)
+
+
+def _same_crack(a: Member, b: Member) -> bool:
+    """Whether two members are the same crack (:data:`AGREE`)."""
+    crack = Crack.from_array(b.genes)
+    return _within(a, crack, AGREE * crack.a)
+
+
+def distinct(members: list[Member]) -> list[Member]:
+    """The distinct cracks of ``members`` (:data:`AGREE`), each the fittest of its kind, best
+    first."""
+    out: list[Member] = []
+    for m in ranked(members):
+        if not any(_same_crack(m, o) for o in out):
+            out.append(m)
+    return out
 
 
 class Search:
@@ -72,6 +91,7 @@ class Search:
         self.radius = None if target is None or par.radius is None else par.radius * target.a
         self.phase, self.generation, self.switch, self.hit = "long", 0, None, None
         self.restarts, self.kept, self.futile = 0, None, 0  # restarts, best kept aside
+        self.minima: list[Member] = []  # the best crack of every start that ended
         self.segment = 0  # index in gen_rows of the generation the current start began
         self.mark, self.polished, self.resume = 0, False, "long"  # stall window, polish
         self.gen_rows: list[dict] = []
@@ -117,6 +137,8 @@ class Search:
         # with restarts, stagnation is a fresh start that ends no better (below)
         rules = self.rules if par.restart is None else replace(self.rules, stagnation=None)
         reason = stop_reason(history, rules, self.evaluate.measured.size)
+        if reason == "noise" and not self.settled():
+            reason = None  # below the noise floor, but too early, or found by one start alone
         if reason is not None:
             return reason
         if self.generation >= par.max_generations:
@@ -140,6 +162,16 @@ class Search:
             return "stagnation"
         self.restart()
         return None
+
+    def settled(self) -> bool:
+        """Whether the noise stop may end the search: after ``StopRules.min_generations``,
+        and with restarts once an earlier start ended at the same crack below the floor."""
+        if self.generation < self.rules.min_generations:
+            return False
+        if self.par.restart is None:
+            return True
+        floor = self.rules.threshold(self.evaluate.measured.size)
+        return any(m.key < floor and _same_crack(self.pop[0], m) for m in self.minima)
 
     def stalled(self) -> bool:
         """True when the last ``restart`` generations (since the last polish or fresh start)
@@ -165,6 +197,7 @@ class Search:
         """Keep the best crack aside and start again in the long range with a fresh random
         population, drawn and evaluated in the next generation (:meth:`run`)."""
         self.kept = self.best()
+        self.minima.append(self.pop[0])
         self.phase, self.restarts = "restart", self.restarts + 1
 
     def best(self) -> Member:

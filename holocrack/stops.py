@@ -35,15 +35,21 @@ class StopRules:
         with ``nu = 3 n_s - 4`` (the fitness of the true crack against data with this noise
         is about ``m^2`` times a chi-square of ``nu`` degrees over ``nu``: ``F_t`` is its
         mean plus two standard deviations); also the noise the refinement's uncertainty
-        uses.
+        uses. The noise stop waits for ``min_generations``, and with
+        ``GAParameters.restart`` for a second start that finds the same crack
+        (:class:`holocrack.search.Search`): the first crack below the floor is not
+        necessarily the only one, nor the best.
+    min_generations : the noise stop ends no search before this generation (20).
     """
 
     stagnation: int | None = 20
     rel_tol: float = 0.01
     noise: float | None = None
+    min_generations: int = 20
 
     def __post_init__(self) -> None:
         check_integer("StopRules.stagnation", self.stagnation, 1, optional=True)
+        check_integer("StopRules.min_generations", self.min_generations, 0)
         if not (isinstance(self.rel_tol, int | float) and 0 < self.rel_tol < 1):
             raise ValueError(f"StopRules.rel_tol must be in (0, 1), got {self.rel_tol!r}")
         if self.noise is not None:

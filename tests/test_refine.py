@@ -14,6 +14,7 @@ import holocrack as hc
 from holocrack import detect
 from holocrack.problem import Crack, Plate, Problem, SearchSpace
 from holocrack.refine import CHI2_95_2D, refine, uncertainty
+from holocrack.run import GENES
 from holocrack.stops import PAPER_STOPS, StopRules, stop_reason
 from holocrack.trefftz import TrefftzModel
 
@@ -162,6 +163,25 @@ def test_detection_without_a_target_stops_by_itself_and_refines():
     # the paper's benchmarks keep their stops: with a target, no stagnation rule
     run = detect(None, exp.problem, "ga-xfem", 0, target=exp.crack, max_generations=3)
     assert run.outcome["stop"] in ("radius", "max_generations") and "refined" not in run.outcome
+
+
+def test_the_noise_stop_waits_for_a_second_start_that_finds_the_same_crack():
+    """Issue 22: the first crack below the noise floor (at 15 % noise often in generation 0)
+    ends no search; a second start must end at the same crack; every start's crack is kept."""
+    exp = hc.experiment(1)
+    run = detect(None, exp.problem, "ga-trefftz", 3, noise=0.05, max_generations=60)
+    o = run.outcome
+    floor = StopRules(noise=0.05).threshold(exp.problem.sensors.strains.size)
+    assert o["stop"] == "noise" and o["generations"] >= 20 and o["restarts"] >= 1
+    below = run.generations.generation[run.generations.best_fitness < floor]
+    assert below.min() < o["generations"] - 5  # the first start was below it long before
+    assert o["stops"]["min_generations"] == 20
+    best = Crack.from_array([o[g] for g in GENES])
+    first = Crack.from_array([o["candidates"][0][g] for g in GENES])
+    assert o["candidates"][0]["fitness"] == o["best_fitness"]
+    assert abs(first.tip_plus - best.tip_plus) + abs(first.tip_minus - best.tip_minus) == 0
+    with pytest.raises(ValueError, match="StopRules.min_generations must be a non-negative"):
+        StopRules(min_generations=-1)
 
 
 @pytest.mark.parametrize(
