@@ -8,13 +8,9 @@ import sys
 import time
 
 import numpy as np
-import torch
 
-from .bench import run_bench
-from .cases import make_case_data
 from .cli_detect import add_detect_arguments, run_detect
 from .experiments import experiment
-from .fem import make_reference
 from .hnn_c import KernelUnavailable
 from .models import MODELS, make_model
 from .objective import fitness
@@ -72,12 +68,17 @@ def _forward_options(args: argparse.Namespace) -> dict:
     return options
 
 
+def _torch_threads(n: int) -> None:
+    """torch on ``n`` threads where a model loaded it (the HNN); the others need no torch."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(n)
+
+
 def _forward(args: argparse.Namespace) -> int:
     error = _forward_error(args)
     if error is not None:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    torch.set_num_threads(args.threads)
     exp = experiment(args.experiment)
     crack = args.crack or exp.crack
     options = _forward_options(args)
@@ -88,6 +89,7 @@ def _forward(args: argparse.Namespace) -> int:
     except (ValueError, KernelUnavailable) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    _torch_threads(args.threads)
     t0, c0 = time.perf_counter(), time.process_time()
     r = model.evaluate([crack], seed=args.seed)
     out = _forward_record(args, exp.problem, crack, r)
@@ -151,12 +153,17 @@ def _print_forward(out: dict, crack: Crack) -> None:
 
 
 def _reference(args: argparse.Namespace) -> int:
+    from .cases import make_case_data  # gmsh and the FE: only this command needs them
+    from .fem import make_reference
+
     make_reference(args.out)
     make_case_data(None if args.out is None else f"{args.out}/cases")
     return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench  # every model, torch included: only this command needs them
+
     return run_bench(args)
 
 

@@ -8,7 +8,6 @@ import json
 import math
 import sys
 
-import torch
 from tqdm import tqdm
 
 from .checks import check_noise, check_seed
@@ -103,7 +102,10 @@ def run_detect(args: argparse.Namespace) -> int:
         problem, target, level, par = _checked(args)
     except ValueError as e:
         return _fail(str(e))
-    torch.set_num_threads(1)
+    if resolve(args.strategy).model == "hnn":
+        import torch  # the HNN's, on one thread (the paper's timings); no other model needs it
+
+        torch.set_num_threads(1)
     bar, update = _progress(par.max_generations)
     try:
         stops = None if target is not None else StopRules(noise=level or args.noise or None)

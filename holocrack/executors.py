@@ -58,16 +58,18 @@ _STARTED = None  # the default pool's queue of started keys (set by _init_worker
 _WARM: set = set()
 
 
-def _init_worker(started=None) -> None:
-    """Default-pool worker start: torch on one thread, the queue of started runs.
+def _init_worker(started=None, torch_threads: bool = False) -> None:
+    """Default-pool worker start: the queue of started runs and, for the HNN's runs, torch on
+    one thread.
 
     A worker that cannot start says why in one line and exits (the pool sees it die).
     """
     global _STARTED
     try:
-        import torch  # in the workers only: the parent of a pool needs no torch (2 s to import)
+        if torch_threads:
+            import torch  # the HNN's alone: a pool of other models loads no torch (3 s)
 
-        torch.set_num_threads(1)
+            torch.set_num_threads(1)
     except BaseException as e:  # noqa: BLE001 - any start-up failure ends this worker
         print(f"holocrack study worker {os.getpid()}: cannot start: {type(e).__name__}: {e}",
               file=sys.stderr, flush=True)
@@ -78,17 +80,16 @@ def _init_worker(started=None) -> None:
 def compute(job: Job) -> str:
     """Compute one run (in a worker): its record, the JSON of :class:`~holocrack.run.Run`,
     with key and provenance (the modules of the models the run built, measured)."""
-    import torch  # a worker's own import (see _init_worker); at once when already imported
-
     if _STARTED is not None:
         _STARTED.put(job.key)
-    torch.set_num_threads(1)
     spec, s = job.spec, job.spec.resolved
     if s.model not in _WARM:  # the kernel's build or compile before the first timed run
         warm_up(s.model, **spec.model)
         _WARM.add(s.model)
     with built_models() as modules:
         model = make_model(s.model, job.problem, **spec.model)
+        if "torch" in sys.modules:  # loaded by the model (the HNN): one thread, any executor
+            sys.modules["torch"].set_num_threads(1)
         run = detect(None, job.problem, s, spec.seed, model=model, target=job.target,
                      noise=spec.noise, parameters=spec.parameters(), stops=spec.stop_rules())
     run.outcome["key"] = job.key
@@ -112,13 +113,14 @@ def single_threaded_env() -> Iterator[None]:
 
 
 @contextmanager
-def spawn_pool(width: int, started=None) -> Iterator[ProcessPoolExecutor]:
-    """A pool of ``width`` fresh ``spawn`` workers, torch, OpenMP and BLAS on one thread each
-    (``started``: a queue that receives each run's key as it starts)."""
+def spawn_pool(width: int, started=None, torch_threads: bool = False) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``width`` fresh ``spawn`` workers, OpenMP and BLAS on one thread each
+    (``started``: a queue that receives each run's key as it starts; ``torch_threads``:
+    torch loaded and on one thread at the start, for the HNN)."""
     _ignore_sigpipe()
     ctx = multiprocessing.get_context("spawn")
     with single_threaded_env(), ProcessPoolExecutor(
-        width, mp_context=ctx, initializer=_init_worker, initargs=(started,)
+        width, mp_context=ctx, initializer=_init_worker, initargs=(started, torch_threads)
     ) as pool:
         yield pool
 
@@ -153,7 +155,8 @@ def _pool_round(keys: list[str], width: int, c: Collector) -> tuple[set[str], st
     """
     started = multiprocessing.get_context("spawn").SimpleQueue()
     broken = None
-    with spawn_pool(width, started) as pool:
+    hnn = any(c.jobs[k].spec.resolved.model == "hnn" for k in keys)
+    with spawn_pool(width, started, torch_threads=hnn) as pool:
         futures = {pool.submit(compute, c.jobs[k]): k for k in keys}
         for fut in as_completed(futures):
             k = futures[fut]

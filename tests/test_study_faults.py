@@ -183,10 +183,13 @@ def test_a_run_that_kills_its_worker_twice_is_reported_the_others_complete(refer
 
 
 def test_workers_that_cannot_start_end_the_study(tmp_path, faults, capfd):
+    """The HNN's workers load torch at their start: a broken torch stops them there."""
     faults.setenv("HOLOCRACK_TEST_NO_TORCH", "1")
+    hnn = [RunSpec("ga-hnn", seed, ga={"max_generations": 1}, model={"epochs": 5})
+           for seed in range(2)]
     t0 = time.perf_counter()
     with pytest.raises(StudyError) as e:
-        run_study(SPECS[:2], tmp_path / "store", processes=2, progress=False)
+        run_study(hnn, tmp_path / "store", processes=2, progress=False)
     assert time.perf_counter() - t0 < 60
     assert "the worker processes die before they start a run" in str(e.value)
     assert len(e.value.failures) == 2
