@@ -19,7 +19,10 @@ residuals of the best fit sum to a chi-square with ``dof = 3 n_s - 4`` degrees o
 * Outliers: per sensor, the norm of its three weighted residuals (in noise standard
   deviations); a sensor is an outlier where that norm exceeds the median over the sensors
   by more than :data:`OUTLIER_Z` robust scales (1.4826 times the median absolute deviation):
-  a robust rule, since the faulty sensor itself inflates a mean and a standard deviation.
+  a robust rule, since the faulty sensor itself inflates a mean and a standard deviation;
+  and whose squared norm is unlikely at the noise level (its chi-square tail with three
+  degrees of freedom below ``alpha / n_s``): the median absolute deviation of ten norms is
+  itself so noisy that a sensor two standard deviations off would stand out by it alone.
 """
 
 from __future__ import annotations
@@ -77,13 +80,16 @@ class Adequacy:
         }  # fmt: skip
 
 
-def _outliers(problem: Problem, norms: np.ndarray, z: float) -> list[dict]:
-    """Sensors whose residual norm exceeds the median by ``z`` robust scales, worst first."""
+def _outliers(problem: Problem, norms: np.ndarray, z: float, alpha: float) -> list[dict]:
+    """Sensors whose residual norm exceeds the median by ``z`` robust scales and is unlikely
+    at the noise level itself (the tail of its chi-square with 3 degrees of freedom below
+    ``alpha / n_s``: a robust scale of ten norms is itself noisy), worst first."""
     med = float(np.median(norms))
     scale = 1.4826 * float(np.median(np.abs(norms - med)))
     if scale == 0.0:
         scale = np.finfo(float).tiny
-    idx = np.flatnonzero((norms - med) / scale > z)
+    unlikely = stats.chi2.sf(norms**2, 3) < alpha / norms.size
+    idx = np.flatnonzero(((norms - med) / scale > z) & unlikely)
     idx = idx[np.argsort(-norms[idx])]
     zs = problem.sensors.z
     return [{"sensor": int(i), "x": float(zs[i].real), "y": float(zs[i].imag),
@@ -139,6 +145,6 @@ def adequacy(
     p = float(stats.chi2.sf(chi2, dof))
     norms = np.linalg.norm(r.reshape(measured.shape), axis=1)
     out = Adequacy(p >= alpha, p, chi2, dof, float(alpha), m, noise is not None, norms,
-                   _outliers(problem, norms, float(outlier_z)))  # fmt: skip
+                   _outliers(problem, norms, float(outlier_z), float(alpha)))  # fmt: skip
     out.message = _message(out)
     return out

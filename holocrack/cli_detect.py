@@ -1,26 +1,40 @@
 """The command ``python -m holocrack detect``: a genetic search on an experiment's data or a
-user's sensor CSV and problem JSON; result on stdout, progress on stderr."""
+user's sensor CSV and problem JSON, then the assessment of its answer (the adequacy of the
+fit, on request the posterior: :mod:`holocrack.assessment`); result on stdout (warnings
+first, :mod:`holocrack.cli_report`), progress on stderr.
+
+Defaults: on a user's data (``--data``) GA-Trefftz, with the least-squares refinement and
+the adequacy check; on the paper's experiments the paper's GA-HNN. ``--noise`` adds noise of
+level m to the data (:func:`holocrack.detection.detect` draws it from the seed), and the
+assessment sees the same noisy data.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
+from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
-from .checks import check_noise, check_seed
+from .adequacy import ASSUMED_NOISE
+from .assessment import Assessment, assess
+from .checks import check_integer, check_noise, check_seed
+from .cli_report import print_outcome
 from .detection import detect
 from .experiments import experiment
 from .ga import GAParameters
 from .io import check_output
-from .plot import plot_detection, plot_types
+from .noise import check_level
+from .objective import add_noise
+from .plot import plot_detection, plot_posterior, plot_types
+from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
 from .problem_io import load_case, read_noise_level
 from .run import Run
 from .stops import StopRules
-from .strategies import STRATEGIES
+from .strategies import STRATEGIES, Strategy
 from .strategies import strategy as resolve
 
 __all__ = ["add_detect_arguments", "run_detect"]
@@ -34,7 +48,9 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--data", metavar="FILE.csv",
                      help="sensor CSV: x, y, eps_xx, eps_yy, gamma_xy")
     parser.add_argument("--problem", metavar="FILE.json", help="problem JSON (with --data)")
-    parser.add_argument("--strategy", choices=tuple(STRATEGIES), default="ga-hnn")
+    parser.add_argument("--strategy", choices=tuple(STRATEGIES), default=None,
+                        help="the search (default: ga-trefftz with --data, the paper's ga-hnn "
+                             "with --experiment)")
     parser.add_argument("--noise", type=float, default=0.0, metavar="M",
                         help="add noise of level m (eq. (19), 0.05 is 5%%) to the data; the "
                              "noise the data already has goes in the problem JSON")
@@ -43,8 +59,18 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
                         help="refine the crack by least squares and give its uncertainty "
                              "(default: on for ga-trefftz, off for the paper's strategies)")
+    parser.add_argument("--posterior", action="store_true",
+                        help="also sample the posterior of the crack (nested sampling with the "
+                             "Trefftz model): its modes, whether the data determine the crack")
+    parser.add_argument("--posterior-budget", type=int, default=MAX_EVALUATIONS, metavar="N",
+                        help=f"most evaluations of the nested sampler (default {MAX_EVALUATIONS})")
+    parser.add_argument("--assumed-noise", type=float, default=ASSUMED_NOISE, metavar="M",
+                        help="the sensor noise level the adequacy check assumes where the data's "
+                             f"is unknown (default {ASSUMED_NOISE:g})")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
-    parser.add_argument("--plot", metavar="FILE.png", help="draw the detected crack")
+    parser.add_argument("--plot", metavar="FILE.png",
+                        help="draw the detected crack (with --posterior also the samples, and a "
+                             "corner plot in FILE_corner.png)")
     parser.add_argument("--records", metavar="FILE.json", help="save the whole run (records)")
 
 
@@ -81,10 +107,13 @@ def _case(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None
     return problem, target, read_noise_level(args.problem)
 
 
-def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None, GAParameters]:
-    """The options checked before the search: the case and the GA parameters."""
+def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None, Strategy,
+                                                GAParameters]:
+    """The options checked before the search: the case, the strategy, the GA parameters."""
     check_seed(args.seed, "--seed")
     check_noise(args.noise, "--noise")
+    check_level(args.assumed_noise, "--assumed-noise")
+    check_integer("--posterior-budget", args.posterior_budget, 1)
     if args.max_generations is not None and args.max_generations < 0:
         raise _Refused(f"--max-generations must be at least 0, got {args.max_generations}")
     if args.plot is not None:
@@ -92,31 +121,52 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     if args.records is not None:
         check_output(args.records, "--records")
     problem, target, level = _case(args)
+    s = resolve(args.strategy or ("ga-hnn" if args.experiment is not None else "ga-trefftz"))
     overrides = {} if args.max_generations is None else {"max_generations": args.max_generations}
-    return problem, target, level, resolve(args.strategy).parameters(**overrides)
+    return problem, target, level, s, s.parameters(**overrides)
+
+
+def _searched(problem: Problem, level: float | None, args: argparse.Namespace
+              ) -> tuple[np.ndarray, float | None, str]:
+    """The data the search sees, their noise level and where it comes from: the problem
+    JSON's level (``given``), else ``--noise`` (``added``), else unknown. detect adds
+    ``--noise`` from the seed's measurement stream, the third of its three; the same draw here
+    gives the assessment the search's data (a test holds the two equal)."""
+    measured = problem.sensors.strains
+    if args.noise:
+        rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(3)[2])
+        measured = add_noise(measured, args.noise, rng)
+    if level:
+        return measured, level, "given"
+    return measured, (args.noise or None), ("added" if args.noise else "unknown")
 
 
 def run_detect(args: argparse.Namespace) -> int:
-    """Run ``detect`` as the command line asks; result on stdout, progress on stderr."""
+    """Run ``detect`` as the command line asks and assess its answer; result on stdout,
+    progress on stderr."""
     try:
-        problem, target, level, par = _checked(args)
+        problem, target, level, s, par = _checked(args)
+        measured, noise, source = _searched(problem, level, args)
     except ValueError as e:
         return _fail(str(e))
-    if resolve(args.strategy).model == "hnn":
+    if s.model == "hnn":
         import torch  # the HNN's, on one thread (the paper's timings); no other model needs it
 
         torch.set_num_threads(1)
     bar, update = _progress(par.max_generations)
     try:
-        stops = None if target is not None else StopRules(noise=level or args.noise or None)
-        run = detect(None, problem, args.strategy, args.seed, target=target, noise=args.noise,
+        stops = None if target is not None else StopRules(noise=noise)
+        run = detect(None, problem, s, args.seed, target=target, noise=args.noise,
                      parameters=par, stops=stops, refine=args.refine, callback=update)
+        report = assess(run, problem, measured, noise, noise_source=source,
+                        assumed=args.assumed_noise, sample=args.posterior,
+                        budget=args.posterior_budget, seed=args.seed)
     except (ValueError, RuntimeError) as e:
         return _fail(str(e))
     finally:
         bar.close()
-    _print_outcome(run, args.json)
-    return _write_outputs(args, run, problem, target)
+    print_outcome(run, report, args.json)
+    return _write_outputs(args, run, report, problem, target)
 
 
 def _fail(msg: str) -> int:
@@ -124,13 +174,14 @@ def _fail(msg: str) -> int:
     return 2
 
 
-def _write_outputs(args: argparse.Namespace, run: Run, problem: Problem, target: Crack | None) -> int:
+def _write_outputs(args: argparse.Namespace, run: Run, report: Assessment, problem: Problem,
+                   target: Crack | None) -> int:
     """``--records`` and ``--plot``, after the result is printed: a write that fails exits 1
     and says that the result above is complete."""
     rc = 0
     for option, path, write in (
         ("--records", args.records, lambda: run.save(args.records)),
-        ("--plot", args.plot, lambda: plot_detection(args.plot, run, problem, target)),
+        ("--plot", args.plot, lambda: _plots(args.plot, run, report, problem, target)),
     ):
         if path is None:
             continue
@@ -144,69 +195,11 @@ def _write_outputs(args: argparse.Namespace, run: Run, problem: Problem, target:
     return rc
 
 
-def _json_ready(value):
-    """``value`` with every non-finite float as ``None`` (valid JSON)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    return value
-
-
-def _pm(value: float, std: float, ok: bool) -> str:
-    return f"{value:.4f} +- {std:.2g}" if ok else f"{value:.4f}"
-
-
-def _print_refined(ref: dict) -> None:
-    """The refined crack with its standard deviations (or why there are none)."""
-    u = ref["uncertainty"]
-    ok, sd, dv = u["identifiable"], u["std"], u["derived_std"]
-    genes = [ref[g] for g in ("x_plus", "y_plus", "x_minus", "y_minus")]
-    c = Crack.from_array(genes)
-    print(f"refined       z+ = ({_pm(genes[0], sd[0], ok)}, {_pm(genes[1], sd[1], ok)})")
-    print(f"              z- = ({_pm(genes[2], sd[2], ok)}, {_pm(genes[3], sd[3], ok)})")
-    print(f"              length {_pm(2 * c.a, dv.get('length', 0.0), ok)}, "
-          f"angle {_pm(math.degrees(c.alpha), math.degrees(dv.get('angle', 0.0)), ok)} deg, "
-          f"centre ({_pm(c.z_c.real, dv.get('x_c', 0.0), ok)}, "
-          f"{_pm(c.z_c.imag, dv.get('y_c', 0.0), ok)})")
-    if ok:
-        for name, (major, minor, angle) in zip(("z+", "z-"), u["ellipses_95"]):
-            print(f"              95 % region of {name}: ellipse {major:.2g} x {minor:.2g} "
-                  f"(semi-axes), major axis at {math.degrees(angle):.1f} deg")
-        how = "estimated from the residual" if u["sigma_estimated"] else "given"
-        print(f"              (+- one standard deviation; noise level m = {u['sigma']:.3g}, "
-              f"{how})")
-    else:
-        print(f"              no uncertainty: {u['reason']}")
-    print(f"misfit F      {ref['fitness']:.4e} after refinement ({ref['status']})")
-
-
-def _print_outcome(run: Run, as_json: bool) -> None:
-    """The outcome of a detection on stdout: JSON, or the table of ``detect``."""
-    o = run.outcome
-    if as_json:
-        print(json.dumps(_json_ready({k: v for k, v in o.items() if k != "parameters"}),
-                         indent=2))
+def _plots(path: str, run: Run, report: Assessment, problem: Problem, target: Crack | None) -> None:
+    """The detection plot, and with a posterior its samples and corner plot."""
+    if report.posterior is None:
+        plot_detection(path, run, problem, target)
         return
-    b = run.best
-    print(f"strategy      {o['strategy']} (seed {o['seed']}, noise {o['noise']})")
-    print(f"stop          {o['stop']} (converged: {o['converged']}) after {o['generations']} "
-          f"generations (short range from {o['switch_generation']}), {o['evaluations']} "
-          f"evaluations")
-    print(f"crack         z+ = ({b.tip_plus.real:.4f}, {b.tip_plus.imag:.4f}), "
-          f"z- = ({b.tip_minus.real:.4f}, {b.tip_minus.imag:.4f}) (genetic search)")
-    print(f"              a = {b.a:.4f}, centre = ({b.z_c.real:.4f}, {b.z_c.imag:.4f}), "
-          f"angle = {math.degrees(b.alpha):.2f} deg")
-    print(f"fitness       {o['best_fitness']:.4e}")
-    ref = o.get("refined")
-    if ref is not None:
-        _print_refined(ref)
-    cpu = f"{o['cpu_seconds']:.1f}"
-    if ref is not None:
-        cpu += f" (search) + {ref['cpu_seconds']:.1f} (refinement)"
-    print(f"CPU seconds   {cpu}")
-    if o["detection_error"] is not None:
-        refined = "" if ref is None else f", refined {ref['detection_error']:.2e}"
-        print(f"error E       {o['detection_error']:.4f}{refined}")
+    p = Path(path)
+    plot_posterior(p, p.with_name(f"{p.stem}_corner{p.suffix}"), run, report.posterior, problem,
+                   target)

@@ -9,7 +9,9 @@ import math
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
+import corner
 import matplotlib as mpl
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
@@ -18,7 +20,8 @@ from .problem import Crack, Problem
 from .run import GENES
 from .strategies import STRATEGIES
 
-__all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "plot_detection", "plot_types", "style"]
+__all__ = ["COLORS", "LABELS", "MODE_COLORS", "draw_crack", "draw_plate", "plot_detection",
+           "plot_posterior", "plot_types", "style"]
 
 #: The paper's colours of Fig. 7 (population snapshots) and the sensors' (the strategies'
 #: are theirs, :attr:`holocrack.strategies.Strategy.colour`; :data:`COLORS` has both).
@@ -108,15 +111,26 @@ def plot_types() -> tuple[str, ...]:
     return tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
 
 
+def _figure(size: tuple[float, float]) -> Figure:
+    """A figure drawn by the Agg canvas (no pyplot state), in the one style."""
+    style()
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def plot_detection(path, run, problem: Problem, target: Crack | None = None) -> None:
     """The plate, search space, sensors, the target, the detected crack of a
     :class:`~holocrack.run.Run` and, when it was refined, the refined crack with the 95 %
     ellipse of each tip (:mod:`holocrack.refine`), written to ``path``."""
-    style()
+    fig = _figure((5, 5.4))
+    _draw_detection(fig.subplots(), run, problem, target)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+
+
+def _draw_detection(ax, run, problem: Problem, target: Crack | None) -> None:
     L, o = problem.plate.L, run.outcome
-    fig = Figure(figsize=(5, 5.4))
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
     draw_plate(ax, problem)
     ax.plot([], [], "x", color=COLORS["sensor"], label="sensors")
     if target is not None:
@@ -139,5 +153,38 @@ def plot_detection(path, run, problem: Problem, target: Crack | None = None) -> 
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7)
     ax.set_title(f"{o['strategy']}, seed {o['seed']}, {o['generations']} generations "
                  f"({o['stop']})", fontsize=9)
+
+
+def _aligned(crack: Crack, mean: np.ndarray) -> np.ndarray:
+    """The genes of ``crack`` in the tip order nearer ``mean`` (4,)."""
+    g = crack.as_array()
+    swapped = g[[2, 3, 0, 1]]
+    return swapped if np.linalg.norm(swapped - mean) < np.linalg.norm(g - mean) else g
+
+
+#: Colours of the posterior's modes, in order of probability.
+MODE_COLORS = ("#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9")
+
+
+def plot_posterior(path, corner_path, run, post, problem: Problem,
+                   target: Crack | None = None) -> None:
+    """The detection (:func:`plot_detection`) with the posterior's samples: both tips of
+    every sample as a cloud coloured by its mode, written to ``path``; and the corner plot of
+    the four tip coordinates (``corner``), the modes' samples together, to ``corner_path``."""
+    fig = _figure((5, 5.6))
+    ax = fig.subplots()
+    _draw_detection(ax, run, problem, target)
+    for k, m in enumerate(post.modes):
+        pts = m.mode.points
+        colour = MODE_COLORS[k % len(MODE_COLORS)]
+        ax.plot(np.r_[pts[:, 0], pts[:, 2]], np.r_[pts[:, 1], pts[:, 3]], ".", ms=1.5,
+                color=colour, alpha=0.3, zorder=4,
+                label=f"posterior mode {k + 1} (p = {m.mode.probability:.2f})")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
+    fig = _figure((6, 6))
+    corner.corner(post.samples, fig=fig, labels=["$x^+$", "$y^+$", "$x^-$", "$y^-$"],
+                  truths=None if target is None else _aligned(target, post.modes[0].mode.mean),
+                  quantiles=[0.025, 0.5, 0.975], show_titles=True, title_fmt=".3f")
+    fig.savefig(corner_path, dpi=150)
