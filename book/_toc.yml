@@ -25,6 +25,7 @@ parts:
       - file: results/accuracy_cost
       - file: results/beyond
       - file: results/uncertainty
+      - file: trust
   - caption: The companion
     chapters:
       - file: results/differences
