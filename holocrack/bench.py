@@ -21,13 +21,14 @@ from .fem import solve
 from .ga import random_cracks
 from .hnn import HNNModel
 from .models import make_model
-from .objective import fitness
+from .objective import add_noise, fitness
+from .posterior import posterior
 from .problem import Crack
 from .strategies import STRATEGIES
 from .trefftz import TrefftzModel
 from .xfem import XFEMModel
 
-__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "run_bench"]
+__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "posterior_rows", "run_bench"]
 
 Row = tuple[str, float, str]
 
@@ -128,6 +129,23 @@ def detection_rows(seed: int = 0) -> list[Row]:
     return rows
 
 
+def posterior_rows(draws: int = 3, noise: float = 0.05) -> list[Row]:
+    """The posterior of experiment I's crack from its data with ``noise`` (eq. (19)), the
+    noise level given, for ``draws`` noise draws: CPU seconds, evaluations, identifiable and
+    the truth inside the 95 % region."""
+    exp = experiment(1)
+    rows: list[Row] = []
+    for d in range(draws):
+        measured = add_noise(exp.problem.sensors.strains, noise, np.random.default_rng(d))
+        p = posterior(exp.problem, measured, noise=noise, seed=d)
+        rows += [
+            (f"posterior, experiment I, {noise:.0%} noise, draw {d}: CPU", p.cpu_seconds, "s"),
+            (f"posterior, draw {d}: evaluations / identifiable / truth inside",
+             float(p.evaluations), f"eval, {p.identifiable}, {p.contains(exp.crack)}"),
+        ]  # fmt: skip
+    return rows
+
+
 def run_bench(args: argparse.Namespace) -> int:
     """Print every table; ``--quick`` takes fewer repetitions and skips the FE and detections."""
     torch.set_num_threads(1)
@@ -137,6 +155,8 @@ def run_bench(args: argparse.Namespace) -> int:
     ]
     if not args.quick:
         sections.append(("Detections", detection_rows))
+        sections.append(("The posterior of the crack (nested sampling, Trefftz model)",
+                         posterior_rows))
     for title, fn in sections:
         print(f"\n## {title}", flush=True)
         for name, value, unit in fn():
