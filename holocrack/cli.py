@@ -1,4 +1,8 @@
-"""Command line: ``python -m holocrack {forward,detect,reference,bench} ...``."""
+"""Command line: ``python -m holocrack {forward,detect,reference,bench} ...``.
+
+Ctrl-C (``KeyboardInterrupt``) ends any command with one line on stderr,
+``holocrack <command>: interrupted``, and exit status 130 (128 + SIGINT), not a traceback.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ from .objective import fitness
 from .problem import Crack, Problem
 from .responses import Responses
 
-__all__ = ["FORWARD_OPTIONS", "main"]
+__all__ = ["FORWARD_OPTIONS", "INTERRUPTED", "main"]
 
 #: The model options of ``forward`` and the models they apply to (given for another, an error).
 FORWARD_OPTIONS = {
@@ -29,6 +33,8 @@ FORWARD_OPTIONS = {
 }
 #: ``--seed`` of ``forward`` is a torch seed: ``[0, 2^64)``.
 SEED_LIMIT = 2**64
+#: The exit status after Ctrl-C: 128 + SIGINT, as a shell reports it.
+INTERRUPTED = 130
 
 
 def _crack(text: str) -> Crack:
@@ -207,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print(f"holocrack {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
     except OSError as e:  # an output that cannot be written (reference --out, ...)
         where = f"{e.filename}: " if e.filename else ""
         print(f"holocrack {args.command}: error: {where}cannot write ({e.strerror or e})",

@@ -7,7 +7,18 @@ processes with torch and BLAS on one thread each (the paper's single-CPU timings
 Faults: a run that raises is reported as failed. A worker process that dies (killed, out of
 memory) is detected; the run it was computing is retried once, alone in a fresh worker, and
 reported as failed when its worker dies again; workers that die before starting any run
-(a broken environment) end the study after a second try.
+(a broken environment) end the study after a second try. Every attempt of a run is submitted
+with its attempt number (:func:`compute`'s ``attempt``), so an executor that keys its tasks
+by their arguments (Dask: ``client.submit`` is pure by default) gives a retry a fresh key
+instead of the failed task's result.
+
+Signals: while a default pool runs (:func:`spawn_pool`, in the main thread), SIGTERM raises
+:class:`StudyInterrupted`; that, Ctrl-C (``KeyboardInterrupt``) or any other error leaving the
+pool cancels its queued runs and terminates its workers at once, so that no worker (nor the
+resource tracker, which exits with the last of them) outlives the study's process. The runs
+saved so far are kept; the study resumes where it stopped. The old SIGTERM handler is
+restored after the pool. A process that ends with no chance to stop its pool (SIGKILL, out of
+memory) leaves workers that notice within :data:`PARENT_POLL` seconds and exit.
 """
 
 from __future__ import annotations
@@ -17,6 +28,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
@@ -30,9 +42,10 @@ from .provenance import provenance
 from .records import Collector
 from .spec import RunSpec
 
-__all__ = ["CONNECT_TIMEOUT", "SCHEDULER_ENV", "STARTUP_TRIES", "THREAD_ENV", "Job", "compute",
-           "parallel_map", "run_executor", "run_pool", "scheduler_executor", "single_threaded_env",
-           "spawn_pool"]
+__all__ = ["CONNECT_TIMEOUT", "PARENT_POLL", "SCHEDULER_ENV", "STARTUP_TRIES", "STOP_TIMEOUT",
+           "THREAD_ENV", "Job",
+           "StudyInterrupted", "compute", "parallel_map", "run_executor", "run_pool",
+           "scheduler_executor", "single_threaded_env", "spawn_pool"]
 
 #: The environment variable naming a Dask scheduler that ``run_study`` uses by default.
 SCHEDULER_ENV = "HOLOCRACK_SCHEDULER"
@@ -42,6 +55,18 @@ THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 STARTUP_TRIES = 2
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 30
+#: Seconds a terminated pool worker may take to exit before it is killed.
+STOP_TIMEOUT = 5
+#: Seconds between a default-pool worker's looks at whether its study's process still lives.
+PARENT_POLL = 1.0
+
+
+class StudyInterrupted(BaseException):
+    """SIGTERM ended a study's pool (its workers are terminated; saved runs are kept).
+
+    Like ``KeyboardInterrupt`` not an ``Exception``: no handler of a run's own errors takes it
+    for the run's failure.
+    """
 
 
 @dataclass(frozen=True)
@@ -62,9 +87,11 @@ def _init_worker(started=None, torch_threads: bool = False) -> None:
     """Default-pool worker start: the queue of started runs and, for the HNN's runs, torch on
     one thread.
 
-    A worker that cannot start says why in one line and exits (the pool sees it die).
+    A worker that cannot start says why in one line and exits (the pool sees it die); one
+    whose study's process is gone exits (:func:`_watch_parent`).
     """
     global _STARTED
+    _watch_parent(os.getppid())
     try:
         if torch_threads:
             import torch  # the HNN's alone: a pool of other models loads no torch (3 s)
@@ -77,9 +104,13 @@ def _init_worker(started=None, torch_threads: bool = False) -> None:
     _STARTED = started
 
 
-def compute(job: Job) -> str:
+def compute(job: Job, attempt: int = 0) -> str:
     """Compute one run (in a worker): its record, the JSON of :class:`~holocrack.run.Run`,
-    with key and provenance (the modules of the models the run built, measured)."""
+    with key and provenance (the modules of the models the run built, measured).
+
+    ``attempt`` (0 for the first) changes nothing in the run: it makes each attempt's
+    arguments, hence its key on an executor that keys tasks by them (Dask), its own.
+    """
     if _STARTED is not None:
         _STARTED.put(job.key)
     spec, s = job.spec, job.spec.resolved
@@ -95,6 +126,18 @@ def compute(job: Job) -> str:
     run.outcome["key"] = job.key
     run.outcome["provenance"] = provenance(s.model, modules, getattr(model, "kernel", None))
     return run.to_json()
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this worker (status 4) once its parent ``parent`` is gone: a study killed with
+    SIGKILL cannot stop its pool, and an orphan would compute its run for nobody."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(4)
+
+    threading.Thread(target=watch, name="holocrack-parent-watch", daemon=True).start()
 
 
 @contextmanager
@@ -121,8 +164,49 @@ def spawn_pool(width: int, started=None, torch_threads: bool = False) -> Iterato
     ctx = multiprocessing.get_context("spawn")
     with single_threaded_env(), ProcessPoolExecutor(
         width, mp_context=ctx, initializer=_init_worker, initargs=(started, torch_threads)
-    ) as pool:
-        yield pool
+    ) as pool, _sigterm_raises():
+        try:
+            yield pool
+        except BaseException:
+            _stop(pool)
+            raise
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Meanwhile SIGTERM raises :class:`StudyInterrupted` (once) in the main thread; the old
+    handler is restored after. Elsewhere than in the main thread, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    raised = []
+
+    def handler(signum, frame):
+        if not raised:  # a second SIGTERM while the pool stops changes nothing
+            raised.append(signum)
+            raise StudyInterrupted("terminated by SIGTERM: the study's worker processes are "
+                                   "stopped")
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued runs of ``pool`` and terminate its workers (killed after
+    :data:`STOP_TIMEOUT` seconds), so that leaving the pool waits for no run."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in workers:
+        if p.is_alive():
+            p.terminate()
+    for p in workers:
+        p.join(STOP_TIMEOUT)
+        if p.is_alive():
+            p.kill()
+            p.join(STOP_TIMEOUT)
 
 
 def parallel_map(fn: Callable, tasks: Sequence[tuple], processes: int | None = None) -> list:
@@ -227,14 +311,15 @@ def _is_death(e: BaseException) -> bool:
 
 
 def run_executor(executor: Executor, jobs: dict[str, Job], retries: int, c: Collector) -> None:
-    """All ``jobs`` on a given executor; a run whose worker died is resubmitted ``retries`` times."""
+    """All ``jobs`` on a given executor; a run whose worker died is resubmitted ``retries``
+    times, each attempt with its number (a fresh Dask key: the module notes)."""
     tries: Counter[str] = Counter()
     pending = list(jobs)
     for _ in range(retries + 1):
         futures = {}
         for k in pending:
             try:
-                futures[executor.submit(compute, jobs[k])] = k
+                futures[executor.submit(compute, jobs[k], tries[k])] = k
             except Exception as e:  # noqa: BLE001 - e.g. a broken or shut-down executor
                 c.failed(k, f"the executor refused the run ({_describe(e)})")
         pending = []

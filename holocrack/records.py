@@ -2,34 +2,78 @@
 
 The result of a run is written atomically to ``<directory>/<key>.json`` (the whole
 :class:`~holocrack.run.Run`, mode ``0o666`` less the umask) the moment it is returned; a
-finished run is read back instead of recomputed. A stored record that cannot be read
-(truncated, not JSON) or whose content is another run than its name says is named on stderr,
-moved aside to ``<key>.json.corrupt`` and recomputed. Stored runs that other code computed
+finished run is read back instead of recomputed. Each record carries the SHA-256 of its
+content (the field ``sha256``, :func:`checksum`; records saved before it have none). A stored
+record that cannot be read (truncated, not JSON), whose content is another run than its name
+says, that disagrees with itself (its best fitness not finite, or not the least of its
+generations' and its population's; its best crack not the population's fittest; its last
+generation, evaluations or detection error not its tables' or its target's) or whose content
+no longer has its checksum (any field edited by hand) is named on stderr, moved aside to
+``<key>.json.corrupt`` and recomputed. Stored runs that other code computed
 (:mod:`holocrack.provenance`) are reported, kept and not recomputed.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
+import re
 import sys
 import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .io import atomic_write_text
+from .objective import detection_error
+from .problem import Crack
 from .provenance import differences
-from .run import Run
+from .run import GENES, Run
 from .spec import RunSpec
 
-__all__ = ["ASIDE", "MAX_ASIDE", "Collector", "Failure", "check_writable", "read_record",
-           "report_provenance"]
+__all__ = ["ASIDE", "CHECKSUM", "MAX_ASIDE", "Collector", "Failure", "check_writable", "checksum",
+           "read_record", "report_provenance", "seal"]
 
 #: Suffix of a stored record moved aside as unreadable or not its key's run.
 ASIDE = ".corrupt"
 #: At most this many records moved aside per key (``.corrupt``, ``.corrupt.1``, ...).
 MAX_ASIDE = 100
+#: The field of a stored record that holds the SHA-256 of the rest of it.
+CHECKSUM = "sha256"
+#: What the reasons of an edited record end with.
+_EDITED = "(an edited record?)"
+#: How a sealed record ends: its checksum, the last field of its JSON object.
+_SEALED = re.compile(r'(, )?"' + CHECKSUM + r'": "([0-9a-f]{64})"\}$')
+
+
+def checksum(text: str) -> str:
+    """The hex SHA-256 of a record's JSON ``text`` (without its checksum, as written)."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def seal(text: str) -> str:
+    """The record of JSON object ``text`` with its :func:`checksum` as its last field, as it
+    is stored (reading it needs no second parse: the checksum is of the text before it)."""
+    body = text.rstrip()
+    if not body.endswith("}"):
+        raise ValueError("seal: a record is one JSON object")
+    sep = "" if body[:-1].rstrip().endswith("{") else ", "
+    return f'{body[:-1]}{sep}"{CHECKSUM}": "{checksum(body)}"}}'
+
+
+def _unsealed(text: str) -> str | None:
+    """Why the record ``text`` no longer has its checksum; ``None`` when it has, or has none."""
+    body = text.rstrip()
+    m = _SEALED.search(body)
+    if m is None:
+        return None  # saved before records carried one: only the checks against itself
+    if checksum(body[:m.start()] + "}") != m.group(2):
+        return f"its content no longer has its checksum ({CHECKSUM}) {_EDITED}"
+    return None
 
 
 @dataclass(frozen=True)
@@ -55,6 +99,45 @@ def _mismatch(outcome, key: str, spec: RunSpec) -> str | None:
     return None
 
 
+def _inconsistent(run: Run) -> str | None:
+    """Why the stored ``run`` disagrees with itself; ``None`` when it does not."""
+    o = run.outcome
+    best = o.get("best_fitness")
+    if isinstance(best, bool) or not isinstance(best, int | float) or not math.isfinite(best):
+        return f"its best_fitness {best!r} is not a finite number {_EDITED}"
+    try:
+        gens = run.generations["best_fitness"].to_numpy(dtype=float)
+        fit = run.population["fitness"].to_numpy(dtype=float)
+        genes = run.population[list(GENES)].to_numpy(dtype=float)
+        crack = np.array([o[g] for g in GENES], dtype=float)
+        last, total = run.generations["generation"].iloc[-1], run.generations["total_evaluations"]
+    except (KeyError, IndexError, TypeError, ValueError) as e:
+        return f"not a run record ({type(e).__name__}: {e})"
+    if not fit.size:
+        return "not a run record (an empty population table)"
+    if not best == gens.min() == fit.min():
+        return (f"its best_fitness {best!r} is not the least of its generations' "
+                f"({gens.min()!r}) and its population's ({fit.min()!r}) {_EDITED}")
+    if not (genes[fit == best] == crack).all(axis=1).any():
+        return f"its best crack is not its population's fittest {_EDITED}"
+    if last != o.get("generations") or total.iloc[-1] != o.get("evaluations"):
+        return f"its generations or evaluations differ from its generation table {_EDITED}"
+    return _wrong_error(o)
+
+
+def _wrong_error(o: dict) -> str | None:
+    """Why the detection error of outcome ``o`` is not its best crack's against its target."""
+    try:
+        expected = None if o.get("target") is None else detection_error(
+            Crack.from_array([o[g] for g in GENES]), Crack.from_array(o["target"]))
+    except (KeyError, TypeError, ValueError) as e:
+        return f"not a run record ({type(e).__name__}: {e})"
+    if o.get("detection_error") != expected:
+        return (f"its detection_error {o.get('detection_error')!r} is not its best crack's "
+                f"({expected!r}) {_EDITED}")
+    return None
+
+
 def _move_aside(path: Path) -> Path:
     """Rename ``path`` to the first free ``<name>.corrupt[.n]``; returns the new path."""
     for n in range(MAX_ASIDE):
@@ -77,7 +160,7 @@ def _parse(path: Path, key: str, spec: RunSpec) -> tuple[Run | None, str]:
         return None, f"truncated or not JSON ({e.msg} at line {e.lineno}, column {e.colno})"
     except (KeyError, TypeError, ValueError) as e:
         return None, f"not a run record ({type(e).__name__}: {e})"
-    why = _mismatch(run.outcome, key, spec)
+    why = _mismatch(run.outcome, key, spec) or _inconsistent(run) or _unsealed(text)
     return (run, "") if why is None else (None, why)
 
 
@@ -135,7 +218,7 @@ class Collector:
         self.runs[key] = Run.from_json(text)
         path = self.directory / f"{key}.json"
         try:
-            atomic_write_text(path, text + "\n")
+            atomic_write_text(path, seal(text) + "\n")
         except OSError as e:
             self.failed(key, f"computed, but {path} cannot be written ({e.strerror}); "
                              f"the run is in StudyError.runs")

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import asdict, dataclass, field
+
+import numpy as np
 
 from .checks import check_noise, check_seed
 from .experiments import experiment as load_experiment
@@ -23,7 +26,10 @@ from .stops import StopRules
 from .strategies import Strategy
 from .strategies import strategy as resolve
 
-__all__ = ["RunSpec", "load_spec_case", "run_key", "spec_key"]
+__all__ = ["EXPERIMENTS", "RunSpec", "load_spec_case", "run_key", "spec_key"]
+
+#: The numbers of the paper's experiments a spec can name.
+EXPERIMENTS = (1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -37,6 +43,10 @@ class RunSpec:
     (beyond the paper) the fields of :class:`~holocrack.stops.StopRules`, the target-free
     stops (``None``: :func:`~holocrack.detection.detect`'s default; part of the run's key
     only when given, so the paper's runs keep theirs).
+
+    Fields of the wrong type are refused by name: ``experiment`` is an integer of
+    :data:`EXPERIMENTS` (not ``True``, ``1.0`` or ``"1"``, which would key another run),
+    ``data`` and ``problem`` are paths, ``ga`` and ``model`` dicts.
     """
 
     strategy: str = "ga-hnn"
@@ -50,6 +60,7 @@ class RunSpec:
     stops: dict | None = None
 
     def __post_init__(self) -> None:
+        self._check_types()
         if self.stops is not None:
             try:
                 StopRules(**self.stops)
@@ -69,6 +80,25 @@ class RunSpec:
             self.parameters()
         except ValueError as e:
             raise ValueError(f"RunSpec.ga: {e}") from None
+
+    def _check_types(self) -> None:
+        """``ValueError`` naming the field of a value of the wrong type."""
+        e = self.experiment
+        if e is not None and (isinstance(e, bool) or not isinstance(e, int | np.integer)
+                              or e not in EXPERIMENTS):
+            raise ValueError(f"RunSpec.experiment must be one of {EXPERIMENTS} (an integer) or "
+                             f"None, got {e!r}")
+        for name in ("data", "problem"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str | os.PathLike):
+                raise ValueError(f"RunSpec.{name} must be a path (str) or None, got {value!r}")
+        for name in ("ga", "model"):
+            if not isinstance(getattr(self, name), dict):
+                raise ValueError(f"RunSpec.{name} must be a dict, got {getattr(self, name)!r}")
+        if self.stops is not None and not isinstance(self.stops, dict):
+            raise ValueError(f"RunSpec.stops must be a dict or None, got {self.stops!r}")
+        if not isinstance(self.strategy, str):
+            raise ValueError(f"RunSpec.strategy must be a strategy's name, got {self.strategy!r}")
 
     @property
     def resolved(self) -> Strategy:

@@ -7,8 +7,8 @@ so a killed study resumes where it stopped; stored runs are read back, and those
 code computed are reported, kept, not recomputed (use a new study directory, or
 ``make figures FRESH=1``). The runs execute on a pool of fresh processes, any
 :class:`concurrent.futures.Executor`, or the Dask cluster that ``HOLOCRACK_SCHEDULER``
-names (:mod:`holocrack.executors`, which also says what happens when a worker dies). Failed
-runs raise :class:`StudyError` once every other run is done and saved.
+names (:mod:`holocrack.executors`, which also says what happens when a worker dies, and to
+SIGTERM). Failed runs raise :class:`StudyError` once every other run is done and saved.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from tqdm import tqdm
 from .executors import (
     SCHEDULER_ENV,
     Job,
+    StudyInterrupted,
     run_executor,
     run_pool,
     scheduler_executor,
@@ -39,6 +40,7 @@ __all__ = [
     "Failure",
     "RunSpec",
     "StudyError",
+    "StudyInterrupted",
     "load_spec_case",
     "outcomes",
     "run_key",
@@ -93,7 +95,14 @@ def run_study(
     ``executor``: any :class:`concurrent.futures.Executor` instead of the default pool (not
     with ``processes``), e.g. ``distributed.Client(address).get_executor()`` (start its
     workers with one thread each and ``OMP_NUM_THREADS=1`` for comparable CPU seconds).
-    Without one, ``$HOLOCRACK_SCHEDULER`` (a Dask scheduler address) picks that cluster.
+    Without one, ``$HOLOCRACK_SCHEDULER`` (a Dask scheduler address, what ``make figures
+    SCHEDULER=...`` sets) picks that cluster, and the cluster wins: ``processes`` sizes only
+    the default pool, which is then not used, so it is ignored (one line on stderr says so;
+    the notebooks pass it for their other parallel work).
+
+    SIGTERM (or Ctrl-C) during the default pool stops its workers at once and raises
+    :class:`StudyInterrupted` (``KeyboardInterrupt`` for Ctrl-C), naming the store: the runs
+    saved so far are kept and the study resumes where it stopped.
 
     ``retries``: how often a run whose worker died is tried again. Each run is saved as it
     completes, so a killed study resumes where it stopped; failed runs raise
@@ -139,13 +148,19 @@ def _compute_jobs(
         address = os.environ.get(SCHEDULER_ENV)
         if executor is None and address:
             if processes is not None:
-                raise ValueError(f"run_study: processes={processes} and {SCHEDULER_ENV}={address}: "
-                                 f"give one (the default pool or the Dask cluster)")
+                print(f"run_study: {SCHEDULER_ENV}={address}: the Dask cluster computes the "
+                      f"{len(jobs)} missing run(s); processes={processes} (the default pool's) is "
+                      f"ignored", file=sys.stderr)
             executor, close = scheduler_executor(address)
         if executor is None:
             run_pool(jobs, min(processes or os.cpu_count() or 1, len(jobs)), retries, c)
         else:
             run_executor(executor, jobs, retries, c)
+    except StudyInterrupted as e:
+        failed = {f.key for f in c.failures}
+        saved = sum(k in runs and k not in failed for k in jobs)
+        raise StudyInterrupted(f"run_study: {e}; {saved} of the {len(jobs)} missing runs are saved "
+                               f"in {directory}, the same study resumes there") from None
     finally:
         bar.close()
         if close is not None:

@@ -146,3 +146,25 @@ def test_a_stored_paper_run_is_read_back_untouched_and_recomputes_to_round_off(c
     cols = ["generation", "x_plus", "y_plus", "x_minus", "y_minus", "fitness"]
     np.testing.assert_allclose(run.population[cols].to_numpy(), stored.population[cols].to_numpy(),
                                rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"experiment": True}, "RunSpec.experiment must be one of (1, 2, 3) (an integer) or None, "
+                           "got True"),
+    ({"experiment": 1.0}, "RunSpec.experiment must be one of (1, 2, 3) (an integer) or None, "
+                          "got 1.0"),
+    ({"experiment": "1"}, "RunSpec.experiment must be one of (1, 2, 3) (an integer) or None, "
+                          "got '1'"),
+    ({"experiment": 4}, "RunSpec.experiment must be one of (1, 2, 3)"),
+    ({"experiment": None, "data": 3, "problem": "p.json"},
+     "RunSpec.data must be a path (str) or None, got 3"),
+    ({"ga": None}, "RunSpec.ga must be a dict, got None"),
+    ({"model": [("epochs", 5)]}, "RunSpec.model must be a dict, got [('epochs', 5)]"),
+    ({"stops": 20}, "RunSpec.stops must be a dict or None, got 20"),
+])
+def test_a_spec_of_the_wrong_type_is_refused_by_name(fields, message):
+    """``True`` and ``1.0`` equal 1 and would compute experiment I's run under another spec."""
+    with pytest.raises(ValueError) as e:
+        RunSpec("ga-xfem", 0, **fields)
+    assert str(e.value) == message or str(e.value).startswith(message)
+    assert RunSpec("ga-xfem", 0, experiment=np.int64(2)).experiment == 2

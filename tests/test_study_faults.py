@@ -1,5 +1,6 @@
-"""Studies under faults: a killed worker, workers that cannot start, a truncated or copied
-record, an unwritable store, the umask, provenance, and a Dask cluster equal to processes."""
+"""Studies under faults: a killed worker, workers that cannot start, a truncated, copied or
+edited record, an unwritable store, the umask, provenance, and a Dask cluster equal to
+processes."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import pytest
 
 from holocrack import executors, study
 from holocrack.io import atomic_write_text
+from holocrack.records import CHECKSUM, seal
 from holocrack.study import RunSpec, StudyError, run_key, run_study
 
 SPECS = [RunSpec("ga-xfem", seed, ga={"max_generations": 3}) for seed in range(3)]
@@ -41,6 +43,15 @@ if os.environ.get("HOLOCRACK_TEST_KILL_SEED"):  # the run of that seed kills its
 
     _study.detect = _killing
 '''
+
+
+def _edited(text: str, sealed: bool = False, **fields) -> str:
+    """The record ``text`` with outcome ``fields`` changed by hand, without its checksum
+    (``sealed``: with the checksum of the edited text, as other code would have saved it)."""
+    doc = json.loads(text)
+    doc.pop(CHECKSUM, None)
+    doc["outcome"].update(fields)
+    return seal(json.dumps(doc)) if sealed else json.dumps(doc)
 
 
 def _record(run) -> dict:
@@ -82,11 +93,11 @@ def test_provenance_differences_are_reported_not_recomputed(reference, tmp_path,
         shutil.copy(f, tmp_path)
     a, b = (tmp_path / f"{run_key(s)}.json" for s in SPECS[:2])
     doc = json.loads(a.read_text())
-    del doc["outcome"]["provenance"]  # as the records made before provenance
+    del doc["outcome"]["provenance"], doc[CHECKSUM]  # as the records made before either
     a.write_text(json.dumps(doc))
     doc = json.loads(b.read_text())
     doc["outcome"]["provenance"]["sources"]["xfem.py"] = "0" * 64
-    b.write_text(json.dumps(doc))
+    b.write_text(_edited(json.dumps(doc), sealed=True))  # as other code saved it
     stamp = {f: f.stat().st_mtime_ns for f in tmp_path.glob("*.json")}
     run_study(SPECS, tmp_path, processes=1, progress=False)
     err = capsys.readouterr().err
@@ -102,6 +113,20 @@ def test_provenance_differences_are_reported_not_recomputed(reference, tmp_path,
     (lambda text, other: "[1, 2]", "not a run record"),
     (lambda text, other: other, "holds the run"),
     (lambda text, other: text.replace('"seed": 1,', '"seed": 7,'), "its seed differ"),
+    # edited by hand: checked against itself (also without a checksum, as the committed
+    # store's records), and any other field against its checksum
+    (lambda text, other: _edited(text, best_fitness=0.0),
+     "its best_fitness 0.0 is not the least of its generations' ("),
+    (lambda text, other: _edited(text, sealed=True, best_fitness=0.0),
+     "its best_fitness 0.0 is not the least of its generations' ("),
+    (lambda text, other: _edited(text, best_fitness=float("nan")),
+     "its best_fitness nan is not a finite number (an edited record?)"),
+    (lambda text, other: _edited(text, evaluations=3),
+     "its generations or evaluations differ from its generation table"),
+    (lambda text, other: _edited(text, detection_error=0.0),
+     "its detection_error 0.0 is not its best crack's ("),
+    (lambda text, other: text.replace('"converged": false', '"converged": true'),
+     "its content no longer has its checksum (sha256) (an edited record?)"),
 ])
 def test_a_bad_record_is_named_moved_aside_and_recomputed(reference, tmp_path, capsys, damage,
                                                           message):
