@@ -77,23 +77,33 @@ from .nested import (
     importance_sample,
     nested_sample,
 )
-from .noise import check_level, noise_scale, weighted_residuals
+from .noise import (
+    NOISE_PRIOR,
+    check_level,
+    gaussian_loglike,
+    noise_scale,
+    noise_summary,
+    weighted_residuals,
+)
 from .problem import Crack, Problem
 from .responses import Model
 from .trefftz import TrefftzModel
 
 __all__ = [
-    "CrackLikelihood", "CrackMode", "EXPLORE_DEGREE", "IDENTIFIABLE", "IS_SAMPLES", "MIN_ESS",
+    "CrackLikelihood", "CrackMode", "ESCALATE", "EXPLORE_DEGREE", "IDENTIFIABLE", "IS_SAMPLES", "MIN_ESS",
     "MODE_SCALE",
     "NOISE_PRIOR", "Posterior", "TIP_SWAP", "admissible_fraction", "crack_loglike",
     "gaussian_loglike", "noise_summary", "ordered_transform", "posterior",
 ]  # fmt: skip
 
-#: Support of the log-uniform prior of an unknown noise level ``m``.
-NOISE_PRIOR = (1e-4, 1.0)
 #: Fixed Trefftz degree of the likelihood the sampler explores with (near experiment I's
 #: crack its strains are within 2 % of their RMS of those at the automatic degree).
 EXPLORE_DEGREE = 16
+#: Higher exploration degrees tried in turn when the importance sampling of the accurate
+#: model keeps fewer than :data:`MIN_ESS` effective samples: at low noise the default
+#: degree's error (several per cent of the strains' RMS on some cracks) exceeds the noise,
+#: its posterior lies elsewhere and the importance weights collapse.
+ESCALATE = (28,)
 #: Cracks per population of a Trefftz evaluation: about the fastest per crack (2 to 3 times
 #: faster than one at a time; populations of 64 and more are slower again).
 CHUNK = 16
@@ -108,76 +118,6 @@ MIN_ESS = 100
 IS_SAMPLES, IS_REFIT = 1000, 0.25
 #: The tip swap ``(x+, y+, x-, y-) -> (x-, y-, x+, y+)`` as a permutation of coordinates.
 TIP_SWAP = (2, 3, 0, 1)
-
-
-
-def _log_q_tail(a: float, x: np.ndarray) -> np.ndarray:
-    """``log Q(a, x)`` (upper regularised incomplete gamma) by its continued fraction
-    (modified Lentz), for ``x > a + 1``, where ``Q`` itself underflows."""
-    tiny = 1e-300
-    b = x + 1.0 - a
-    c, d = np.full_like(x, 1.0 / tiny), 1.0 / b
-    h = d.copy()
-    for i in range(1, 200):
-        an = -i * (i - a)
-        b = b + 2.0
-        d = an * d + b
-        d = 1.0 / np.where(np.abs(d) < tiny, tiny, d)
-        c = b + an / c
-        c = np.where(np.abs(c) < tiny, tiny, c)
-        h = h * d * c
-    return -x + a * np.log(x) - special.gammaln(a) + np.log(h)
-
-
-def _log_gamma_between(a: float, x_lo: np.ndarray, x_hi: np.ndarray) -> np.ndarray:
-    """``log(P(a, x_hi) - P(a, x_lo))`` without cancellation or underflow."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p = np.log(special.gammainc(a, x_hi) - special.gammainc(a, x_lo))
-        q_lo = special.gammaincc(a, x_lo)
-        q = np.log(q_lo - special.gammaincc(a, x_hi))
-    out = np.where(special.gammainc(a, x_hi) < 0.5, p, q)
-    far = q_lo < 1e-250
-    if np.any(far):
-        out[far] = _log_q_tail(a, np.maximum(x_lo[far], a + 2.0))
-    return out
-
-
-def gaussian_loglike(S: np.ndarray, n: int, log_scale: float, noise: float | None) -> np.ndarray:
-    """The log-likelihood of eq. (19)'s noise from ``S`` (...) the sums of squared residuals
-    weighted at ``m = 1``, ``n`` components, ``log_scale = sum_n,c log rms_c``.
-
-    ``noise=m``: the Gaussian. ``None``: marginalised over the log-uniform prior of ``m`` on
-    :data:`NOISE_PRIOR`: with ``a = n/2``, ``x = S / (2 m^2)``,
-    ``int m^-n e^(-S/2m^2) dm/m = (2/S)^a Gamma(a) [P(a, x(m_lo)) - P(a, x(m_hi))] / 2``.
-    """
-    S = np.maximum(np.asarray(S, dtype=float), 1e-300)
-    base = -log_scale - 0.5 * n * math.log(2.0 * math.pi)
-    if noise is not None:
-        return base - 0.5 * S / noise**2 - n * math.log(noise)
-    m_lo, m_hi = NOISE_PRIOR
-    a = 0.5 * n
-    between = _log_gamma_between(a, S / (2.0 * m_hi**2), S / (2.0 * m_lo**2))
-    return (base + math.log(0.5) + a * np.log(2.0 / S) + special.gammaln(a) + between
-            - math.log(math.log(m_hi / m_lo)))  # fmt: skip
-
-
-def noise_summary(S: np.ndarray, n: int, noise: float | None, rng: np.random.Generator) -> dict:
-    """The noise level: the given one, or the posterior of the unknown ``m`` from one draw of
-    its conditional (a truncated gamma in ``S / 2m^2``) per sample of ``S`` (k,)."""
-    if noise is not None:
-        return {"given": True, "m": float(noise), "prior": None}
-    m_lo, m_hi = NOISE_PRIOR
-    S, a = np.asarray(S, dtype=float), 0.5 * n
-    x_lo, x_hi = S / (2.0 * m_hi**2), S / (2.0 * m_lo**2)
-    u = rng.random(S.size)
-    p_lo, p_hi = special.gammainc(a, x_lo), special.gammainc(a, x_hi)
-    q_lo, q_hi = special.gammaincc(a, x_lo), special.gammaincc(a, x_hi)
-    x = np.where(p_lo < 0.5, special.gammaincinv(a, p_lo + u * (p_hi - p_lo)),
-                 special.gammainccinv(a, q_lo - u * (q_lo - q_hi)))  # fmt: skip
-    m = np.clip(np.sqrt(S / (2.0 * x)), m_lo, m_hi)
-    q16, q50, q84 = np.quantile(m, [0.16, 0.5, 0.84])
-    return {"given": False, "m": float(q50), "m_16": float(q16), "m_84": float(q84),
-            "prior": f"log-uniform on [{m_lo:g}, {m_hi:g}], marginalised"}  # fmt: skip
 
 
 def admissible_fraction(problem: Problem) -> float:
@@ -433,6 +373,14 @@ def _accurate(like: CrackLikelihood, cheap: Samples, problem: Problem,
     return s
 
 
+def _degrees(explore: int | None) -> list[int | None]:
+    """The exploration degrees to try in turn: ``explore``, then the higher ones of
+    :data:`ESCALATE`, then the accurate model itself (``None``)."""
+    if explore is None:
+        return [None]
+    return [explore, *(d for d in ESCALATE if d > explore), None]
+
+
 def _warnings(s: Samples, explored: Samples, max_evaluations: int, dlogz: float) -> list[str]:
     out = []
     if not explored.converged:
@@ -466,16 +414,21 @@ def posterior(
     if measured is None:
         raise ValueError("posterior needs measured strains: pass measured or sensors with strains")
     accurate = CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise, True)
-    cheap = accurate if explore is None else CrackLikelihood(
-        problem, measured, TrefftzModel(problem, degree=explore), noise)
-    explored = nested_sample(cheap, ordered_transform(*_box(problem)), 4, nlive=nlive,
-                             dlogz=dlogz, max_evaluations=max_evaluations, seed=seed)  # fmt: skip
     rng = np.random.default_rng(seed)
-    if cheap is accurate:
-        s = explored
-        s.log_evidence -= math.log(admissible_fraction(problem))
-    else:
-        s = _accurate(accurate, explored, problem, rng)
+    evaluations = 0
+    for degree in _degrees(explore):  # a cheap model too far from the data: explore closer
+        cheap = accurate if degree is None else CrackLikelihood(
+            problem, measured, TrefftzModel(problem, degree=degree), noise)
+        explored = nested_sample(cheap, ordered_transform(*_box(problem)), 4, nlive=nlive,
+                                 dlogz=dlogz, max_evaluations=max_evaluations, seed=seed)
+        evaluations += cheap.evaluations if cheap is not accurate else 0
+        if cheap is accurate:
+            s = explored
+            s.log_evidence -= math.log(admissible_fraction(problem))
+        else:
+            s = _accurate(accurate, explored, problem, rng)
+        if s.ess >= MIN_ESS:
+            break
     found, idx = _modes(s, problem, rng)
     modes = [CrackMode.of(m) for m in found]
     S = np.array([accurate.seen.get(p.tobytes(), np.nan) for p in s.points[idx]])
@@ -484,8 +437,8 @@ def posterior(
     return Posterior(
         modes, modes[0].mode.probability >= IDENTIFIABLE and explored.converged
         and s.ess >= MIN_ESS, s.log_evidence, s.log_evidence_error,
-        cheap.evaluations + (accurate.evaluations if cheap is not accurate else 0),
-        accurate.evaluations, time.process_time() - c0, explored.converged, s.ess,
+        evaluations + accurate.evaluations, accurate.evaluations, time.process_time() - c0,
+        explored.converged, s.ess,
         noise_summary(S[np.isfinite(S)], accurate.n, noise, rng),
         np.concatenate([np.repeat(m.mode.points, m.mode.counts, axis=0) for m in modes]),
         warnings,

@@ -225,3 +225,14 @@ def test_experiment_one_at_five_percent_noise_is_identifiable_and_covers_the_tru
     assert 0 < d["cpu_seconds"] <= cpu
     # the likelihood weighs the residuals as eq. (19) at the measured RMS
     np.testing.assert_allclose(noise_scale(measured), np.sqrt(np.mean(measured**2, axis=0)))
+
+
+def test_the_exploration_escalates_to_closer_models():
+    """At low noise the cheap degree's posterior lies elsewhere: higher degrees, then the
+    accurate model, are tried in turn (measured: 1 % noise on random cracks, degree 16 kept
+    1-7 effective samples, degree 28 about 500)."""
+    from holocrack.posterior import ESCALATE, _degrees
+
+    assert ESCALATE == (28,)
+    assert _degrees(16) == [16, 28, None] and _degrees(32) == [32, None]
+    assert _degrees(None) == [None]
