@@ -25,6 +25,7 @@ parts:
       - file: results/accuracy_cost
       - file: results/beyond
       - file: results/uncertainty
+      - file: results/calibration
       - file: trust
   - caption: The companion
     chapters:

@@ -122,7 +122,9 @@ def test_the_paper_values_are_the_papers():
         pytest.skip(f"the paper's source is not at {PAPER_TEX}")
     tex = PAPER_TEX.read_text()
     stated = {float(x) for x in re.findall(r"(?<![\w.])\d+(?:\.\d+)?", tex)}
-    stated |= {0.3, 2010}  # written a/L = 3/10; the year of Waisman et al., cited by key
+    # written a/L = 3/10; the year of Waisman et al., cited by key; the paper's own year of
+    # publication (Eng. Fract. Mech. 2026), which its source does not print
+    stated |= {0.3, 2010, 2026}
     assert PAPER_VALUES <= stated, sorted(PAPER_VALUES - stated)
 
 
@@ -152,3 +154,84 @@ def test_no_label_name_of_the_paper_in_the_sources():
                          re.I)
     for page, text in _pages().items():
         assert not pattern.findall(text), page
+
+
+def test_an_equation_named_by_its_label_in_a_docstring_reads_with_its_number():
+    """The API page shows docstrings: ``eq. (crossover)`` there reads ``eq. (16)``, and every
+    equation a docstring of the package names by a label is one of the paper's."""
+    from holocrack.companion.sphinx_ext import _EQ_LABEL, resolve_labels
+
+    assert resolve_labels("below eq. (crossover)::") == "below eq. (16)::"
+    assert resolve_labels("eqs. (mutation), eq. (8), eq. (x2)") == "eqs. (17), eq. (8), eq. (x2)"
+    for path in sorted((hc.ROOT / "holocrack").rglob("*.py")):
+        if path.name == "sphinx_ext.py":  # names the pattern itself
+            continue
+        for _, name in _EQ_LABEL.findall(path.read_text()):
+            assert f"eq:{name}" in REFS, (path.name, name)
+
+
+def test_verdicts_follow_from_their_intervals():
+    from holocrack.companion import verdicts
+
+    assert verdicts.resolved(-0.03, 2.57, -1, 10) == "not resolved with 10 runs"
+    assert verdicts.resolved(-2.0, -0.1, -1, 10) == "reproduced"
+    assert verdicts.resolved(0.1, 2.0, -1, 10) == "reversed"
+    assert verdicts.resolved(0.1, 2.0, -1, 1) == "not resolved with 1 run"
+    lo, hi = verdicts.clopper_pearson(0, 5)
+    assert lo == 0.0 and hi == pytest.approx(0.5218, abs=1e-4)  # 1 - 0.025 ** (1 / 5)
+    lo, hi = verdicts.clopper_pearson(3, 15)
+    assert lo == pytest.approx(0.0433, abs=1e-4) and hi == pytest.approx(0.4809, abs=1e-4)
+    x = [1.0, 2.0, 3.0, 4.0]
+    lo, hi = verdicts.bootstrap(lambda i: sum(x[k] for k in i) / len(i), len(x))
+    assert 1.0 <= lo < 2.5 < hi <= 4.0
+
+
+def test_noise_verdicts_from_paired_intervals():
+    """Ten seeds, two strategies: GA-HNN's error doubles at 15 %, GA-XFEM's scatters about
+    its noise-free mean; the increase is resolved for one, the ranking for neither order
+    unless the intervals say so."""
+    import numpy as np
+    import pandas as pd
+
+    from holocrack.companion import noise_study
+
+    rng = np.random.default_rng(1)
+    rows = []
+    for seed in range(10):
+        base = 0.05 + 0.02 * rng.random()
+        for s, factor in (("ga-hnn", 3.1), ("ga-xfem", 1.0)):
+            for m, f in ((0.0, 1.0), (0.15, factor)):
+                rows.append({"strategy": s, "noise": m, "seed": seed,
+                             "detection_error": base * f * (1 + 0.3 * rng.standard_normal() * (m > 0))})
+    df = pd.DataFrame(rows)
+    iv = noise_study.noise_intervals(df)
+    texts = noise_study.noise_verdicts(iv, {"ga-hnn": 210, "ga-xfem": 270})
+    assert texts["increase_hnn"] == "reproduced" and texts["increase_xfem"] == "not reproduced"
+    assert texts["grows_hnn"] == "every noisy level"
+    assert texts["ranking_verdict"] == "reversed"  # GA-HNN clearly the more affected here
+    one = noise_study.noise_intervals(df[df.seed == 0])
+    assert noise_study.noise_verdicts(one, {"ga-hnn": 210, "ga-xfem": 270})["verdict"] \
+        == "not resolved with 1 run"
+
+
+def test_stagnation_leaves_out_the_generation_that_meets_the_radius():
+    """Flat from generation 3 until the crack that meets the radius in generation 8: the
+    search stagnates from 3, not 8."""
+    import pandas as pd
+
+    from holocrack.companion import analysis
+
+    g = pd.DataFrame({"generation": range(9),
+                      "best_fitness": [1.0, 0.5, 0.3, 0.1, 0.1, 0.1, 0.1, 0.1, 0.001]})
+    assert analysis.stagnation(g, "radius") == 3
+    assert analysis.stagnation(g, "max_generations") == 8
+    assert analysis.fall_after(g, 1, "radius") == pytest.approx(5.0)
+
+
+def test_the_authors_abaqus_strains_ship_with_holocrack():
+    from holocrack.companion import validation
+
+    path = validation.ABAQUS_EXP1
+    assert path.is_file() and path.is_relative_to(hc.ROOT / "holocrack" / "data" / "validation")
+    assert (path.parent / "README.md").is_file() and (path.parent / "NOTICE.md").is_file()
+    assert validation.fe_checks()["F_abaqus"] < 1e-4

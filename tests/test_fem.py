@@ -15,8 +15,9 @@ from holocrack.io import read_sensors
 from holocrack.objective import fitness
 from holocrack.problem import Crack, Plate, Problem, Sensors, strain_from_stress
 
-ABAQUS = Path(__file__).resolve().parents[1] / ".." / "shared" / "validation"
-ABAQUS_EXP1 = ABAQUS / "exp1_abaqus_sensor_strains.txt"
+#: the authors' published Abaqus strains, shipped with holocrack (holocrack/data/validation)
+ABAQUS_EXP1 = Path(__file__).resolve().parents[1] / "holocrack" / "data" / "validation" / \
+    "exp1_abaqus_sensor_strains.txt"
 
 COARSE = {"h_boundary": 0.04, "h_tip": 2e-4}
 
@@ -61,7 +62,6 @@ def test_shipped_data_load_and_are_symmetric():
     np.testing.assert_allclose(top[:, :2], bottom[:, :2], atol=4e-5)
 
 
-@pytest.mark.skipif(not ABAQUS_EXP1.is_file(), reason="the authors' Abaqus data are not here")
 def test_experiment1_against_abaqus(exp1_default):
     ab = np.loadtxt(ABAQUS_EXP1, skiprows=1)
     strains, _ = exp1_default.at(ab[:, 1] + 1j * ab[:, 2])

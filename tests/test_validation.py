@@ -13,6 +13,7 @@ import holocrack as hc
 from holocrack import cli, cli_detect, detect
 from holocrack.ga import GAParameters
 from holocrack.io import read_sensors, write_sensors
+from holocrack.objective import add_noise
 from holocrack.problem import Plate, Problem, SearchSpace
 from holocrack.problem_io import load_case, read_problem, write_problem
 from holocrack.xfem import XFEMModel
@@ -223,3 +224,117 @@ def test_ga_parameters_reject_bad_values():
         GAParameters(epochs_short=0)
     with pytest.raises(ValueError, match=r"GAParameters.p_mutation must be in \[0, 1\], got 1.5"):
         GAParameters(p_mutation=1.5)
+
+
+# -- data that cannot determine a crack, or are on the wrong scale (issue 20) ------------------
+
+
+def _user_case(tmp_path, strains: np.ndarray, n: int | None = None, level: float | None = None,
+               target: bool = False) -> tuple[str, str]:
+    """Experiment I's first ``n`` sensors with ``strains`` as a user's CSV and problem JSON."""
+    s = E1.problem.sensors
+    n = len(s.z) if n is None else n
+    data, prob = tmp_path / "s.csv", tmp_path / "p.json"
+    write_sensors(data, hc.Sensors(s.z[:n], strains[:n]))
+    write_problem(prob, E1.problem.plate, E1.problem.search, E1.crack if target else None)
+    if level is not None:
+        doc = json.loads(prob.read_text())
+        doc["noise"] = {"level": level}
+        prob.write_text(json.dumps(doc))
+    return str(data), str(prob)
+
+
+@pytest.fixture
+def no_search(monkeypatch):
+    """``detect`` of the command line fails the test: what is refused is refused before."""
+
+    def searched(*args, **kwargs):
+        raise AssertionError("the search started")
+
+    monkeypatch.setattr(cli_detect, "detect", searched)
+
+
+def test_one_sensor_is_refused_before_the_search(capsys, tmp_path, no_search):
+    data, prob = _user_case(tmp_path, E1.problem.sensors.strains, n=1)
+    rc, out, err = _cli(capsys, "detect", "--data", data, "--problem", prob)
+    assert rc == 2 and out == ""
+    assert err == (f"holocrack detect: error: {data}: 1 sensor(s) give 3 strain values, fewer than "
+                   f"the 4 unknowns of a crack (the x and y of its two tips): these data cannot "
+                   f"determine a crack; give at least 2 sensors (more to tell the crack from the "
+                   f"noise)\n")
+
+
+@pytest.mark.parametrize("factor, hint", [
+    (100.0, "(per cent? divide by 100;"),
+    (1e6, "(microstrain? multiply by 1e-6;"),
+    (1e154, "(off by about 1e154;"),
+    (1e300, "(off by about 1e300;"),
+    (1e-300, "(off by about 1e-300;"),
+    (1e-2, "(off by about 1e-2;"),
+])
+def test_strains_on_a_wrong_scale_are_refused_before_the_search(capsys, tmp_path, no_search,
+                                                               factor, hint):
+    data, prob = _user_case(tmp_path, E1.problem.sensors.strains * factor)
+    with np.errstate(all="raise"):  # no overflow nor underflow on the way
+        rc, out, err = _cli(capsys, "detect", "--data", data, "--problem", prob)
+    assert rc == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith(f"holocrack detect: error: {data}: the measured strains (RMS ")
+    assert f"more than a factor {cli_detect.SCALE_LIMIT:g} off: the data are likely in other " \
+           f"units than plain strain {hint}" in err
+    assert "or the problem JSON's load or material is not theirs" in err
+
+
+def test_every_shipped_case_is_on_the_scale_of_its_plate():
+    """Within the band by far: the largest ratio (a crack nearly the box diagonal) is 2.43."""
+    from holocrack.cases import CASES, case_paths
+
+    problems = [(f"experiment {n}", hc.experiment(n).problem) for n in (1, 2, 3)]
+    problems += [(name, load_case(*case_paths(name))[0]) for name in CASES]
+    assert len(problems) == 21
+    for name, problem in problems:
+        cli_detect.check_scale(problem, name)
+        # a tenth of the band either way still passes: the band is far from every case
+        for factor in (cli_detect.SCALE_LIMIT / 10, 10 / cli_detect.SCALE_LIMIT):
+            scaled = replace(problem, sensors=hc.Sensors(problem.sensors.z,
+                                                         problem.sensors.strains * factor))
+            cli_detect.check_scale(scaled, name)
+
+
+def test_records_are_strict_json_when_the_sensors_cannot_determine_the_crack(capsys, tmp_path,
+                                                                            monkeypatch):
+    """An uncertainty the sensors cannot determine is NaN: ``--records`` writes null."""
+    from holocrack import refine
+    from holocrack.run import Run
+
+    monkeypatch.setattr(refine, "COND_LIMIT", 1.0)  # every Jacobian is too ill-conditioned
+    path = tmp_path / "run.json"
+    rc, out, _ = _cli(capsys, "detect", "--experiment", "1", "--strategy", "ga-trefftz",
+                      "--max-generations", "2", "--records", str(path))
+    assert rc == 0 and "no uncertainty: the sensors cannot determine the crack" in out
+
+    def refuse(name):
+        raise AssertionError(f"{name} is not JSON")
+
+    doc = json.loads(path.read_text(), parse_constant=refuse)
+    u = doc["outcome"]["refined"]["uncertainty"]
+    assert u["identifiable"] is False and u["std"] == [None] * 4
+    run = Run.from_json(path.read_text())
+    assert run.outcome["best_fitness"] == doc["outcome"]["best_fitness"]
+    assert len(run.population) == len(doc["population"]["fitness"])
+
+
+def test_the_problem_jsons_noise_level_is_used_with_a_target_too(capsys, tmp_path):
+    rng = np.random.default_rng(3)
+    strains = add_noise(E1.problem.sensors.strains, 0.05, rng)
+    data, prob = _user_case(tmp_path, strains, level=0.05, target=True)
+    rc, out, _ = _cli(capsys, "detect", "--data", data, "--problem", prob, "--max-generations",
+                      "30", "--json")
+    doc = json.loads(out)
+    assert rc == 0 and doc["noise"] == {"level": 0.05, "source": "given"}
+    u = doc["refined"]["uncertainty"]
+    assert u["sigma"] == 0.05 and u["sigma_estimated"] is False  # not the residual's estimate
+    assert doc["stops"]["noise"] == 0.05 and doc["detection_error"] is not None
+    rc, out, _ = _cli(capsys, "detect", "--data", data, "--problem", prob, "--max-generations",
+                      "30")
+    assert "noise         level m = 0.05, given with the data (problem JSON)" in out
+    assert "noise level m = 0.05, given)" in out

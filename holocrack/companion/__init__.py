@@ -18,7 +18,7 @@
 
 from .plotting import COLORS, LABELS, draw_crack, draw_plate, save, style
 from .profiles import NEEDS, NOTEBOOKS, PAPER, QUICK, ROOT, figures_dir, settings, store_dir
-from .report import comparison, publish
+from .report import comparison, publish, titled
 from .store import load_runs, table
 from .studies import (
     EFFICIENCY_STRATEGIES,
@@ -57,5 +57,6 @@ __all__ = [
     "store_dir",
     "style",
     "table",
+    "titled",
     "user_specs",
 ]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,13 +20,16 @@ from ..hnn import HNNModel
 from ..objective import fitness
 from ..run import Run
 from ..xfem import XFEMModel
-from .verdicts import order
+from .verdicts import (
+    LEVEL,
+    clopper_pearson,
+    order,
+)
 
 __all__ = [
     "accuracy",
     "accuracy_numbers",
     "efficiency_orders",
-    "noise_ranking",
     "experiment_numbers",
     "sensor_table",
     "efficiency_medians",
@@ -33,12 +37,13 @@ __all__ = [
     "epoch_means",
     "epoch_numbers",
     "fitness_numbers",
-    "noise_means",
-    "noise_numbers",
     "refill_generations",
+    "reported_numbers",
     "snapshot_generations",
     "snapshot_numbers",
+    "fall_after",
     "stagnation",
+    "tip_distance",
 ]
 
 _TIPS = ("tip_plus", "tip_minus")
@@ -147,10 +152,28 @@ def epoch_numbers(mean: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def stagnation(g: pd.DataFrame) -> int:
-    """First generation whose best fitness is within a factor 2 of the run's final best."""
-    final = g.best_fitness.iloc[-1]
-    return int(g.generation[g.best_fitness <= 2.0 * final].iloc[0])
+def stagnation(g: pd.DataFrame, stop: str | None = None) -> int:
+    """The generation from which the best fitness stays within a factor 2 of its value at the
+    end of the search: the first generation at most twice that value.
+
+    A run that met the termination radius (``stop == "radius"``) ends on the generation of
+    the crack that met it, and that crack's own step says nothing about a stagnating
+    search: the end is then the generation before it (else every run that ends on a large
+    step would "refine until its last generation").
+    """
+    best = g.best_fitness.to_numpy()
+    gens = g.generation.to_numpy()
+    if stop == "radius" and len(best) > 1:
+        best, gens = best[:-1], gens[:-1]
+    return int(gens[best <= 2.0 * best[-1]][0])
+
+
+def fall_after(g: pd.DataFrame, generation: int, stop: str | None = None) -> float:
+    """How many times the best fitness still falls after ``generation``, to the end of the
+    search as :func:`stagnation` takes it (the generation before a radius hit)."""
+    best = g.set_index("generation").best_fitness
+    end = best.iloc[-2] if stop == "radius" and len(best) > 1 else best.iloc[-1]
+    return float(best.loc[min(generation, best.index.max())] / end)
 
 
 def _fitness_before(run: Run, generation: int | None) -> float:
@@ -161,11 +184,29 @@ def _fitness_before(run: Run, generation: int | None) -> float:
     return float(g.best_fitness[generation - 1])
 
 
-def fitness_numbers(run_hnn: Run, run_xfem: Run) -> dict[str, float]:
-    """Generations, switch and final fitness of the two runs of Fig. 6, and where GA-XFEM's
-    best fitness comes within a factor 2 of its final value (:func:`stagnation`)."""
+def fitness_numbers(run_hnn: Run, run_xfem: Run, xfem_runs: Sequence[Run] = (),
+                    paper_generation: int = 15, near: int = 5) -> dict[str, float]:
+    """Generations, switch and final fitness of the two runs of Fig. 6, where GA-XFEM's
+    best fitness stagnates (:func:`stagnation`), how far it still falls after the paper's
+    stagnation generation (:func:`fall_after`), its last generation with a lower best
+    fitness before the end, and the stagnation generations of ``xfem_runs`` (the same
+    experiment's GA-XFEM runs at other seeds: smallest, median, largest, how many, how many
+    within ``near`` generations of ``paper_generation``)."""
     o_h, o_x = run_hnn.outcome, run_xfem.outcome
+    g = run_xfem.generations
+    end = g.iloc[:-1] if o_x["stop"] == "radius" and len(g) > 1 else g
+    improved = end.generation[end.best_fitness.diff() < 0]
+    seeds = [stagnation(r.generations, r.outcome["stop"]) for r in xfem_runs]
     return {
+        "xfem_fall_after_paper": fall_after(g, paper_generation, o_x["stop"]),
+        "xfem_last_improvement": int(improved.iloc[-1]) if len(improved) else 0,
+        "xfem_seeds": len(seeds),
+        "xfem_seeds_stagnation_min": min(seeds) if seeds else math.nan,
+        "xfem_seeds_stagnation_median": float(np.median(seeds)) if seeds else math.nan,
+        "xfem_seeds_stagnation_max": max(seeds) if seeds else math.nan,
+        "xfem_seeds_near_paper": sum(abs(s - paper_generation) <= near for s in seeds),
+        "near_paper": near,
+        "paper_stagnation_generation": paper_generation,
         "hnn_generations": o_h["generations"],
         "hnn_switch_generation": o_h["switch_generation"],
         "hnn_switch_fitness": _fitness_before(run_hnn, o_h["switch_generation"]),
@@ -174,7 +215,7 @@ def fitness_numbers(run_hnn: Run, run_xfem: Run) -> dict[str, float]:
         / o_h["best_fitness"],
         "xfem_generations": o_x["generations"],
         "xfem_final_fitness": o_x["best_fitness"],
-        "xfem_stagnation_generation": stagnation(run_xfem.generations),
+        "xfem_stagnation_generation": stagnation(g, o_x["stop"]),
     }
 
 
@@ -225,6 +266,52 @@ def efficiency_numbers(med: pd.DataFrame, strategies: tuple[str, ...]) -> dict[s
     return numbers
 
 
+def tip_distance(row, crack) -> float:
+    """The larger distance of a reported crack's two tips (``row``: ``x_plus, y_plus,
+    x_minus, y_minus``) to ``crack``'s, the smaller over the two tip orders."""
+    f = (complex(row.x_plus, row.y_plus), complex(row.x_minus, row.y_minus))
+    t = (crack.tip_plus, crack.tip_minus)
+    return float(min(max(abs(t[0] - f[0]), abs(t[1] - f[1])),
+                     max(abs(t[0] - f[1]), abs(t[1] - f[0]))))
+
+
+def reported_numbers(df: pd.DataFrame, strategies: Sequence[str]) -> dict[str, float]:
+    """Where the crack each run reports lies: its fittest crack, what a user without a
+    target gets, against the termination radius (``ga.radius`` times the target's half
+    length). A run stops when *some* crack of its population meets the radius, which need
+    not be the fittest.
+
+    Per strategy (short name ``s``): ``s_converged_runs`` of its runs met the radius, and
+    ``s_reported_within`` of ``s_reported_runs`` runs
+    report a crack with both tips within the radius, with the Clopper-Pearson interval
+    ``s_reported_low``, ``s_reported_high`` (fractions); per experiment ``n`` the same count
+    (``s_reported_within_exp<n>``, ``s_reported_runs_exp<n>``) and the smallest and largest
+    farther-tip distance of the reported cracks (``s_reported_dmin_exp<n>``,
+    ``s_reported_dmax_exp<n>``, in ``L``); ``reported_radius`` the radius over ``a``,
+    ``reported_level`` the intervals' probability (%).
+    """
+    d = df.assign(distance=[tip_distance(r, experiment(r.experiment).crack)
+                            for r in df.itertuples()])
+    d["limit"] = d["ga.radius"] * [experiment(n).crack.a for n in d.experiment]
+    d["within"] = d.distance <= d.limit
+    numbers: dict[str, float] = {"reported_radius": float(d["ga.radius"].iloc[0]),
+                                 "reported_level": 100 * LEVEL}
+    for s in strategies:
+        short = s.removeprefix("ga-").replace("xfem-modified", "modified")
+        g = d[d.strategy == s]
+        k, n = int(g.within.sum()), len(g)
+        low, high = clopper_pearson(k, n)
+        numbers |= {f"{short}_converged_runs": int(g.converged.sum()),
+                    f"{short}_reported_within": k, f"{short}_reported_runs": n,
+                    f"{short}_reported_low": low, f"{short}_reported_high": high}
+        for e, h in g.groupby("experiment"):
+            numbers |= {f"{short}_reported_within_exp{e}": int(h.within.sum()),
+                        f"{short}_reported_runs_exp{e}": len(h),
+                        f"{short}_reported_dmin_exp{e}": float(h.distance.min()),
+                        f"{short}_reported_dmax_exp{e}": float(h.distance.max())}
+    return numbers
+
+
 def unconverged_text(df: pd.DataFrame, labels: dict[str, str]) -> str:
     """Which runs of a :func:`~.store.table` did not converge, in words: ``"every one of the
     45 runs converges"`` or ``"all but 1 of the 45 runs converge (not: GA-XFEM on experiment
@@ -236,30 +323,6 @@ def unconverged_text(df: pd.DataFrame, labels: dict[str, str]) -> str:
                       f"seed {r.seed}, stopped at {r.generations} generations"
                       for r in bad.itertuples())
     return f"all but {len(bad)} of the {len(df)} runs converge (not: {which})"
-
-
-def noise_means(df: pd.DataFrame) -> pd.DataFrame:
-    """Mean detection error per noise level (rows) and strategy (columns), and the same
-    normalised by the noise-free mean (columns ``("mean E" | "normalised", strategy)``)."""
-    mean = df.groupby(["strategy", "noise"]).detection_error.mean().unstack("strategy")
-    return pd.concat({"mean E": mean, "normalised": mean / mean.loc[0.0]}, axis=1)
-
-
-def noise_numbers(means: pd.DataFrame) -> dict[str, float]:
-    """The increase (%) of each strategy's error at the largest noise level, its noise-free
-    error, and at how many noisy levels GA-HNN's normalised error is the smaller."""
-    norm, mean = means["normalised"], means["mean E"]
-    top = float(norm.index.max())
-    tag = round(100 * top)
-    numbers = {f"noise{tag}_{s.removeprefix('ga-')}_increase": 100 * (norm.loc[top, s] - 1)
-               for s in norm.columns}
-    numbers.update({f"{s.removeprefix('ga-')}_noise_free_error": mean.loc[0.0, s]
-                    for s in mean.columns})
-    noisy = norm.index[norm.index > 0]
-    numbers["noise_levels"] = len(noisy)
-    less = norm.loc[noisy, "ga-hnn"] < norm.loc[noisy, "ga-xfem"]
-    numbers["levels_hnn_less_affected"] = int(less.sum())
-    return numbers
 
 
 def experiment_numbers(experiments: list[int]) -> dict[str, float]:
@@ -301,14 +364,3 @@ def efficiency_orders(med: pd.DataFrame, labels: dict[str, str]) -> dict[str, st
     return {"cpu_order": orders("cpu", med.index),
             "generations_order_exp1": orders("generations", first),
             "generations_order_exp23": orders("generations", rest)}
-
-
-def noise_ranking(numbers: dict[str, float], tag: int) -> tuple[str, bool]:
-    """Which strategy is less affected by noise at the largest level ``tag`` (%), and at how
-    many noisy levels; and whether that is GA-HNN, as in the paper."""
-    hnn_less = numbers[f"noise{tag}_hnn_increase"] < numbers[f"noise{tag}_xfem_increase"]
-    levels = numbers["levels_hnn_less_affected"]
-    if not hnn_less:
-        levels = numbers["noise_levels"] - levels
-    name = "GA-HNN" if hnn_less else "GA-XFEM"
-    return f"{name}, at {levels:.0f} of {numbers['noise_levels']:.0f} levels", hnn_less

@@ -80,6 +80,7 @@ BOOK_FIGURES: dict[str, str] = {
     "user_detection": "B8",
     "visibility": "B9",
     "validation_hnn": "B10",
+    "calibration": "B11",
 }
 
 _KIND = {"fig": "Fig. {}", "eq": "eq. ({})", "tab": "Tab. {}", "sec": "Sec. {}", "book": "Fig. {}"}

@@ -40,10 +40,11 @@ PAPER_NUMBERS: dict[str, tuple[float, str, str]] = {
 
 #: Every value the paper itself gives that the book's prose may quote as typed text
 #: (parameters of Tab. 1 and 2, the experiments of Fig. 4, the results of Secs. 4.1-4.3,
-#: the paper's year of Waisman et al.). The number test allows these and nothing else.
+#: the paper's year of Waisman et al., the paper's own year of publication in its citation).
+#: The number test allows these and nothing else.
 PAPER_VALUES: frozenset[float] = frozenset({
     0, 1, 2, 3, 5, 6, 7, 9, 10, 15, 16, 20, 23, 30, 50, 54, 55, 100, 200, 210, 270, 300,
-    527, 1339, 2010, 0.002, 0.007, 0.01, 0.05, 0.06, 0.1, 0.2, 0.3, 0.4, 0.5, 0.8,
+    527, 1339, 2010, 2026, 0.002, 0.007, 0.01, 0.05, 0.06, 0.1, 0.2, 0.3, 0.4, 0.5, 0.8,
 })
 
 
@@ -85,8 +86,8 @@ COMPARISONS: dict[str, tuple[Row, ...]] = {
             "rises sharply below 100 epochs"),
     ),
     "fitness": (
-        Row("GA-XFEM's best fitness within 2x of its final value", "xfem_stagnation_generation",
-            "generation", ".0f"),
+        Row("GA-XFEM stagnates from (best fitness within 2x of where the search ends)",
+            "xfem_stagnation_generation", "generation", ".0f"),
     ),
     "snapshots": (
         Row("last generation of the run", "last_generation", "generation", ".0f"),

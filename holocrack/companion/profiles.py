@@ -35,6 +35,7 @@ NOTEBOOKS = (
     "accuracy_cost",
     "beyond",
     "uncertainty",
+    "calibration",
     "differences",
 )
 
@@ -143,6 +144,20 @@ PAPER: dict[str, dict[str, Any]] = {
         "map_a": 0.2,
         "map_noise": 0.05,
     },
+    "calibration": {
+        "cracks": 30,
+        "crack_seed": 0,
+        "layouts": ["I", "II", "grid"],
+        "levels": [0.01, 0.05, 0.15],
+        "draws": 1,
+        "offsets": [1.1, 1.3, 2.0],
+        "faulty_noise": 0.01,
+        "source": "fe",
+        "fe_mesh": None,
+        "degree": None,
+        "budget": 60000,
+        "nlive": 100,
+    },
     "differences": {},
 }
 
@@ -172,6 +187,10 @@ QUICK: dict[str, dict[str, Any]] = {
     "uncertainty": {"cases": ["r01"], "levels": [0.0, 0.15], "seeds": 1,
                     "validation_cases": ["exp1"], "validation_levels": [0.05], "draws": 5,
                     "map_centres": 3, "map_angles": [0, 90]},
+    # two runs: a fixed low Trefftz degree throughout, its own data (an inverse crime, said
+    # on the page), the faulty sensor at the one level run
+    "calibration": {"cracks": 2, "layouts": ["I"], "levels": [0.05], "faulty_noise": 0.05,
+                    "source": "trefftz", "degree": 16, "nlive": 30},
     "differences": {},
 }
 

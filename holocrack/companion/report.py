@@ -18,7 +18,7 @@ from myst_nb import glue
 
 from .paper import COMPARISONS, PAPER_NUMBERS
 
-__all__ = ["comparison", "comparison_frame", "publish"]
+__all__ = ["CAPTION", "CAPTION_STYLE", "comparison", "comparison_frame", "publish", "titled"]
 
 
 def _clean(value) -> float:
@@ -52,9 +52,10 @@ def comparison_frame(figure: str, numbers: Mapping[str, float],
                      texts: Mapping[str, str] | None = None) -> pd.DataFrame:
     """The rows of :data:`COMPARISONS` ``[figure]`` as text: quantity, paper, ours, unit.
 
-    A row's "ours" is ``numbers[key]`` formatted, or ``texts[key]``; its "paper" is the
-    paper's number of the same key or the paper's words. A row whose value is missing is an
-    error, so the table has no empty cell.
+    A row's "ours" is ``numbers[key]`` formatted, or ``texts[key]``, followed by its interval
+    ``texts[key + "_interval"]`` in parentheses where the page computed one; its "paper" is
+    the paper's number of the same key or the paper's words. A row whose value is missing is
+    an error, so the table has no empty cell.
     """
     texts = texts or {}
     rows = []
@@ -65,16 +66,35 @@ def comparison_frame(figure: str, numbers: Mapping[str, float],
             ours = format(_clean(numbers[row.key]), row.fmt)
         else:
             ours = "none"
+        if f"{row.key}_interval" in texts:
+            ours += f" ({texts[row.key + '_interval']})"
         paper = row.paper_text or _paper_value(row.key, row.fmt)
         rows.append({"quantity": row.quantity, "paper": paper, "ours": ours, "unit": row.unit})
     return pd.DataFrame(rows)
 
 
-def comparison(figure: str, numbers: Mapping[str, float], texts: Mapping[str, str] | None = None):
-    """:func:`comparison_frame` styled for the page (no index, left-aligned text)."""
+#: The title of every page's table of the paper's numbers beside ours.
+CAPTION = "The paper beside ours (computed on this page)"
+
+#: How a table's title reads: above it, left, bold (pandas' ``Styler.set_caption``).
+CAPTION_STYLE = {"selector": "caption", "props": [("caption-side", "top"), ("text-align", "left"),
+                                                  ("font-weight", "bold"),
+                                                  ("padding", "0.3em 0")]}
+
+
+def comparison(figure: str, numbers: Mapping[str, float], texts: Mapping[str, str] | None = None,
+               caption: str = CAPTION):
+    """:func:`comparison_frame` styled for the page (titled ``caption``, no index,
+    left-aligned text)."""
     frame = comparison_frame(figure, numbers, texts)
-    return (frame.style.hide(axis="index")
+    return (frame.style.hide(axis="index").set_caption(caption)
             .set_properties(**{"text-align": "left"})
             .set_table_styles([{"selector": "th", "props": [("text-align", "left"),
                                                             ("padding", "0.2em 0.8em")]},
-                               {"selector": "td", "props": [("padding", "0.2em 0.8em")]}]))
+                               {"selector": "td", "props": [("padding", "0.2em 0.8em")]},
+                               CAPTION_STYLE]))
+
+
+def titled(styler, caption: str):
+    """A page's computed table (a pandas ``Styler``) with its title ``caption`` above it."""
+    return styler.set_caption(caption).set_table_styles([CAPTION_STYLE], overwrite=False)

@@ -1,5 +1,11 @@
 """Executing the notebooks with papermill: what ``make figures`` runs
-(``python -m holocrack.companion``)."""
+(``python -m holocrack.companion``).
+
+``make figures SCHEDULER=tcp://host:8786`` sets ``$HOLOCRACK_SCHEDULER``: each notebook's
+studies then compute their missing runs on that Dask cluster, which wins over the
+``processes`` every notebook is given (:func:`holocrack.study.run_study`: that count sizes
+only the default pool and the notebooks' other parallel work, on this machine).
+"""
 
 from __future__ import annotations
 
@@ -17,16 +23,20 @@ from typing import Any
 import nbformat
 import papermill
 
+from ..executors import SCHEDULER_ENV
 from .drawings import write_flowcharts
 from .profiles import NEEDS, NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
 
-__all__ = ["START_ORDER", "execute", "execute_all", "main", "notebook_parameters"]
+__all__ = ["START_ORDER", "describe_failure", "execute", "execute_all", "main",
+           "notebook_parameters"]
 
-#: The order notebooks start in when several execute at once: the longest first (the beyond
-#: page, about two fifths of the paper-scale work), then the two whose runs others read, then
+#: The order notebooks start in when several execute at once: the longest first (the
+#: calibration page, hours of posteriors when its store is empty, then the beyond page, about
+#: two fifths of the rest of the paper-scale work), then the two whose runs others read, then
 #: the longer of the rest. Every notebook of :data:`NOTEBOOKS` once.
-START_ORDER = ("beyond", "efficiency", "noise", "epochs", "uncertainty", "validation",
-               "accuracy_cost", "experiments", "accuracy", "fitness", "snapshots", "differences")
+START_ORDER = ("calibration", "beyond", "efficiency", "noise", "epochs", "uncertainty",
+               "validation", "accuracy_cost", "experiments", "accuracy", "fitness", "snapshots",
+               "differences")
 
 
 def notebook_parameters(name: str) -> dict[str, str]:
@@ -70,15 +80,27 @@ def execute(name: str, out_dir: Path, parameters: dict[str, Any], log: bool = Tr
     return target
 
 
+def describe_failure(e: BaseException) -> str:
+    """One line for a failed notebook: a cell's error as its name and the first line of its
+    message (not papermill's rule of dashes), any other error as its type and first line."""
+    ename, evalue = getattr(e, "ename", None), getattr(e, "evalue", None)
+    if ename is not None:
+        first = str(evalue or "").strip().splitlines()
+        cell = getattr(e, "exec_count", None)
+        return f"{ename}: {first[0] if first else ''} (cell In [{cell}])"
+    first = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {first[0] if first else ''}"
+
+
 def _execute_task(name: str, out_dir: str, parameters: dict[str, Any]) -> str | None:
     """:func:`execute` in a worker process, its log lines marked with ``name``; the error
-    (its first line) instead of raising, so that a failure never has to cross processes."""
+    (:func:`describe_failure`) instead of raising, so that a failure never has to cross
+    processes."""
     logging.basicConfig(level=logging.INFO, format=f"    {name}: %(message)s", force=True)
     try:
         execute(name, Path(out_dir), parameters)
     except Exception as e:  # reported by name to the parent
-        first = str(e).strip().splitlines()
-        return f"{type(e).__name__}: {first[0] if first else ''}"
+        return describe_failure(e)
     return None
 
 
@@ -168,8 +190,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return params
 
     t0 = time.perf_counter()
-    print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once, "
-          f"{processes} study process(es) each", flush=True)
+    address = os.environ.get(SCHEDULER_ENV)
+    where = (f"missing runs on the Dask cluster {address} ({SCHEDULER_ENV}), {processes} "
+             f"process(es) each for other work" if address else f"{processes} study process(es) each")
+    print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once, {where}",
+          flush=True)
     failed = execute_all(names, Path(args.out), parameters, args.jobs)
     print(f"{len(names) - len(failed)} of {len(names)} notebooks in "
           f"{time.perf_counter() - t0:.0f} s; figures in {figures_dir(args.profile)}", flush=True)

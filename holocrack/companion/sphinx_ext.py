@@ -5,6 +5,8 @@
   :data:`~holocrack.companion.numbering.REFS`;
 * a displayed equation labelled with one of the paper's equation labels (``$$ ... $$
   (rice_mod)``) carries the paper's number, also where ``{eq}`` points to it;
+* a docstring that names an equation by the paper's LaTeX label, ``eq. (crossover)``, reads
+  with the paper's number on the API page, ``eq. (16)`` (:func:`resolve_labels`);
 * MathJax is served from the book itself: the MathJax 2 of the pinned package
   ``jupyter-server-mathjax`` is copied into ``_static/mathjax`` (HTML-CSS output, STIX web
   fonts, all local; ``book/_config.yml`` points ``mathjax_path`` there), so the built HTML
@@ -14,6 +16,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -25,7 +28,7 @@ from sphinx.domains.math import MathDomain
 
 from .numbering import REFS, ref
 
-__all__ = ["PaperMathDomain", "paper_role", "setup"]
+__all__ = ["PaperMathDomain", "paper_role", "resolve_labels", "setup"]
 
 class PaperMathDomain(MathDomain):
     """The math domain, numbering an equation with a paper label by the paper's number."""
@@ -39,6 +42,23 @@ class PaperMathDomain(MathDomain):
             self.equations[labelid] = (docname, paper)
         else:
             self.equations[labelid] = (docname, f"B{self.equations[labelid][1]}")
+
+
+#: ``eq. (name)``, ``eqs. (name)``: an equation named by a LaTeX label instead of its number.
+_EQ_LABEL = re.compile(r"\b(eqs?\.\s*)\(([A-Za-z][\w]*)\)")
+
+
+def resolve_labels(text: str) -> str:
+    """``text`` with every ``eq. (name)`` whose ``eq:name`` is a label of the paper
+    (:data:`REFS`) written with the paper's number, ``eq. (16)``; numbers and other names
+    are left as they are."""
+    return _EQ_LABEL.sub(lambda m: f"{m.group(1)}({REFS[f'eq:{m.group(2)}']})"
+                         if f"eq:{m.group(2)}" in REFS else m.group(0), text)
+
+
+def _resolve_docstring(app, what, name, obj, options, lines: list[str]) -> None:
+    """autodoc's docstring lines with :func:`resolve_labels` applied (in place)."""
+    lines[:] = [resolve_labels(line) for line in lines]
 
 
 def paper_role(name, rawtext, text, lineno, inliner, options=None, content=None):
@@ -77,10 +97,13 @@ def _drop_thebe(app: Sphinx, pagename: str, templatename: str, context: dict, do
 
 
 def setup(app: Sphinx) -> dict[str, Any]:
-    """Register the role, the math domain, the local MathJax."""
+    """Register the role, the math domain, the docstrings' equation labels, the local
+    MathJax."""
+    app.setup_extension("sphinx.ext.autodoc")  # its event, before connecting to it
     app.add_role("paper", paper_role)
     app.add_domain(PaperMathDomain, override=True)
     app.connect("config-inited", _paper_numbers_only, priority=900)
     app.connect("build-finished", _copy_mathjax)
     app.connect("html-page-context", _drop_thebe)
+    app.connect("autodoc-process-docstring", _resolve_docstring)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -22,6 +22,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ from ..objective import fitness
 from ..problem import Crack, Plate, Problem
 from ..trefftz import TrefftzModel
 from ..xfem import XFEMModel
-from .profiles import ROOT, settings, store_dir
+from .profiles import settings, store_dir
 from .store import load_runs, table
 from .studies import efficiency_specs
 
@@ -57,8 +58,10 @@ __all__ = [
     "xfem_table",
 ]
 
-#: The authors' Abaqus sensor strains of experiment I (not in a fresh clone; see its README).
-ABAQUS_EXP1 = ROOT.parent / "shared" / "validation" / "exp1_abaqus_sensor_strains.txt"
+#: The authors' published Abaqus sensor strains of experiment I, shipped with holocrack
+#: (``holocrack/data/validation``: their source and licence in its README and NOTICE).
+ABAQUS_EXP1 = Path(str(resources.files("holocrack") / "data" / "validation"
+                       / "exp1_abaqus_sensor_strains.txt"))
 
 #: The cracks of the loss table: label -> (centre, half length, angle in degrees), on
 #: experiment I's plate and load; the last is experiment III's crack.
