@@ -181,15 +181,15 @@ QUICK: dict[str, dict[str, Any]] = {
                       "hnn_epochs": [10, 20], "hnn_seeds": 1, "trefftz_degrees": [8, 16]},
     "beyond": {"experiments": [1], "runs": 1, "ga": _GA_QUICK, "levels": [0.0, 0.15],
                "noise_runs": 1, "generations": 3,
-               "cases": ["r01", "edge_tip"], "seeds": {"ga-trefftz": 1, "ga-xfem": 1},
+               "cases": ["r01"], "seeds": {"ga-trefftz": 1, "ga-xfem": 1},
                "case_ga": _GA_QUICK, "trefftz_ga": {**_GA_QUICK, "max_generations": 12},
                "hnn": _HNN_QUICK},
     "uncertainty": {"cases": ["r01"], "levels": [0.0, 0.15], "seeds": 1,
                     "validation_cases": ["exp1"], "validation_levels": [0.05], "draws": 5,
-                    "map_centres": 3, "map_angles": [0, 90]},
+                    "map_centres": 3, "map_angles": [0]},
     # two runs: a fixed low Trefftz degree throughout, its own data (an inverse crime, said
     # on the page), the faulty sensor at the one level run
-    "calibration": {"cracks": 2, "layouts": ["I"], "levels": [0.05], "faulty_noise": 0.05,
+    "calibration": {"cracks": 1, "layouts": ["I"], "levels": [0.05], "faulty_noise": 0.05,
                     "source": "trefftz", "degree": 16, "nlive": 30},
     "differences": {},
 }
