@@ -25,8 +25,8 @@ parts:
       - file: results/accuracy_cost
       - file: results/beyond
       - file: results/uncertainty
-      - file: results/calibration
       - file: trust
+      - file: results/calibration
   - caption: The companion
     chapters:
       - file: results/differences
