@@ -45,7 +45,7 @@ from .executors import SCHEDULER_ENV, scheduler_executor, spawn_pool
 from .io import atomic_write_text
 from .problem import Crack, Plate
 from .provenance import differences, provenance
-from .records import ASIDE, MAX_ASIDE, check_writable
+from .records import check_writable, move_aside
 
 __all__ = ["DATA_MODULES", "RUN_MODULES", "CalibrationError", "Task", "clean_data", "data_key",
            "run_calibration", "run_key", "stored_or_computed"]  # fmt: skip
@@ -136,14 +136,9 @@ class Task:
 
 
 def _set_aside(path: Path, why: str) -> None:
-    """Move the invalid record at ``path`` to the first free ``<name>.corrupt[.n]``, say so."""
-    for n in range(MAX_ASIDE):
-        aside = path.with_name(path.name + ASIDE + (f".{n}" if n else ""))
-        if not aside.exists():
-            os.replace(path, aside)
-            print(f"{path}: {why}; moved aside to {aside.name}, recomputing it", file=sys.stderr)
-            return
-    raise ValueError(f"{path}: {MAX_ASIDE} records are already moved aside; clean up {path.parent}")
+    """Move the invalid record at ``path`` aside (:func:`holocrack.records.move_aside`), say so."""
+    aside = move_aside(path)
+    print(f"{path}: {why}; moved aside to {aside.name}, recomputing it", file=sys.stderr)
 
 
 def _read(path: Path, task: Task) -> dict | None:

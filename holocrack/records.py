@@ -36,7 +36,7 @@ from .run import GENES, Run
 from .spec import RunSpec
 
 __all__ = ["ASIDE", "CHECKSUM", "MAX_ASIDE", "Collector", "Failure", "check_writable", "checksum",
-           "read_record", "report_provenance", "seal"]
+           "move_aside", "read_record", "report_provenance", "seal"]
 
 #: Suffix of a stored record moved aside as unreadable or not its key's run.
 ASIDE = ".corrupt"
@@ -138,7 +138,7 @@ def _wrong_error(o: dict) -> str | None:
     return None
 
 
-def _move_aside(path: Path) -> Path:
+def move_aside(path: Path) -> Path:
     """Rename ``path`` to the first free ``<name>.corrupt[.n]``; returns the new path."""
     for n in range(MAX_ASIDE):
         aside = path.with_name(path.name + ASIDE + (f".{n}" if n else ""))
@@ -170,7 +170,7 @@ def read_record(path: Path, key: str, spec: RunSpec) -> Run | None:
     if run is not None:
         return run
     try:
-        aside = _move_aside(path)
+        aside = move_aside(path)
     except OSError as e:
         raise ValueError(f"{path}: {why}; it cannot be moved aside ({e.strerror})") from None
     print(f"{path}: {why}; moved aside to {aside.name}, recomputing the run", file=sys.stderr)
