@@ -11,7 +11,8 @@ import math
 import numpy as np
 
 from .assessment import Assessment
-from .posterior import Posterior
+from .nested import fold
+from .posterior import TIP_SWAP, Posterior
 from .problem import Crack
 from .run import GENES, Run
 
@@ -80,11 +81,12 @@ def _print_without(w: dict) -> None:
 def _in_order_of(d: dict, crack: Crack) -> dict:
     """A mode's record in the tip order of ``crack`` (the same crack either way)."""
     g = np.array([d[k] for k in GENES])
-    if np.linalg.norm(g[[2, 3, 0, 1]] - crack.as_array()) >= np.linalg.norm(g - crack.as_array()):
+    folded = fold(g, TIP_SWAP, crack.as_array())[0]
+    if np.array_equal(folded, g):
         return d
     sd = d["std"]
     angle = math.remainder(d["angle"] + math.pi, 2 * math.pi)
-    return {**d, **dict(zip(GENES, g[[2, 3, 0, 1]].tolist(), strict=True)),
+    return {**d, **dict(zip(GENES, folded.tolist(), strict=True)),
             "std": [sd[2], sd[3], sd[0], sd[1]], "angle": angle}
 
 

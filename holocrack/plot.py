@@ -9,7 +9,6 @@ import math
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-import corner
 import matplotlib as mpl
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -155,13 +154,6 @@ def _draw_detection(ax, run, problem: Problem, target: Crack | None) -> None:
                  f"({o['stop']})", fontsize=9)
 
 
-def _aligned(crack: Crack, mean: np.ndarray) -> np.ndarray:
-    """The genes of ``crack`` in the tip order nearer ``mean`` (4,)."""
-    g = crack.as_array()
-    swapped = g[[2, 3, 0, 1]]
-    return swapped if np.linalg.norm(swapped - mean) < np.linalg.norm(g - mean) else g
-
-
 #: Colours of the posterior's modes, in order of probability.
 MODE_COLORS = ("#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9")
 
@@ -171,6 +163,11 @@ def plot_posterior(path, corner_path, run, post, problem: Problem,
     """The detection (:func:`plot_detection`) with the posterior's samples: both tips of
     every sample as a cloud coloured by its mode, written to ``path``; and the corner plot of
     the four tip coordinates (``corner``), the modes' samples together, to ``corner_path``."""
+    import corner  # 1.3 s to import, dynesty's modules too: only the posterior's plots need them
+
+    from .nested import fold
+    from .posterior import TIP_SWAP
+
     fig = _figure((5, 5.6))
     ax = fig.subplots()
     _draw_detection(ax, run, problem, target)
@@ -185,6 +182,7 @@ def plot_posterior(path, corner_path, run, post, problem: Problem,
     fig.savefig(path, dpi=150)
     fig = _figure((6, 6))
     corner.corner(post.samples, fig=fig, labels=["$x^+$", "$y^+$", "$x^-$", "$y^-$"],
-                  truths=None if target is None else _aligned(target, post.modes[0].mode.mean),
+                  truths=None if target is None else fold(target.as_array(), TIP_SWAP,
+                                                         post.modes[0].mode.mean)[0],
                   quantiles=[0.025, 0.5, 0.975], show_titles=True, title_fmt=".3f")
     fig.savefig(corner_path, dpi=150)
