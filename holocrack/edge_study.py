@@ -294,31 +294,36 @@ def edge_data(cracks: Sequence[EdgeCrack], layouts: Sequence[str], store,
     return _stored(tasks, Path(store), processes)
 
 
-def edge_runs(cracks: Sequence[EdgeCrack], layouts: Sequence[str], levels: Sequence[float],
-              store, processes: int | None = None, plate: Plate | None = None,
-              fe_mesh: Sequence[float] | None = None,
-              max_generations: int | None = None) -> pd.DataFrame:  # fmt: skip
-    """Every crack, layout and level (module notes) on the data of ``fe_mesh``
-    (:func:`edge_data`), the detections capped at ``max_generations`` (``None``: none but
-    GA-Trefftz's): one row per run with the true crack, the reported one, ``F``,
-    ``explained``, ``p_value``, the outliers and the CPU seconds."""
+def _run_task(run: EdgeRun, clean: list, plate: dict) -> Task:
+    """The store's task of ``run`` on the clean strains ``clean`` (n_s lists of 3). What a
+    valid record holds is compared as JSON reads it back (the run's crack a list, not a
+    tuple), or no stored run would ever be valid."""
+    key = _sha256({"kind": "edge run", "run": asdict(run), "plate": plate, "strains": clean,
+                   "strategy": STRATEGY,
+                   "search": layout_problem(run.layout, Plate(**plate)).search.to_dict(),
+                   "sensors": [[z.real, z.imag] for z in layout_sensors(run.layout, plate["L"])]})
+    expected = json.loads(json.dumps({"kind": "edge run", "run": asdict(run)}))
+    return Task(key, expected, _run_record, (key, run, clean, plate))
+
+
+def edge_runs(cracks: Sequence[EdgeCrack], data: Sequence[dict], layouts: Sequence[str],
+              levels: Sequence[float], store, processes: int | None = None,
+              plate: Plate | None = None, max_generations: int | None = None) -> pd.DataFrame:  # fmt: skip
+    """Every crack, layout and level (module notes) on the FE data records ``data`` of
+    ``cracks`` (:func:`edge_data`, in the same order), the detections capped at
+    ``max_generations`` (``None``: none but GA-Trefftz's): one row per run with the true
+    crack, the reported one, ``F``, ``explained``, ``p_value``, the outliers and the CPU
+    seconds."""
     store = Path(store)
     pl = (plate or Plate()).to_dict()
-    data = edge_data(cracks, layouts, store, processes, plate, fe_mesh)
     runs, tasks = [], []
     for c, d in zip(cracks, data, strict=True):
         for lay in layouts:
             for m in levels:
                 run = EdgeRun(lay, tuple(float(v) for v in c.as_array()), float(m),
                               max_generations=max_generations)
-                clean = d["strains"][lay]
-                key = _sha256({"kind": "edge run", "run": asdict(run), "plate": pl,
-                               "strains": clean, "strategy": STRATEGY,
-                               "search": layout_problem(lay, Plate(**pl)).search.to_dict(),
-                               "sensors": [[z.real, z.imag] for z in layout_sensors(lay, pl["L"])]})
                 runs.append(run)
-                tasks.append(Task(key, {"kind": "edge run", "run": asdict(run)}, _run_record,
-                                  (key, run, clean, pl)))  # fmt: skip
+                tasks.append(_run_task(run, d["strains"][lay], pl))
     records = _stored(tasks, store, processes)
     return pd.DataFrame([{
         "layout": r.layout, "noise": r.noise, **dict(zip(("x_m", "y_m", "x_t", "y_t"), r.crack)),

@@ -190,6 +190,26 @@ def test_random_edge_cracks():
         EdgeRun("I", tuple(cracks[0].as_array()), 1.5)
 
 
+def test_a_stored_edge_run_is_read_back_not_recomputed(tmp_path):
+    """The store compares a record with its run as JSON reads it back: the run's crack, a
+    tuple, comes back a list (the bug: every stored edge run was set aside and recomputed)."""
+    from holocrack import edge_study
+    from holocrack.calibration_store import Task, stored_or_computed
+
+    run = EdgeRun("I", tuple(random_edge_cracks(1, 0)[0].as_array()), 0.05)
+    task = edge_study._run_task(run, [[1e-3, 0.0, 0.0]] * 10, Plate().to_dict())
+    calls = []
+
+    def record(key: str) -> dict:  # a stand-in for the detection: the record's fields
+        calls.append(key)
+        return {"key": key, **task.expected}
+
+    cheap = Task(task.key, task.expected, record, (task.key,))
+    first = stored_or_computed([cheap], tmp_path, processes=1)
+    assert stored_or_computed([cheap], tmp_path, processes=1) == first
+    assert calls == [task.key] and first[0]["run"]["crack"] == list(run.crack)
+
+
 def test_edge_hnn_faces_free_and_training_lowers_the_misfit():
     """The HNN in the one-tip form: whatever its weights (a few epochs), the faces are
     traction free; training lowers the boundary misfit; bad settings refused by name."""

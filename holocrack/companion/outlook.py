@@ -219,7 +219,7 @@ def page_results(p: SimpleNamespace, where: Path, processes: int | None = None) 
     hnn = es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes)
     return SimpleNamespace(
         sif=es.edge_sif(p.sif_depths, p.sif_heights, where, processes), cracks=cracks, data=data,
-        runs=es.edge_runs(cracks, p.layouts, p.levels, where, processes, fe_mesh=p.fe_mesh,
+        runs=es.edge_runs(cracks, data, p.layouts, p.levels, where, processes,
                           max_generations=p.max_generations),
         acc=accuracy_rows(cracks, data, p.layouts), hnn=hnn_rows(cracks, hnn, data, p.layouts),
         internal=internal_hnn(p.hnn_epochs))  # fmt: skip
