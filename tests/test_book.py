@@ -19,8 +19,9 @@ import nbformat
 import pytest
 
 from holocrack import companion as hc
-from holocrack.companion.numbering import BOOK_FIGURES, REFS, derive, ref
-from holocrack.companion.paper import COMPARISONS, PAPER_NUMBERS, PAPER_VALUES
+from holocrack.companion.figures import BOOK_FIGURES, FIGURES
+from holocrack.companion.numbering import REFS, derive, ref
+from holocrack.companion.paper import PAPER_NUMBERS, PAPER_VALUES
 
 #: where the paper's LaTeX source may be (HOLOCRACK_PAPER_TEX overrides)
 PAPER_TEX = Path(os.environ.get("HOLOCRACK_PAPER_TEX", "/work/shared/paper/paper.tex"))
@@ -105,16 +106,17 @@ def test_refs_read_as_the_paper():
     assert ref("eq:rice_mod") == "eq. (6)"
     assert ref("tab:GA_param") == "Tab. 1"
     assert ref("sec:efficiency") == "Sec. 4.2"
-    assert ref("book:model_accuracy_fields") == "Fig. B1"
+    assert ref("book:validation_hnn") == "Fig. B1"  # the book's first own figure
+    assert ref("book:model_accuracy_fields") == "Fig. B2"
     assert set(BOOK_FIGURES.values()).isdisjoint({v for k, v in REFS.items() if k.startswith("fig:")})
     with pytest.raises(KeyError):
         ref("fig:no_such_figure")
 
 
 def test_every_page_row_has_a_paper_value():
-    for figure, rows in COMPARISONS.items():
-        for row in rows:
-            assert row.paper_text or row.key in PAPER_NUMBERS, (figure, row.quantity)
+    for page in FIGURES:
+        for row in page.comparisons:
+            assert row.paper_text or row.key in PAPER_NUMBERS, (page.name, row.quantity)
 
 
 def test_the_paper_values_are_the_papers():

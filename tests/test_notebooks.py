@@ -21,33 +21,10 @@ import pytest
 
 from holocrack import companion as hc
 from holocrack.companion import runner
+from holocrack.companion.figure import Figure
+from holocrack.companion.figures import FIGURES, START_ORDER, start_order
 from holocrack.companion.numbering import REFS
 
-#: figure files each notebook writes (PNG, PDF and CSV)
-FIGURES = {
-    "experiments": ["num_exp"],
-    "validation": ["validation_hnn"],
-    "accuracy": ["model_accuracy_fields", "model_accuracy_sensors"],
-    "epochs": ["impact_n_epochs"],
-    "fitness": ["fitness_vs_n_gen"],
-    "snapshots": ["pop_snapshots"],
-    "efficiency": ["box_plot_computation_time", "box_plot_num_generations"],
-    "noise": ["noise_sensitivity"],
-    "differences": [],
-}
-#: the numbers file each notebook writes
-NUMBERS = {
-    "experiments": "num_exp", "validation": "validation", "accuracy": "model_accuracy",
-    "epochs": "impact_n_epochs",
-    "fitness": "fitness_vs_n_gen", "snapshots": "pop_snapshots", "efficiency": "efficiency",
-    "noise": "noise_sensitivity", "differences": "differences",
-}
-#: numbers the prose quotes that are finite even at the quick profile
-GLUED_IN_PROSE = {
-    "accuracy": ("F_xfem_exp1", "F_hnn_exp1", "sensor_error_hnn_exp1", "field_error_hnn_exp1"),
-    "efficiency": ("hnn_median_cpu_exp1", "xfem_over_hnn_cpu_exp3"),
-    "noise": ("noise15_hnn_increase", "noise15_xfem_increase"),
-}
 #: notebook parameter names that differ from the settings' names
 RENAMED = {"experiment_number": "experiment"}
 #: parameters of the notebooks that are not figure settings
@@ -139,11 +116,28 @@ def test_a_failed_notebook_stops_only_those_that_need_it(tmp_path):
 
 
 def test_start_order_and_needs_name_every_notebook_once():
-    assert sorted(runner.START_ORDER) == sorted(hc.NOTEBOOKS)
+    assert sorted(START_ORDER) == sorted(hc.NOTEBOOKS)
     for name, needs in hc.NEEDS.items():
         assert name in hc.NOTEBOOKS and set(needs) <= set(hc.NOTEBOOKS) - {name}
         # a notebook starts after what it needs, so START_ORDER never waits on a later one
-        assert all(runner.START_ORDER.index(d) < runner.START_ORDER.index(name) for d in needs)
+        assert all(START_ORDER.index(d) < START_ORDER.index(name) for d in needs)
+    assert START_ORDER[-1] == "differences" and START_ORDER[0] == "calibration"
+
+
+def test_start_order_longest_first_after_what_it_needs():
+    pages = (Figure("a", {}, fresh_s=1), Figure("b", {}, fresh_s=9), Figure("c", {}, fresh_s=5))
+    assert start_order(pages, {}) == ("b", "c", "a")
+    assert start_order(pages, {"b": ("a",)}) == ("c", "a", "b")
+    with pytest.raises(ValueError, match="need pages"):
+        start_order(pages, {"a": ("b",), "b": ("a",)})
+    with pytest.raises(ValueError, match="quick parameters"):
+        Figure("d", {"runs": 1}, quick={"epochs": 2})
+
+
+def test_the_book_lists_every_page_in_the_registry_order():
+    toc = (hc.ROOT / "book" / "_toc.yml").read_text()
+    assert re.findall(r"file: results/(\w+)", toc) == list(hc.NOTEBOOKS)
+    assert sorted(p.stem for p in (hc.ROOT / "notebooks").glob("*.ipynb")) == sorted(hc.NOTEBOOKS)
 
 
 def test_notebook_defaults_are_the_paper_profile():
@@ -167,8 +161,8 @@ def test_settings_quick_keeps_what_the_reader_set():
 
 
 def test_every_figure_is_written(companion):
-    for figs in FIGURES.values():
-        for fig in figs:
+    for page in FIGURES:
+        for fig in page.files:
             for ext in ("png", "pdf", "csv"):
                 path = companion / "figures" / f"{fig}.{ext}"
                 assert path.is_file() and path.stat().st_size > 0, path
@@ -183,8 +177,9 @@ def _glued(nb) -> dict[str, str]:
 
 
 def test_quoted_numbers_are_glued_not_printed(companion):
-    for name, stem in NUMBERS.items():
-        numbers = json.loads((companion / "figures" / f"{stem}_numbers.json").read_text())
+    for page in (f for f in FIGURES if f.numbers):
+        name = page.name
+        numbers = json.loads((companion / "figures" / f"{page.numbers}_numbers.json").read_text())
         assert numbers, name
         nb = nbformat.read(companion / "book" / "results" / f"{name}.ipynb", as_version=4)
         glued = _glued(nb)
@@ -194,7 +189,7 @@ def test_quoted_numbers_are_glued_not_printed(companion):
         assert " = " not in printed, f"{name} prints: {printed[:200]}"
         for key, value in numbers.items():
             assert key in glued, f"{name} does not glue {key}"
-            if isinstance(value, float) and key in GLUED_IN_PROSE.get(name, ()):
+            if isinstance(value, float) and key in page.prose:
                 assert math.isfinite(value), f"{name}: {key} = {value}"
 
 

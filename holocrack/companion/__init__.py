@@ -1,5 +1,7 @@
 """The companion: what the notebooks of ``notebooks/`` and the book in ``book/`` share.
 
+* :mod:`~holocrack.companion.figures`: every page, one module each, in one registry in the
+  book's order (:mod:`~holocrack.companion.figure`: what a page is);
 * :mod:`~holocrack.companion.profiles`: each figure's parameters at the paper's scale and a
   quick one (:func:`settings`), where runs and figures go;
 * :mod:`~holocrack.companion.studies`: which runs each figure needs;
@@ -16,8 +18,9 @@
   (``make figures``).
 """
 
+from .figures import NEEDS, NOTEBOOKS
 from .plotting import COLORS, LABELS, draw_crack, draw_plate, save, style
-from .profiles import NEEDS, NOTEBOOKS, PAPER, QUICK, ROOT, figures_dir, settings, store_dir
+from .profiles import PAPER, QUICK, ROOT, figures_dir, settings, store_dir
 from .report import comparison, publish, titled
 from .store import load_runs, table
 from .studies import (

@@ -5,14 +5,16 @@ with the number a reader of the paper sees.
 written out here, so the book needs no copy of the paper; ``tests/test_book.py`` derives it
 again when the source is at hand and checks that the two agree. :func:`ref` gives the text
 the book prints ("Fig. 4a", "eq. (6)", "Tab. 1", "Sec. 4.1"); the book's own figures are
-numbered apart ("Fig. B1", :data:`BOOK_FIGURES`).
+numbered apart ("Fig. B1", :data:`~holocrack.companion.figures.BOOK_FIGURES`).
 """
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["BOOK_FIGURES", "REFS", "derive", "ref"]
+from .figures import BOOK_FIGURES
+
+__all__ = ["REFS", "derive", "ref"]
 
 #: label of paper.tex (``fig:``, ``eq:``, ``tab:`` or ``sec:`` and the name) -> number.
 #: (Its value is not printed in the API pages: the book shows the paper's numbers, not its
@@ -66,24 +68,6 @@ REFS: dict[str, str] = {
     "eq:crack_det_error": "20",
     "fig:noise_sensitivity": "10",
     "sec:conclusions": "5",
-}
-
-#: The book's own figures (no counterpart in the paper): key -> number, "B" apart.
-BOOK_FIGURES: dict[str, str] = {
-    "model_accuracy_fields": "B1",
-    "model_accuracy_sensors": "B2",
-    "accuracy_per_cost": "B3",
-    "beyond_efficiency": "B4",
-    "beyond_noise": "B5",
-    "generalisation": "B6",
-    "uncertainty_validation": "B7",
-    "user_detection": "B8",
-    "visibility": "B9",
-    "validation_hnn": "B10",
-    "calibration": "B11",
-    "edge_sif": "B12",
-    "edge_accuracy": "B13",
-    "edge_verdict": "B14",
 }
 
 _KIND = {"fig": "Fig. {}", "eq": "eq. ({})", "tab": "Tab. {}", "sec": "Sec. {}", "book": "Fig. {}"}

@@ -1,19 +1,21 @@
 """The paper's own values, and the rows of each results page's table "paper beside ours".
 
-:data:`PAPER_NUMBERS` are the numbers the paper states (figure texts of Secs. 4.1-4.3);
-:data:`COMPARISONS` says, per notebook, which of our numbers stands beside which of the
-paper's. Only what the paper gives is compared, so no table has an empty "paper" cell.
+:data:`PAPER_NUMBERS` are the numbers the paper states (figure texts of Secs. 4.1-4.3); each
+page's ``comparisons`` (:mod:`holocrack.companion.figures`) say which of our numbers stands
+beside which of the paper's. Only what the paper gives is compared, so no table has an empty
+"paper" cell.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["AUTHORS_CODE", "COMPARISONS", "PAPER_NUMBERS", "PAPER_VALUES", "Row", "paper_vs_ours"]
+from .figures import FIGURES
+
+__all__ = ["AUTHORS_CODE", "PAPER_NUMBERS", "PAPER_VALUES", "paper_vs_ours"]
 
 #: The numbers the paper states: name -> (value, unit, where in the paper).
 PAPER_NUMBERS: dict[str, tuple[float, str, str]] = {
@@ -48,77 +50,6 @@ PAPER_VALUES: frozenset[float] = frozenset({
 })
 
 
-@dataclass(frozen=True)
-class Row:
-    """One row of a page's table: ``quantity``, the paper's value (a number of
-    :data:`PAPER_NUMBERS` by ``key``, or the paper's words in ``paper_text``), ours
-    (``key`` of the page's numbers, or a statement computed on the page), the unit."""
-
-    quantity: str
-    key: str
-    unit: str = ""
-    fmt: str = ".3g"
-    paper_text: str = ""
-
-
-#: Per notebook, the rows of its table (the notebook's numbers give "ours").
-COMPARISONS: dict[str, tuple[Row, ...]] = {
-    "experiments": (
-        Row("sensors, experiment I", "sensors_exp1", "", ".0f"),
-        Row("sensors, experiment II", "sensors_exp2", "", ".0f"),
-        Row("sensors, experiment III", "sensors_exp3", "", ".0f"),
-        Row("crack half length a / L", "a_over_L", "", ".2f"),
-        Row("crack angle, experiment III", "angle_exp3", "deg", ".0f"),
-        Row("crack centre offset d / L, experiment III", "offset_exp3", "", ".2f"),
-    ),
-    "accuracy": (
-        Row("HNN / XFEM relative strain error at the sensors, exp. I", "hnn_over_xfem_sensor_error_exp1",
-            "x", ".1f", "about 1 (comparable accuracy)"),
-        Row("HNN / XFEM relative strain error at the sensors, exp. III",
-            "hnn_over_xfem_sensor_error_exp3", "x", ".1f", "about 1 (comparable accuracy)"),
-        Row("HNN / XFEM relative strain error over the plate, exp. I",
-            "hnn_over_xfem_field_error_exp1", "x", ".1f", "about 1 (comparable accuracy)"),
-    ),
-    "epochs": (
-        Row("optimal number of epochs", "optimal_epochs", "epochs", ".0f"),
-        Row("fewest epochs at which some run converges", "min_any_converging_epochs", "epochs", ".0f"),
-        Row("mean long-range CPU time below the optimum", "cpu_below_optimum", "s", ".1f",
-            "rises sharply below 100 epochs"),
-    ),
-    "fitness": (
-        Row("GA-XFEM stagnates from (best fitness within 2x of where the search ends)",
-            "xfem_stagnation_generation", "generation", ".0f"),
-    ),
-    "snapshots": (
-        Row("last generation of the run", "last_generation", "generation", ".0f"),
-        Row("first refill of the population", "first_refill_generation", "generation", ".0f"),
-        Row("switch to the short range", "switch_generation", "generation", ".0f",
-            "before generation 20"),
-    ),
-    "efficiency": (
-        Row("GA-HNN median CPU time, experiment I", "hnn_median_cpu_exp1", "s", ".0f"),
-        Row("GA-HNN median CPU time, experiment III", "hnn_median_cpu_exp3", "s", ".0f"),
-        Row("GA-XFEM median CPU time, experiment I (paper: implied, 23 x 527 s)",
-            "xfem_median_cpu_exp1", "s", ".0f"),
-        Row("GA-XFEM median CPU time, experiment III (paper: implied, 7 x 1339 s)",
-            "xfem_median_cpu_exp3", "s", ".0f"),
-        Row("GA-XFEM / GA-HNN CPU time, experiment I", "xfem_over_hnn_cpu_exp1", "x", ".2g"),
-        Row("GA-XFEM / GA-HNN CPU time, experiment III", "xfem_over_hnn_cpu_exp3", "x", ".2g"),
-        Row("median CPU time, order (I, II, III)", "cpu_order", "",
-            paper_text="GA-HNN < modified < GA-XFEM"),
-        Row("median generations, order, experiment I", "generations_order_exp1", "",
-            paper_text="GA-HNN < modified < GA-XFEM"),
-        Row("median generations, order, experiments II, III", "generations_order_exp23", "",
-            paper_text="GA-HNN = modified < GA-XFEM"),
-    ),
-    "noise": (
-        Row("GA-HNN error increase at 15 % noise", "noise15_hnn_increase", "%", ".0f"),
-        Row("GA-XFEM error increase at 15 % noise", "noise15_xfem_increase", "%", ".0f"),
-        Row("less affected by noise", "noise_ranking", "", paper_text="GA-HNN, at every level"),
-    ),
-}
-
-
 #: Values of the authors' code (github.com/jonashund/holomorphic_crack_detection) where it
 #: differs from the paper's text: mutation magnitude in the long and the short range (/L),
 #: the termination radius as a fraction of the crack length 2a.
@@ -133,7 +64,7 @@ def paper_vs_ours(numbers_dir: str | Path) -> pd.DataFrame:
     ours: dict = {}
     for path in sorted(Path(numbers_dir).glob("*_numbers.json")):
         ours.update(json.loads(path.read_text()))
-    names = {row.key: row.quantity for rows in COMPARISONS.values() for row in rows}
+    names = {row.key: row.quantity for f in FIGURES for row in f.comparisons}
     rows = [{"quantity": names.get(key, key), "paper": value, "ours": float(ours[key]),
              "unit": unit, "where": where}
             for key, (value, unit, where) in PAPER_NUMBERS.items()

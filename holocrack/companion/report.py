@@ -16,7 +16,8 @@ from pathlib import Path
 import pandas as pd
 from myst_nb import glue
 
-from .paper import COMPARISONS, PAPER_NUMBERS
+from .figures import figure as page
+from .paper import PAPER_NUMBERS
 
 __all__ = ["CAPTION", "CAPTION_STYLE", "comparison", "comparison_frame", "publish", "titled"]
 
@@ -50,7 +51,8 @@ def _paper_value(key: str, fmt: str) -> str:
 
 def comparison_frame(figure: str, numbers: Mapping[str, float],
                      texts: Mapping[str, str] | None = None) -> pd.DataFrame:
-    """The rows of :data:`COMPARISONS` ``[figure]`` as text: quantity, paper, ours, unit.
+    """The rows of page ``figure``'s ``comparisons`` (:mod:`holocrack.companion.figures`)
+    as text: quantity, paper, ours, unit.
 
     A row's "ours" is ``numbers[key]`` formatted, or ``texts[key]``, followed by its interval
     ``texts[key + "_interval"]`` in parentheses where the page computed one; its "paper" is
@@ -59,7 +61,7 @@ def comparison_frame(figure: str, numbers: Mapping[str, float],
     """
     texts = texts or {}
     rows = []
-    for row in COMPARISONS[figure]:
+    for row in page(figure).comparisons:
         if row.key in texts:
             ours = texts[row.key]
         elif math.isfinite(_clean(numbers[row.key])):

@@ -25,19 +25,11 @@ import papermill
 
 from ..executors import SCHEDULER_ENV
 from .drawings import write_flowcharts
-from .profiles import NEEDS, NOTEBOOKS, PROFILES, ROOT, figures_dir, store_dir
+from .figures import NEEDS, NOTEBOOKS, START_ORDER
+from .profiles import PROFILES, ROOT, figures_dir, store_dir
 
-__all__ = ["START_ORDER", "describe_failure", "execute", "execute_all", "main",
+__all__ = ["describe_failure", "execute", "execute_all", "main",
            "notebook_parameters"]
-
-#: The order notebooks start in when several execute at once: the longest first (the
-#: calibration page, hours of posteriors when its store is empty, then the beyond page, about
-#: two fifths of the rest of the paper-scale work), then the two whose runs others read, then
-#: the longer of the rest. Every notebook of :data:`NOTEBOOKS` once.
-START_ORDER = ("calibration", "beyond", "efficiency", "noise", "epochs", "uncertainty",
-               "validation", "outlook", "accuracy_cost", "experiments", "accuracy", "fitness",
-               "snapshots", "differences")
-
 
 def notebook_parameters(name: str) -> dict[str, str]:
     """The parameters of ``notebooks/<name>.ipynb``: name to its default (source text)."""
@@ -107,8 +99,9 @@ def _execute_task(name: str, out_dir: str, parameters: dict[str, Any]) -> str | 
 def execute_all(names: Sequence[str], out_dir: Path, parameters: Callable[[str], dict],
                 jobs: int) -> dict[str, str]:
     """Execute ``names`` (:func:`execute`), up to ``jobs`` at once in worker processes, each
-    after the notebooks it :data:`~holocrack.companion.profiles.NEEDS` among ``names``, in
-    :data:`START_ORDER`. Progress goes to stdout. Returns the notebooks that failed, or were
+    after the notebooks it :data:`~holocrack.companion.figures.NEEDS` among ``names``, in
+    :data:`~holocrack.companion.figures.START_ORDER`. Progress goes to stdout. Returns the
+    notebooks that failed, or were
     not run because one they need failed, with the reason; the others still run.
     """
     waiting = [n for n in START_ORDER if n in names]
@@ -161,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
                              "count shared among the --jobs notebooks, at least 1)")
     parser.add_argument("--jobs", type=int, default=2,
                         help="notebooks executing at once (default 2), each after those it "
-                             "needs (profiles.NEEDS)")
+                             "needs (figures.NEEDS)")
     return parser
 
 
