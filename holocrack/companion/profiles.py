@@ -13,9 +13,9 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from .figures import FIGURES, NEEDS, NOTEBOOKS
+from .figures import FIGURES
 
-__all__ = ["NEEDS", "NOTEBOOKS", "PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
+__all__ = ["PAPER", "PROFILES", "QUICK", "ROOT", "figures_dir", "settings", "store_dir"]
 
 #: The repository root (the folder holding ``holocrack/``, ``notebooks/``, ``book/``).
 ROOT = Path(__file__).resolve().parents[2]
