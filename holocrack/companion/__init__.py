@@ -18,9 +18,9 @@
   (``make figures``).
 """
 
-from .figures import NEEDS, NOTEBOOKS
+from .figures import NEEDS, NOTEBOOKS, PAPER, QUICK
 from .plotting import COLORS, LABELS, draw_crack, draw_plate, save, style
-from .profiles import PAPER, QUICK, ROOT, figures_dir, settings, store_dir
+from .profiles import ROOT, figures_dir, settings, store_dir
 from .report import comparison, publish, titled
 from .store import load_runs, table
 from .studies import (

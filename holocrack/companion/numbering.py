@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from .figures import BOOK_FIGURES
+from . import figures  # the registry, read when called (its pages import this module)
 
 __all__ = ["REFS", "derive", "ref"]
 
@@ -79,7 +79,7 @@ def ref(label: str) -> str:
     kind, _, name = label.partition(":")
     if kind not in _KIND:
         raise KeyError(f"label must start with one of {sorted(_KIND)}: {label!r}")
-    number = BOOK_FIGURES[name] if kind == "book" else REFS[label]
+    number = figures.BOOK_FIGURES[name] if kind == "book" else REFS[label]
     return _KIND[kind].format(number)
 
 

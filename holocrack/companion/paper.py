@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .figures import FIGURES
+from . import figures  # the registry, read when called (its pages import this module)
 
 __all__ = ["AUTHORS_CODE", "PAPER_NUMBERS", "PAPER_VALUES", "paper_vs_ours"]
 
@@ -64,7 +64,7 @@ def paper_vs_ours(numbers_dir: str | Path) -> pd.DataFrame:
     ours: dict = {}
     for path in sorted(Path(numbers_dir).glob("*_numbers.json")):
         ours.update(json.loads(path.read_text()))
-    names = {row.key: row.quantity for f in FIGURES for row in f.comparisons}
+    names = {row.key: row.quantity for f in figures.FIGURES for row in f.comparisons}
     rows = [{"quantity": names.get(key, key), "paper": value, "ours": float(ours[key]),
              "unit": unit, "where": where}
             for key, (value, unit, where) in PAPER_NUMBERS.items()

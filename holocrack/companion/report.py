@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 from myst_nb import glue
 
-from .figures import figure as page
+from . import figures  # the registry, read when a table is drawn (its pages import this module)
 from .paper import PAPER_NUMBERS
 
 __all__ = ["CAPTION", "CAPTION_STYLE", "comparison", "comparison_frame", "publish", "titled"]
@@ -61,7 +61,7 @@ def comparison_frame(figure: str, numbers: Mapping[str, float],
     """
     texts = texts or {}
     rows = []
-    for row in page(figure).comparisons:
+    for row in figures.figure(figure).comparisons:
         if row.key in texts:
             ours = texts[row.key]
         elif math.isfinite(_clean(numbers[row.key])):

@@ -6,8 +6,7 @@
 * :func:`hnn_accuracy` (per seed) and :func:`hnn_summary`: the HNN at experiment I's crack
   against epochs and seeds; :func:`hnn_loss`: the training loss (eq. (9)) at several epoch
   counts, per crack and model options; :func:`misfit_at`: the fitness (eq. (13)) the
-  search sees at given cracks, HNN and XFEM; :func:`stored_best_cracks`: the best cracks
-  of the stored GA-HNN runs of the efficiency study;
+  search sees at given cracks, HNN and XFEM;
 * :func:`transfer`: the sensor misfit of mutated cracks after transferred training, with
   and without Adam's state, against the Trefftz model at the same cracks;
 * :func:`kernel_checks`: the HNN's C and torch kernels, CPU per evaluation and agreement.
@@ -38,9 +37,6 @@ from ..objective import fitness
 from ..problem import Crack, Plate, Problem
 from ..trefftz import TrefftzModel
 from ..xfem import XFEMModel
-from .profiles import settings, store_dir
-from .store import load_runs, table
-from .studies import efficiency_specs
 
 __all__ = [
     "ABAQUS_EXP1",
@@ -52,7 +48,6 @@ __all__ = [
     "hnn_summary",
     "kernel_checks",
     "misfit_at",
-    "stored_best_cracks",
     "tada_strip",
     "transfer",
     "xfem_table",
@@ -294,19 +289,6 @@ def misfit_at(n: int, cracks: Mapping[str, Crack], epochs: Sequence[int], seeds:
         for i, row in enumerate(rows):
             row[f"hnn_{int(e)}"] = float(np.median(F[i]))
     return pd.DataFrame(rows)
-
-
-def stored_best_cracks(n: int, profile: str, store: str | Path | None = None) -> pd.DataFrame:
-    """The GA-HNN runs of the efficiency study (Figs. 8, 9) on experiment ``n`` at
-    ``profile``, read from the run store (computed when missing): seed, converged,
-    generations, the best crack's tips and its detection error E (eq. (20))."""
-
-    p = settings("efficiency", profile)
-    specs = [s for s in efficiency_specs([n], p.runs, {"hnn": p.hnn, "xfem": p.xfem}, p.ga,
-                                         ("ga-hnn",))]
-    df = table(specs, load_runs(specs, store_dir(profile, store)))
-    return df[["seed", "converged", "generations", "x_plus", "y_plus", "x_minus", "y_minus",
-               "best_fitness", "detection_error"]].reset_index(drop=True)
 
 
 def _mutated(crack: Crack, problem: Problem, count: int, delta: float,

@@ -2,7 +2,8 @@
 
 :data:`FIGURES` lists every page's :class:`~holocrack.companion.figure.Figure` in the book's
 order (``book/_toc.yml`` is checked against it). Everything else is derived from it: the
-notebook list (:data:`NOTEBOOKS`), what each waits for (:data:`NEEDS`), the order they start
+notebook list (:data:`NOTEBOOKS`), the parameters at each profile (:data:`PAPER`,
+:data:`QUICK`), what each waits for (:data:`NEEDS`), the order they start
 in (:data:`START_ORDER`), the book's own figure numbers (:data:`BOOK_FIGURES`) and the tests'
 lists. A new page is a new module here and one entry below.
 """
@@ -27,7 +28,8 @@ from . import (
     validation,
 )
 
-__all__ = ["BOOK_FIGURES", "FIGURES", "NEEDS", "NOTEBOOKS", "START_ORDER", "figure", "start_order"]
+__all__ = ["BOOK_FIGURES", "FIGURES", "NEEDS", "NOTEBOOKS", "PAPER", "QUICK", "START_ORDER", "figure",
+           "start_order"]
 
 #: Every page, in the book's order.
 FIGURES: tuple[Figure, ...] = tuple(m.FIGURE for m in (
@@ -36,6 +38,11 @@ FIGURES: tuple[Figure, ...] = tuple(m.FIGURE for m in (
 
 #: The notebooks (``notebooks/<name>.ipynb``), in the book's order.
 NOTEBOOKS: tuple[str, ...] = tuple(f.name for f in FIGURES)
+
+#: Each page's parameters at the paper's scale (its notebook's parameter-cell defaults), and
+#: what replaces them at the quick profile (well under a minute a notebook).
+PAPER: dict[str, dict] = {f.name: f.paper for f in FIGURES}
+QUICK: dict[str, dict] = {f.name: f.quick for f in FIGURES}
 
 #: What each page waits for when several execute at once (``make figures JOBS=2``): the
 #: pages whose stored runs it reads (so that two never compute one run at once), and for a
