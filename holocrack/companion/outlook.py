@@ -30,13 +30,11 @@ from ..edge_fem import TADA_ACCURACY, tada_sen
 from ..objective import fitness
 from ..trefftz_edge import N_POLES, EdgeTrefftzModel
 from .plotting import COLORS, draw_crack, draw_plate
-from .verdicts import clopper_pearson
+from .verdicts import F_BAR, clopper_pearson
 
-__all__ = ["F_BAR", "accuracy_figure", "accuracy_rows", "page_numbers", "page_results", "sif_figure",
+__all__ = ["accuracy_figure", "accuracy_rows", "page_numbers", "page_results", "sif_figure",
            "verdict_figure"]
 
-#: The issue's bar on the forward model's misfit at the true crack.
-F_BAR = 1e-6
 _LAYOUT_COLORS = {"I": "C0", "II": "C1", "grid": "C2"}
 
 

@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from scipy import stats
 
-__all__ = ["DRAWS", "LEVEL", "MIN_RUNS", "VERDICTS", "bootstrap", "clopper_pearson", "order",
+__all__ = ["DRAWS", "F_BAR", "LEVEL", "MIN_RUNS", "VERDICTS", "bootstrap", "clopper_pearson", "order",
            "resolved", "side", "unresolved", "verdict"]
 
 #: The verdicts, from best to worst (and, apart, :func:`unresolved`'s words).
@@ -26,6 +26,10 @@ LEVEL = 0.95
 
 #: Bootstrap resamples (the seed of the resampling is fixed: the page recomputes its interval).
 DRAWS = 4000
+
+#: The bar on a forward model's misfit F (eq. (13)) at the true crack against the reference
+#: FE: a model this close is "accurate" on every page.
+F_BAR = 1e-6
 
 #: Fewer runs than this resolve nothing (a bootstrap of one or two runs is no interval).
 MIN_RUNS = 3
