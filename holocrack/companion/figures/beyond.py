@@ -22,7 +22,7 @@ from ...strategies import strategy as resolve
 from ..beyond import generalisation_summary, true_crack_fitness
 from ..figure import Figure
 from ..noise_study import noise_means
-from ..plotting import COLORS, LABELS
+from ..plotting import COLORS, LABELS, strategy_boxes
 from ..report import titled
 from ..store import load_runs, table
 from ..studies import EFFICIENCY_STRATEGIES, NOISE_STRATEGIES, case_specs, efficiency_specs, noise_specs
@@ -182,18 +182,9 @@ def _without_ga(df: pd.DataFrame) -> pd.DataFrame:
 def efficiency_figure(r: SimpleNamespace, p: SimpleNamespace) -> tuple[plt.Figure, pd.DataFrame]:
     """CPU time and generations per experiment, one box per strategy; the CSV's table."""
     fig, axes = plt.subplots(1, 2, figsize=(7.4, 3.0))
-    width = 0.8 / len(FOUR)
     for k_ax, (ax, column, label) in enumerate(zip(axes, ("cpu_seconds", "generations"),
                                                    ("CPU time (s)", "generations"))):  # fmt: skip
-        for k, s in enumerate(FOUR):
-            data = [r.eff[(r.eff.experiment == n) & (r.eff.strategy == s)][column].to_numpy()
-                    for n in p.experiments]
-            pos = np.arange(len(p.experiments)) + (k - (len(FOUR) - 1) / 2) * width
-            bp = ax.boxplot(data, positions=pos, widths=0.8 * width, whis=(0, 100),
-                            patch_artist=True, medianprops={"color": "k"})
-            for box in bp["boxes"]:
-                box.set_facecolor(COLORS[s])
-            ax.plot([], [], "s", color=COLORS[s], label=LABELS[s])
+        strategy_boxes(ax, r.eff, column, FOUR, p.experiments)
         ax.set_xticks(range(len(p.experiments)), [experiment(n).name for n in p.experiments])
         ax.set(xlabel="experiment", ylabel=label)
         ax.set_title(f"({'ab'[k_ax]}) {label.split(' (')[0]}", loc="left", fontsize=9)
