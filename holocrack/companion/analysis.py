@@ -16,10 +16,9 @@ import numpy as np
 import pandas as pd
 
 from ..experiments import data_path, experiment
-from ..hnn import HNNModel
+from ..models import make_model
 from ..objective import fitness
 from ..run import Run
-from ..xfem import XFEMModel
 from .verdicts import (
     LEVEL,
     clopper_pearson,
@@ -84,7 +83,7 @@ def accuracy(n: int, mesh_size: float, hnn: dict, seed: int) -> tuple[list[dict]
              "field_error": 0.0, "K_I+": sif[0][0], "K_II+": sif[0][1], "K_I-": sif[1][0],
              "K_II-": sif[1][1], "cpu_seconds": math.nan}]
     maps = {"reference": eps_ref[:, 1].reshape(X.shape), "X": X, "Y": Y}
-    models = {"XFEM": XFEMModel(prob, mesh_size=mesh_size), "HNN": HNNModel(prob, **hnn)}
+    models = {"XFEM": make_model("xfem", prob, mesh_size=mesh_size), "HNN": make_model("hnn", prob, **hnn)}
     for name, model in models.items():
         c0 = time.process_time()
         resp = model.evaluate([crack], seed=seed)

@@ -26,17 +26,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 
 from ..experiments import data_path, experiment
 from ..fem import solve
 from ..ga import MAX_DRAWS, mutate
-from ..hnn import HNNModel
 from ..hnn_c import KernelUnavailable
+from ..models import make_model
 from ..objective import fitness
 from ..problem import Crack, Plate, Problem
 from ..trefftz import TrefftzModel
-from ..xfem import XFEMModel
 
 __all__ = [
     "ABAQUS_EXP1",
@@ -174,7 +172,7 @@ def xfem_table(sizes: Sequence[float], experiments: Sequence[int] = (1, 3),
         row: dict[str, float] = {"h": h}
         for n in experiments:
             exp = experiment(n)
-            model = XFEMModel(exp.problem, mesh_size=h)
+            model = make_model("xfem", exp.problem, mesh_size=h)
             r = model.evaluate([exp.crack])
             row[f"F_exp{n}"] = float(fitness(r.strains[0], exp.problem.sensors.strains))
             if n == 1:
@@ -195,7 +193,7 @@ def hnn_accuracy(settings_: Sequence[tuple[int, int]], options: Mapping | None =
     exp = experiment(1)
     ab = _abaqus(abaqus)
     opts = {k: v for k, v in dict(options or {}).items() if k != "epochs"}
-    model = HNNModel(exp.problem, **opts)
+    model = make_model("hnn", exp.problem, **opts)
     rows = []
     for epochs, seeds in settings_:
         cracks = [exp.crack] * int(seeds)
@@ -244,7 +242,7 @@ def hnn_loss(cracks: Mapping[str, Crack], epochs: Sequence[int], seeds: int,
 
     problem = experiment(1, load_data=False).problem
     opts = {k: v for k, v in dict(options or {}).items() if k not in ("epochs", "transfer_adam")}
-    model = HNNModel(problem, transfer_adam=True, **opts)
+    model = make_model("hnn", problem, transfer_adam=True, **opts)
     labels = [(label, s) for label in cracks for s in range(int(seeds))]
     batch = [cracks[label] for label, _ in labels]
     seed = [s for _, s in labels]
@@ -276,11 +274,11 @@ def misfit_at(n: int, cracks: Mapping[str, Crack], epochs: Sequence[int], seeds:
     exp = experiment(n)
     data = exp.problem.sensors.strains
     opts = {k: v for k, v in dict(hnn or {}).items() if k != "epochs"}
-    model = HNNModel(exp.problem, **opts)
+    model = make_model("hnn", exp.problem, **opts)
     labels = list(cracks)
     batch = [cracks[k] for k in labels for _ in range(int(seeds))]
     seed = [s for _ in labels for s in range(int(seeds))]
-    xr = XFEMModel(exp.problem, mesh_size=xfem_size).evaluate([cracks[k] for k in labels])
+    xr = make_model("xfem", exp.problem, mesh_size=xfem_size).evaluate([cracks[k] for k in labels])
     rows = [{"crack": k, "distance": _tip_distance(cracks[k], exp.crack),
              "xfem": float(fitness(xr.strains[i], data))} for i, k in enumerate(labels)]
     for e in epochs:
@@ -322,8 +320,8 @@ def transfer(count: int, delta: float, hnn: Mapping | None = None,
 
     exp = experiment(1)
     opts = {k: v for k, v in dict(hnn or {}).items() if k != "transfer_adam"}
-    keep = HNNModel(exp.problem, transfer_adam=True, **opts)
-    drop = HNNModel(exp.problem, transfer_adam=False, **opts)
+    keep = make_model("hnn", exp.problem, transfer_adam=True, **opts)
+    drop = make_model("hnn", exp.problem, transfer_adam=False, **opts)
     parent = keep.evaluate([exp.crack], seed=0).states[0]
     children = _mutated(exp.crack, exp.problem, count, delta, seed)
     trefftz = TrefftzModel(exp.problem)
@@ -350,6 +348,8 @@ def kernel_checks(population: int, reps: int, hnn: Mapping | None = None) -> dic
     every value is NaN, so the notebook still runs.
     """
 
+    import torch  # loaded with the HNN: the companion imports it only where one is trained
+
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -367,8 +367,8 @@ def _kernel_checks(population: int, reps: int, hnn: Mapping | None) -> dict[str,
 
     exp = experiment(1, load_data=False)
     opts = {k: v for k, v in dict(hnn or {}).items() if k not in ("kernel", "compile")}
-    c = HNNModel(exp.problem, kernel="c", **opts)
-    tk = HNNModel(exp.problem, kernel="torch", compile=False, **opts)
+    c = make_model("hnn", exp.problem, kernel="c", **opts)
+    tk = make_model("hnn", exp.problem, kernel="torch", compile=False, **opts)
     cracks, seeds = [exp.crack] * population, list(range(population))
     fresh = c.evaluate(cracks, seed=seeds)
     t_fresh = _best_cpu(lambda: c.evaluate(cracks, seed=seeds), reps) / population

@@ -15,7 +15,7 @@ import pandas as pd
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from ...experiments import experiment
-from ...hnn import HNNModel
+from ...models import make_model
 from ...problem import Crack
 from .. import validation as val
 from ..figure import Figure
@@ -120,7 +120,7 @@ def _model_numbers(p: SimpleNamespace, r: SimpleNamespace) -> dict[str, float]:
                                     "q1": "F_q1", "q3": "F_q3", "min": "F_min", "max": "F_max",
                                     "F02": "F_median_seeds_0_2", "K": "K_I_median"})
     numbers["acc_abaqus_gap_pct"] = 100 * float(r.acc.abaqus_vs_ref.max())
-    model = HNNModel(experiment(1, load_data=False).problem, **p.hnn)
+    model = make_model("hnn", experiment(1, load_data=False).problem, **p.hnn)
     numbers |= {"hnn_width": model.units[1], "hnn_depth": len(model.units) - 2,
                 "hnn_epochs": model.epochs, "hnn_transfer_epochs": model.transfer_epochs,
                 "hnn_lr": model.lr, "hnn_boundary": model.n_boundary,
