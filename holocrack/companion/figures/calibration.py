@@ -1,9 +1,21 @@
 """The posterior's calibration: how often the true crack lies in the reported 95 % region,
-the adequacy check's false alarms and the faulty sensor it names."""
+the adequacy check's false alarms and the faulty sensor it names.
+
+:func:`compute` reads (or computes) the study's records (:mod:`holocrack.calibration_store`),
+its rows, summary and the page's numbers; :mod:`holocrack.companion.calibration` draws them.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from types import SimpleNamespace
+
+from ... import calibration as cal
+from ...calibration_store import run_calibration
+from ..calibration import page_numbers
 from ..figure import Figure
+
+__all__ = ["FIGURE", "compute"]
 
 FIGURE = Figure(
     "calibration",
@@ -31,3 +43,19 @@ FIGURE = Figure(
     numbers="calibration",
     book_figures=("calibration",),
 )
+
+
+def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
+    """The study for its settings ``p`` (:func:`holocrack.companion.settings` of
+    ``"calibration"``), its records read from (or computed into) ``<store>/calibration``:
+    ``runs`` (one row a run), ``summary`` (per layout and level: coverage, flags, false
+    alarms, faulty sensors, with their intervals), ``numbers`` and ``texts``."""
+    true_cracks = cal.random_admissible_cracks(p.cracks, p.crack_seed)  # off every layout's sensors
+    cases = cal.calibration_cases(true_cracks, p.layouts, p.levels, p.draws, p.offsets, p.faulty_noise,
+                                  source=p.source, fe_mesh=p.fe_mesh, degree=p.degree,
+                                  budget=p.budget, nlive=p.nlive)
+    results = run_calibration(cases, Path(store) / "calibration", processes)
+    runs = cal.run_rows(cases, results)
+    summary = cal.summary(runs, cal.faulty_rows(cases, results))
+    numbers, texts = page_numbers(runs, summary, p)
+    return SimpleNamespace(runs=runs, summary=summary, numbers=numbers, texts=texts)
