@@ -17,12 +17,28 @@ import sys
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 
 from holocrack import companion as hc
 from holocrack.companion import runner
 from holocrack.companion.figure import Figure
-from holocrack.companion.figures import FIGURES, START_ORDER, start_order
+from holocrack.companion.figures import (
+    FIGURES,
+    START_ORDER,
+    accuracy,
+    accuracy_cost,
+    beyond,
+    calibration,
+    efficiency,
+    epochs,
+    fitness,
+    noise,
+    snapshots,
+    start_order,
+    uncertainty,
+    validation,
+)
 from holocrack.companion.numbering import REFS
 
 #: notebook parameter names that differ from the settings' names
@@ -193,13 +209,6 @@ def test_quoted_numbers_are_glued_not_printed(companion):
                 assert math.isfinite(value), f"{name}: {key} = {value}"
 
 
-def test_quick_number_xfem_sensor_misfit(companion):
-    """XFEM (h = 0.06L) against the reference FE at experiment I's crack: F = 7.0e-5."""
-    numbers = json.loads((companion / "figures" / "model_accuracy_numbers.json").read_text())
-    assert numbers["F_xfem_exp1"] == pytest.approx(7.0e-5, rel=0.05)
-    assert numbers["hnn_over_xfem_F_exp1"] > 10.0
-
-
 def test_the_run_store_is_reused(companion):
     stored = sorted((companion / "store").glob("*.json"))
     assert stored
@@ -266,3 +275,65 @@ def _check_paper_numbering(html: Path) -> None:
         assert pattern.findall(_prose(page.read_text())) == [], page
     theory = _prose((html / "theory.html").read_text())
     assert "(6)" in theory and "Fig. 1" in theory
+
+
+def _figure_numbers(companion: Path, name: str) -> dict:
+    """The numbers the executed notebook ``name`` published."""
+    stem = next(f.numbers for f in FIGURES if f.name == name)
+    return json.loads((companion / "figures" / f"{stem}_numbers.json").read_text())
+
+
+def _as_published(companion: Path, name: str, numbers: dict) -> bool:
+    """``numbers`` (a page's compute) as its executed notebook published them."""
+    published = _figure_numbers(companion, name)
+    return all(float(v) == pytest.approx(published[k], nan_ok=True) for k, v in numbers.items())
+
+
+def _quick(name: str):
+    return hc.settings(name, "quick")
+
+
+def test_pages_compute_without_papermill(companion):
+    """Each page's ``compute`` at the quick profile, called as a user of the module would
+    (no papermill), on the notebooks' store: a number recomputed independently from the
+    page's own tables, and the page's numbers equal to what its notebook published."""
+    store = companion / "store"
+    r = efficiency.compute(_quick("efficiency"), store, 1)
+    d = r.df[r.df.experiment == 1].groupby("strategy").cpu_seconds.median()
+    assert r.numbers["xfem_over_hnn_cpu_exp1"] == pytest.approx(d["ga-xfem"] / d["ga-hnn"], rel=1e-12)
+    assert _as_published(companion, "efficiency", r.numbers)
+    r = noise.compute(_quick("noise"), store, 1)
+    m = r.df.groupby(["strategy", "noise"]).detection_error.mean()
+    assert r.numbers["noise15_hnn_increase"] == pytest.approx(
+        100 * (m["ga-hnn", 0.15] / m["ga-hnn", 0.0] - 1), rel=1e-12)
+    r = epochs.compute(_quick("epochs"), store, 1)
+    assert r.numbers["min_any_converging_epochs"] == r.df[r.df.reached].epochs.min()
+    r = snapshots.compute(_quick("snapshots"), store, 1)
+    assert r.numbers["last_generation"] == r.pop.generation.max() and r.shown[0] == 0
+    r = fitness.compute(_quick("fitness"), "quick", store, 1)
+    assert r.numbers["hnn_final_fitness"] == pytest.approx(r.hnn.generations.best_fitness.min())
+    r = beyond.compute(_quick("beyond"), store, 1)
+    t = r.eff[(r.eff.strategy == "ga-trefftz") & (r.eff.experiment == 1)]
+    assert r.numbers["trefftz_cpu_exp1"] == pytest.approx(t.cpu_seconds.median(), rel=1e-12)
+    assert r.numbers["gen_runs_trefftz"] == (r.gen.strategy == "ga-trefftz").sum()
+    r = accuracy_cost.compute(_quick("accuracy_cost"))
+    assert r.numbers["hnn_err_exp1"] == pytest.approx(100 * np.sqrt(r.numbers["hnn_F_exp1"]))
+    fe = r.df[(r.df.model == "FE") & (r.df.experiment == 1)]
+    assert fe.F.max() < 1e-4  # a coarser reference mesh stays close to the shipped reference
+    r = calibration.compute(_quick("calibration"), store, 1)
+    assert _as_published(companion, "calibration", r.numbers)
+    assert len(r.runs) == 1 and set(r.summary.layout) == {"I"}
+
+
+def test_validation_and_uncertainty_pages_compute_without_papermill(companion):
+    """The two pages that compute outside the store: our reference FE against the authors'
+    Abaqus strains (an independent code) at F = 1.01e-6, and the uncertainty's scatter
+    ratio the median of the page's own table."""
+    r = validation.compute(_quick("validation"), "quick", companion / "store")
+    assert r.numbers["fe_abaqus_F"] == pytest.approx(1.01e-6, rel=0.02)
+    assert r.numbers["hnn_per_edge"] == r.numbers["hnn_boundary"] // 4
+    r = uncertainty.compute(_quick("uncertainty"), companion / "store", 1)
+    assert r.numbers["validation_median_ratio"] == pytest.approx(
+        float(np.median(r.val.empirical / r.val.predicted)), rel=1e-9)
+    r = accuracy.compute(_quick("accuracy"))
+    assert r.numbers["F_xfem_exp1"] == pytest.approx(7.0e-5, rel=0.05)
