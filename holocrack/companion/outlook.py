@@ -7,8 +7,8 @@
   edge cracks, with its lightning poles and without.
 * :func:`verdict_figure`: what the single internal crack model reports on those data
   (:func:`holocrack.edge_study.edge_runs`), and whether the adequacy check says so.
-* :func:`page_numbers`: what the prose glues; :func:`page_results`: everything the page
-  shows, from the store (computing what is missing).
+* :func:`page_numbers`: what the prose glues (the page's computation is
+  :func:`holocrack.companion.figures.outlook.compute`).
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from pathlib import Path
-from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -32,7 +30,7 @@ from ..trefftz_edge import N_POLES, EdgeTrefftzModel
 from .plotting import COLORS, draw_crack, draw_plate
 from .verdicts import F_BAR, clopper_pearson
 
-__all__ = ["accuracy_figure", "accuracy_rows", "page_numbers", "page_results", "sif_figure",
+__all__ = ["accuracy_figure", "accuracy_rows", "page_numbers", "sif_figure",
            "verdict_figure"]
 
 _LAYOUT_COLORS = {"I": "C0", "II": "C1", "grid": "C2"}
@@ -206,18 +204,3 @@ def page_numbers(sif: pd.DataFrame, acc: pd.DataFrame, runs: pd.DataFrame, hnn: 
         f"{LAYOUT_LABELS[r.layout]} at {100 * r.noise:g} % noise, an edge crack of depth "
         f"{r.depth:.2f} L (F {r.F:.2g})" for r in missed.itertuples()))
     return nums, texts
-
-
-def page_results(p: SimpleNamespace, where: Path, processes: int | None = None) -> SimpleNamespace:
-    """Everything the page shows for its settings ``p`` (:func:`holocrack.companion.settings`
-    of ``"outlook"``), the edge study's records read from (or computed into) ``where``:
-    ``sif``, ``cracks``, ``data``, ``runs``, ``acc``, ``hnn``, ``internal`` (module notes)."""
-    cracks = es.random_edge_cracks(p.edge_cracks, p.crack_seed)
-    data = es.edge_data(cracks, p.layouts, where, processes, fe_mesh=p.fe_mesh)
-    hnn = es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes)
-    return SimpleNamespace(
-        sif=es.edge_sif(p.sif_depths, p.sif_heights, where, processes), cracks=cracks, data=data,
-        runs=es.edge_runs(cracks, data, p.layouts, p.levels, where, processes,
-                          max_generations=p.max_generations),
-        acc=accuracy_rows(cracks, data, p.layouts), hnn=hnn_rows(cracks, hnn, data, p.layouts),
-        internal=internal_hnn(p.hnn_epochs))  # fmt: skip

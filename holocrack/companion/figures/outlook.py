@@ -1,9 +1,20 @@
 """The paper's outlook: the edge crack in the reference FE, the Trefftz model and the HNN,
-and what the internal crack model says of an edge crack's data."""
+and what the internal crack model says of an edge crack's data.
+
+:func:`compute` reads (or computes) the edge study's records (:mod:`holocrack.edge_study`)
+and the page's numbers; :mod:`holocrack.companion.outlook` draws them.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+from types import SimpleNamespace
+
+from ... import edge_study as es
 from ..figure import Figure
+from ..outlook import accuracy_rows, hnn_rows, internal_hnn, page_numbers
+
+__all__ = ["FIGURE", "compute"]
 
 FIGURE = Figure(
     "outlook",
@@ -27,3 +38,22 @@ FIGURE = Figure(
     numbers="outlook",
     book_figures=("edge_sif", "edge_accuracy", "edge_verdict"),
 )
+
+
+def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
+    """Everything the page shows for its settings ``p`` (:func:`holocrack.companion.settings`
+    of ``"outlook"``), the edge study's records read from (or computed into)
+    ``<store>/edge``: ``sif``, ``cracks``, ``data``, ``runs``, ``acc``, ``hnn``, ``internal``
+    (:mod:`holocrack.companion.outlook`), ``numbers`` and ``texts``."""
+    where = Path(store) / "edge"
+    cracks = es.random_edge_cracks(p.edge_cracks, p.crack_seed)
+    data = es.edge_data(cracks, p.layouts, where, processes, fe_mesh=p.fe_mesh)
+    r = SimpleNamespace(sif=es.edge_sif(p.sif_depths, p.sif_heights, where, processes), cracks=cracks,
+                        data=data, acc=accuracy_rows(cracks, data, p.layouts),
+                        runs=es.edge_runs(cracks, data, p.layouts, p.levels, where, processes,
+                                          max_generations=p.max_generations),
+                        internal=internal_hnn(p.hnn_epochs))  # fmt: skip
+    r.hnn = hnn_rows(cracks, es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes),
+                     data, p.layouts)
+    r.numbers, r.texts = page_numbers(r.sif, r.acc, r.runs, r.hnn, r.internal)
+    return r
