@@ -32,6 +32,7 @@ from holocrack.companion.figures import (
     calibration,
     efficiency,
     epochs,
+    experiments,
     fitness,
     noise,
     snapshots,
@@ -298,6 +299,9 @@ def test_pages_compute_without_papermill(companion):
     (no papermill), on the notebooks' store: a number recomputed independently from the
     page's own tables, and the page's numbers equal to what its notebook published."""
     store = companion / "store"
+    r = experiments.compute(_quick("experiments"))
+    assert [r.numbers[f"sensors_exp{n}"] for n in (1, 2, 3)] == [10, 16, 10]
+    assert len(r.sensors) == 36 and r.texts["verdict"] == "reproduced"
     r = efficiency.compute(_quick("efficiency"), store, 1)
     d = r.df[r.df.experiment == 1].groupby("strategy").cpu_seconds.median()
     assert r.numbers["xfem_over_hnn_cpu_exp1"] == pytest.approx(d["ga-xfem"] / d["ga-hnn"], rel=1e-12)
