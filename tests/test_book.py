@@ -237,3 +237,16 @@ def test_the_authors_abaqus_strains_ship_with_holocrack():
     assert path.is_file() and path.is_relative_to(hc.ROOT / "holocrack" / "data" / "validation")
     assert (path.parent / "README.md").is_file() and (path.parent / "NOTICE.md").is_file()
     assert validation.fe_checks()["F_abaqus"] < 1e-4
+
+
+def test_the_api_page_has_a_section_per_module():
+    """Every module of the package, and every page of the companion, once, under its own
+    heading, followed by its docstring; no other companion module."""
+    text = (hc.ROOT / "book" / "api.md").read_text()
+    headed = re.findall(r"^### `([\w.]+)`\n\n```\{eval-rst\}\n\.\. automodule:: ([\w.]+)\n```", text, re.M)
+    assert all(a == b for a, b in headed)
+    core = sorted(f"holocrack.{p.stem}" for p in (hc.ROOT / "holocrack").glob("*.py")
+                  if p.stem not in ("__init__", "__main__"))
+    pages = ["holocrack.companion.figures", *(f"holocrack.companion.figures.{n}" for n in hc.NOTEBOOKS)]
+    assert sorted(a for a, _ in headed) == sorted(core + pages)
+    assert len(re.findall(r"automodule::", text)) == len(headed)
