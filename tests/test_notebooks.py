@@ -320,7 +320,7 @@ def test_pages_compute_without_papermill(companion):
     t = r.eff[(r.eff.strategy == "ga-trefftz") & (r.eff.experiment == 1)]
     assert r.numbers["trefftz_cpu_exp1"] == pytest.approx(t.cpu_seconds.median(), rel=1e-12)
     assert r.numbers["gen_runs_trefftz"] == (r.gen.strategy == "ga-trefftz").sum()
-    r = accuracy_cost.compute(_quick("accuracy_cost"))
+    r = accuracy_cost.compute(_quick("accuracy_cost"), store)
     assert r.numbers["hnn_err_exp1"] == pytest.approx(100 * np.sqrt(r.numbers["hnn_F_exp1"]))
     fe = r.df[(r.df.model == "FE") & (r.df.experiment == 1)]
     assert fe.F.max() < 1e-4  # a coarser reference mesh stays close to the shipped reference
@@ -339,5 +339,5 @@ def test_validation_and_uncertainty_pages_compute_without_papermill(companion):
     r = uncertainty.compute(_quick("uncertainty"), companion / "store", 1)
     assert r.numbers["validation_median_ratio"] == pytest.approx(
         float(np.median(r.val.empirical / r.val.predicted)), rel=1e-9)
-    r = accuracy.compute(_quick("accuracy"))
+    r = accuracy.compute(_quick("accuracy"), companion / "store")
     assert r.numbers["F_xfem_exp1"] == pytest.approx(7.0e-5, rel=0.05)

@@ -84,6 +84,9 @@ def accuracy(n: int, mesh_size: float, hnn: dict, seed: int) -> tuple[list[dict]
              "K_II-": sif[1][1], "cpu_seconds": math.nan}]
     maps = {"reference": eps_ref[:, 1].reshape(X.shape), "X": X, "Y": Y}
     models = {"XFEM": make_model("xfem", prob, mesh_size=mesh_size), "HNN": make_model("hnn", prob, **hnn)}
+    import torch  # loaded with the HNN (make_model): the companion imports it only where one is trained
+
+    torch.set_num_threads(1)  # one CPU thread, as every timing of the paper
     for name, model in models.items():
         c0 = time.process_time()
         resp = model.evaluate([crack], seed=seed)

@@ -7,6 +7,7 @@ plate and at the sensors.
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
@@ -16,6 +17,7 @@ import pandas as pd
 from ...experiments import experiment
 from .. import analysis
 from ..figure import Figure, Row
+from ..page_store import stored
 from ..plotting import COLORS, draw_plate
 from ..verdicts import verdict
 
@@ -47,15 +49,14 @@ FIGURE = Figure(
 COMPARABLE_FACTOR = 2.0
 
 
-def compute(p: SimpleNamespace) -> SimpleNamespace:
+def compute(p: SimpleNamespace, store: Path) -> SimpleNamespace:
     """Both models at every experiment's true crack for the settings ``p``
     (:func:`holocrack.companion.settings` of ``"accuracy"``), on one CPU thread as every
-    timing of the paper: ``acc`` (one row a model and experiment), ``maps`` (the fields per
-    experiment), ``numbers`` and ``texts`` (the verdicts)."""
-    import torch  # loaded with the HNN: the companion imports it only where one is trained
-
-    torch.set_num_threads(1)
-    results = {n: analysis.accuracy(n, p.mesh_size, p.hnn, p.seed) for n in p.experiments}
+    timing of the paper, records read from (or computed into) ``store``
+    (:mod:`~holocrack.companion.page_store`): ``acc`` (one row a model and experiment),
+    ``maps`` (the fields per experiment), ``numbers`` and ``texts`` (the verdicts)."""
+    results = {n: stored(analysis.accuracy, store, {"n": n, "mesh_size": p.mesh_size, "hnn": p.hnn,
+                                                    "seed": p.seed}) for n in p.experiments}
     acc = pd.DataFrame([row for rows, _ in results.values() for row in rows])
     numbers = analysis.accuracy_numbers(acc) | {"comparable_factor": COMPARABLE_FACTOR}
 

@@ -6,6 +6,7 @@ the page's numbers; :func:`cost_figure` and :func:`front_table` draw them.
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
@@ -15,6 +16,7 @@ import pandas as pd
 from ...experiments import experiment
 from ..beyond import accuracy_cost
 from ..figure import Figure
+from ..page_store import stored
 from ..plotting import COLORS
 from ..verdicts import F_BAR
 
@@ -45,12 +47,15 @@ MARKERS = {"FE": ("k", "s"), "XFEM": (COLORS["ga-xfem"], "D"), "HNN": (COLORS["g
 PAPER_EPOCHS, PAPER_XFEM_SIZE = 200, 0.06
 
 
-def compute(p: SimpleNamespace) -> SimpleNamespace:
+def compute(p: SimpleNamespace, store: Path) -> SimpleNamespace:
     """The sweep for the settings ``p`` (:func:`holocrack.companion.settings` of
-    ``"accuracy_cost"``): ``df`` (one row per model, setting and experiment, its F, CPU ms
-    and whether it is on the Pareto front), ``numbers`` and ``texts``."""
-    df = accuracy_cost(p.experiments, p.fe_meshes, p.xfem_sizes, p.hnn_epochs, p.hnn_seeds,
-                       p.trefftz_degrees)
+    ``"accuracy_cost"``), a record read from (or computed into) ``store``
+    (:mod:`~holocrack.companion.page_store`): ``df`` (one row per model, setting and
+    experiment, its F, CPU ms and whether it is on the Pareto front), ``numbers`` and
+    ``texts``."""
+    df = stored(accuracy_cost, store, {"experiments": p.experiments, "fe_meshes": p.fe_meshes,
+                                       "xfem_sizes": p.xfem_sizes, "hnn_epochs": p.hnn_epochs,
+                                       "hnn_seeds": p.hnn_seeds, "trefftz_degrees": p.trefftz_degrees})
     numbers, texts = _numbers(p, df)
     return SimpleNamespace(df=df, numbers=numbers, texts=texts)
 

@@ -19,6 +19,7 @@ from ...cases import random_set
 from ...experiments import experiment
 from .. import beyond
 from ..figure import Figure
+from ..page_store import stored
 from ..plotting import draw_plate
 from ..report import titled
 from ..store import load_runs
@@ -74,15 +75,19 @@ def _user_rows(specs, runs) -> pd.DataFrame:
 
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """The page for its settings ``p`` (:func:`holocrack.companion.settings` of
-    ``"uncertainty"``), detections read from (or computed into) ``store``: ``val`` (the
+    ``"uncertainty"``), detections and the checks' records (:mod:`~holocrack.companion.page_store`)
+    read from (or computed into) ``store``: ``val`` (the
     predicted against the scattered deviations), ``low``/``high`` (its chance range),
     ``user`` (the detections), ``vis`` (the sensor maps), ``numbers`` and ``texts``."""
-    r = SimpleNamespace(val=beyond.uncertainty_validation(p.validation_cases, p.validation_levels,
-                                                          p.draws, processes=processes))  # fmt: skip
+    r = SimpleNamespace(val=stored(beyond.uncertainty_validation, store,
+                                   {"cases": p.validation_cases, "levels": p.validation_levels,
+                                    "draws": p.draws}, processes=processes))  # fmt: skip
     r.low, r.high = beyond.scatter_interval(p.draws, CHANCE)
     specs = user_specs(p.cases, p.levels, p.seeds)
     r.user = _user_rows(specs, load_runs(specs, store, processes))
-    r.vis = beyond.visibility_map([1, 2], p.map_centres, p.map_angles, p.map_a, p.map_noise)
+    r.vis = stored(beyond.visibility_map, store, {"experiments": [1, 2], "centres": p.map_centres,
+                                                  "angles_deg": p.map_angles, "a": p.map_a,
+                                                  "noise": p.map_noise})  # fmt: skip
     r.numbers, r.texts = _numbers(p, r)
     return r
 

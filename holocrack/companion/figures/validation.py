@@ -19,6 +19,7 @@ from ...models import make_model
 from ...problem import Crack
 from .. import validation as val
 from ..figure import Figure
+from ..page_store import stored
 from ..plotting import COLORS
 from ..profiles import settings, store_dir
 from ..report import titled
@@ -64,24 +65,31 @@ FIGURE = Figure(
 
 def compute(p: SimpleNamespace, profile: str, store=None) -> SimpleNamespace:
     """Every check of the page for its settings ``p`` (:func:`holocrack.companion.settings`
-    of ``"validation"``), the stored GA-HNN runs of experiment III read from ``store`` (the
+    of ``"validation"``), the stored GA-HNN runs of experiment III and every check's record
+    (:mod:`~holocrack.companion.page_store`) read from (or computed into) ``store`` (the
     profile's by default): the tables and the page's ``numbers`` and ``texts``."""
     positions = {k: Crack.from_center(c, a, np.radians(d)) for k, (c, a, d) in val.POSITIONS.items()}
     exp3 = experiment(3).crack
-    r = SimpleNamespace(fe=val.fe_checks(), conv=val.fe_convergence([tuple(v) for v in p.fe_levels]),
-                        xf=val.xfem_table(p.xfem_sizes),
-                        per_seed=val.hnn_accuracy([tuple(s) for s in p.hnn_settings], p.hnn))
-    r.strip, r.tada = val.tada_strip(tuple(p.strip_mesh) if p.strip_mesh else None)
+    where = store_dir(profile, store)
+
+    def rec(fn, **params):  # a record of the store (page_store), computed where missing
+        return stored(fn, where, params)
+
+    r = SimpleNamespace(fe=rec(val.fe_checks), conv=rec(val.fe_convergence, levels=p.fe_levels),
+                        xf=rec(val.xfem_table, sizes=p.xfem_sizes),
+                        per_seed=rec(val.hnn_accuracy, settings_=p.hnn_settings, options=p.hnn))
+    r.strip, r.tada = rec(val.tada_strip, mesh=p.strip_mesh)
     r.acc = val.hnn_summary(r.per_seed)
-    r.loss = val.hnn_loss(positions, p.loss_epochs, p.loss_seeds, p.hnn)
-    r.var = {name: val.hnn_loss({"experiment III": exp3}, p.variant_epochs, 1, {**p.hnn, **opts})
-             for name, opts in p.variants.items()}
-    r.runs = stored_best_cracks(3, settings("efficiency", profile), store_dir(profile, store))
+    r.loss = rec(val.hnn_loss, cracks=positions, epochs=p.loss_epochs, seeds=p.loss_seeds, options=p.hnn)
+    r.var = {name: rec(val.hnn_loss, cracks={"experiment III": exp3}, epochs=p.variant_epochs, seeds=1,
+                       options={**p.hnn, **opts}) for name, opts in p.variants.items()}
+    r.runs = stored_best_cracks(3, settings("efficiency", profile), where)
     best = {f"run {x.seed}": Crack(complex(x.x_plus, x.y_plus), complex(x.x_minus, x.y_minus))
             for x in r.runs.itertuples()}
-    r.mis = val.misfit_at(3, {"true crack": exp3, **best}, p.misfit_epochs, p.misfit_seeds, p.hnn)
-    r.tr, r.trefftz_F = val.transfer(p.transfer_children, p.transfer_delta, p.hnn)
-    r.kern = val.kernel_checks(p.kernel_population, p.kernel_reps, p.hnn)
+    r.mis = rec(val.misfit_at, n=3, cracks={"true crack": exp3, **best}, epochs=p.misfit_epochs,
+                seeds=p.misfit_seeds, hnn=p.hnn)
+    r.tr, r.trefftz_F = rec(val.transfer, count=p.transfer_children, delta=p.transfer_delta, hnn=p.hnn)
+    r.kern = rec(val.kernel_checks, population=p.kernel_population, reps=p.kernel_reps, hnn=p.hnn)
     texts: dict[str, str] = {}
     r.numbers = {**_model_numbers(p, r), **_loss_numbers(p, r, texts), **_misfit_numbers(p, r)}
     r.texts = texts
