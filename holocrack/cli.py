@@ -1,4 +1,4 @@
-"""Command line: ``python -m holocrack {forward,detect,reference,bench} ...``.
+"""Command line: ``python -m holocrack {forward,detect,import,reference,bench} ...``.
 
 Ctrl-C (``KeyboardInterrupt``) ends any command with one line on stderr,
 ``holocrack <command>: interrupted``, and exit status 130 (128 + SIGINT), not a traceback.
@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from .cli_detect import add_detect_arguments, run_detect
+from .cli_import import add_import_arguments, run_import
 from .experiments import experiment
 from .hnn_c import KernelUnavailable
 from .models import MODELS, make_model
@@ -199,6 +200,10 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("detect", help="detect a crack from sensor strains (genetic search)")
     add_detect_arguments(p)
     p.set_defaults(func=run_detect)
+
+    p = sub.add_parser("import", help="a full-field node map (DIC, FE export) to a sensor CSV")
+    add_import_arguments(p)
+    p.set_defaults(func=run_import)
 
     p = sub.add_parser(
         "reference", help="regenerate the shipped reference FE data (experiments and cases)"
