@@ -53,7 +53,7 @@ from .objective import add_noise
 from .plot import plot_detection, plot_posterior, plot_types
 from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
-from .problem_io import load_case, read_noise_level
+from .problem_io import load_case, read_noise_level, read_target_stops
 from .run import GENES, Run
 from .stops import PAPER_STOPS, StopRules
 from .strategies import STRATEGIES, Strategy
@@ -242,6 +242,9 @@ def run_detect(args: argparse.Namespace) -> int:
     try:
         problem, target, level, s, par = _checked(args)
         measured, noise, source = _searched(problem, level, args)
+        scoring = None  # a target given for scoring only: the search runs as without one
+        if target is not None and args.problem is not None and not read_target_stops(args.problem):
+            scoring, target = target, None
     except ValueError as e:
         return _fail(str(e))
     if s.model == "hnn":
@@ -260,8 +263,8 @@ def run_detect(args: argparse.Namespace) -> int:
         return _fail(str(e))
     finally:
         bar.close()
-    print_outcome(run, report, args.json)
-    return _write_outputs(args, run, report, problem, target)
+    print_outcome(run, report, args.json, scoring)
+    return _write_outputs(args, run, report, problem, target or scoring)
 
 
 def _stops(target: Crack | None, level: float | None, noise: float | None) -> StopRules | None:

@@ -12,6 +12,7 @@ import numpy as np
 
 from .assessment import Assessment
 from .nested import fold
+from .objective import detection_error
 from .posterior import TIP_SWAP, Posterior
 from .problem import Crack
 from .run import GENES, Run
@@ -124,11 +125,25 @@ def _as_json(run: Run, report: Assessment) -> dict:
             "warnings": report.warnings()}
 
 
-def print_outcome(run: Run, report: Assessment, as_json: bool) -> None:
+def score(run: Run, target: Crack) -> dict:
+    """The error E (eq. (20)) of the search's crack and of the refined one against a target
+    given for scoring only (it did not set the stop): ``"score"`` of the JSON."""
+    ref = run.outcome.get("refined")
+    return {"tip_plus": [target.tip_plus.real, target.tip_plus.imag],
+            "tip_minus": [target.tip_minus.real, target.tip_minus.imag], "stop": False,
+            "detection_error": detection_error(run.best, target),
+            "refined_detection_error": None if ref is None else
+            detection_error(Crack.from_array([ref[g] for g in GENES]), target)}
+
+
+def print_outcome(run: Run, report: Assessment, as_json: bool, scoring: Crack | None = None) -> None:
     """The outcome of a detection and its assessment on stdout: JSON, or the text of
-    ``detect`` with its warnings first."""
+    ``detect`` with its warnings first; with ``scoring`` (a target for scoring only) its
+    error E (:func:`score`)."""
+    scored = None if scoring is None else score(run, scoring)
     if as_json:
-        print(json.dumps(json_ready(_as_json(run, report)), indent=2, default=_plain))
+        doc = _as_json(run, report) | ({} if scored is None else {"score": scored})
+        print(json.dumps(json_ready(doc), indent=2, default=_plain))
         return
     for w in report.warnings():
         print(f"WARNING: {w}")
@@ -144,6 +159,11 @@ def print_outcome(run: Run, report: Assessment, as_json: bool) -> None:
     if report.posterior is not None:
         _print_posterior(report.posterior, report.crack)
     _print_times(run)
+    if scored is not None:
+        refined = scored["refined_detection_error"]
+        print(f"error E       {scored['detection_error']:.4f}"
+              + ("" if refined is None else f", refined {refined:.2e}")
+              + " against the target, given for scoring only (it did not set the stop)")
 
 
 def _plain(value):

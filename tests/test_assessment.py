@@ -11,8 +11,8 @@ import pytest
 from holocrack import cli, detect, experiment
 from holocrack.assessment import assess, reported_crack
 from holocrack.io import write_sensors
-from holocrack.objective import add_noise
-from holocrack.problem import Sensors
+from holocrack.objective import add_noise, detection_error
+from holocrack.problem import Crack, Sensors
 from holocrack.problem_io import write_problem
 from holocrack.stops import StopRules
 
@@ -108,3 +108,29 @@ def test_the_assessment_sees_the_data_the_search_saw():
     assert report.adequacy.adequate and report.to_dict()["noise"]["source"] == "added"
     with pytest.raises(ValueError, match="noise_source must be one of"):
         assess(a, EXP1.problem, noisy, m, noise_source="guessed")
+
+
+def test_a_target_for_scoring_only_reports_E_without_setting_the_stop(tmp_path, capsys):
+    """``"target": {..., "stop": false}`` (issue 21): the search runs as without a target
+    (no radius stop), and E against the target is reported, equal to eq. (20) of the
+    reported crack; a non-boolean ``stop`` is refused by name."""
+    data, prob = _case(tmp_path, EXP1.problem.sensors.strains, None)
+    doc = json.loads(open(prob).read())
+    t = EXP1.crack
+    doc["target"] = {"tip_plus": [t.tip_plus.real, t.tip_plus.imag],
+                     "tip_minus": [t.tip_minus.real, t.tip_minus.imag], "stop": False}
+    open(prob, "w").write(json.dumps(doc))
+    rc, out = _cli(capsys, "--data", data, "--problem", prob, "--max-generations", "25", "--json")
+    res = json.loads(out)
+    assert rc == 0 and res["stop"] != "radius" and res["detection_error"] is None
+    scored = Crack(complex(*res["score"]["tip_plus"]), complex(*res["score"]["tip_minus"]))
+    assert scored == t and res["score"]["stop"] is False
+    best = Crack(complex(res["x_plus"], res["y_plus"]), complex(res["x_minus"], res["y_minus"]))
+    assert res["score"]["detection_error"] == pytest.approx(detection_error(best, t), rel=1e-12)
+    assert res["score"]["refined_detection_error"] < 0.05
+    rc, out = _cli(capsys, "--data", data, "--problem", prob, "--max-generations", "25")
+    assert rc == 0 and "against the target, given for scoring only" in out
+    doc["target"]["stop"] = "no"
+    open(prob, "w").write(json.dumps(doc))
+    rc = cli.main(["detect", "--data", data, "--problem", prob])
+    assert rc == 2 and "field target.stop: 'no' is not true or false" in capsys.readouterr().err
