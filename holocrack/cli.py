@@ -20,6 +20,7 @@ from .hnn_c import KernelUnavailable
 from .models import MODELS, make_model
 from .objective import fitness
 from .problem import Crack, Problem
+from .problem_io import load_case
 from .responses import Responses
 
 __all__ = ["FORWARD_OPTIONS", "INTERRUPTED", "main"]
@@ -86,20 +87,19 @@ def _forward(args: argparse.Namespace) -> int:
     if error is not None:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    exp = experiment(args.experiment)
-    crack = args.crack or exp.crack
     options = _forward_options(args)
     try:
-        exp.problem.check_crack(crack, "--crack")
-        exp.problem.check_off_crack(crack, name="--crack")
-        model = make_model(args.model, exp.problem, **options)
+        problem, crack = _forward_case(args)
+        problem.check_crack(crack, "--crack")
+        problem.check_off_crack(crack, name="--crack")
+        model = make_model(args.model, problem, **options)
     except (ValueError, KernelUnavailable) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     _torch_threads(args.threads)
     t0, c0 = time.perf_counter(), time.process_time()
     r = model.evaluate([crack], seed=args.seed)
-    out = _forward_record(args, exp.problem, crack, r)
+    out = _forward_record(args, problem, crack, r)
     out["wall_seconds"], out["cpu_seconds"] = time.perf_counter() - t0, time.process_time() - c0
     if args.json:
         print(json.dumps(out))
@@ -108,12 +108,34 @@ def _forward(args: argparse.Namespace) -> int:
     return 0
 
 
+def _forward_case(args: argparse.Namespace) -> tuple[Problem, Crack]:
+    """The problem and crack ``forward`` evaluates: an experiment's (its true crack unless
+    ``--crack``), or a user's sensor CSV and problem JSON (``--crack``, else the JSON's
+    target), its measured strains beside the model's."""
+    if args.experiment is not None:
+        if args.data is not None or args.problem is not None:
+            raise ValueError("--data and --problem go together, without --experiment")
+        exp = experiment(args.experiment)
+        return exp.problem, args.crack or exp.crack
+    if args.data is None and args.problem is None:
+        raise ValueError("forward needs --experiment N, or --data FILE.csv with --problem FILE.json")
+    if args.data is None or args.problem is None:
+        raise ValueError("--data FILE.csv and --problem FILE.json go together")
+    problem, target = load_case(args.data, args.problem)
+    crack = args.crack or target
+    if crack is None:
+        raise ValueError(f"--crack X1,Y1,X2,Y2 is needed: {args.problem} gives no target crack")
+    return problem, crack
+
+
 def _forward_record(args: argparse.Namespace, problem: Problem, crack: Crack, r: Responses) -> dict:
     """What ``forward`` reports: the strains at the sensors, SIFs, loss, accuracy flag and,
     with shipped data, F against them."""
     z = problem.sensors.z
+    measured = problem.sensors.strains
     out = {
         "experiment": args.experiment,
+        "data": args.data,
         "model": args.model,
         "crack": {
             "tip_plus": [crack.tip_plus.real, crack.tip_plus.imag],
@@ -126,8 +148,10 @@ def _forward_record(args: argparse.Namespace, problem: Problem, crack: Crack, r:
                 "eps_xx": float(e[0]),
                 "eps_yy": float(e[1]),
                 "gamma_xy": float(e[2]),
+                **({} if measured is None else {f"measured_{c}": float(v) for c, v in
+                                                zip(("eps_xx", "eps_yy", "gamma_xy"), measured[k])}),
             }
-            for zi, e in zip(z, r.strains[0])
+            for k, (zi, e) in enumerate(zip(z, r.strains[0]))
         ],
         "K_I": [float(r.sif[0, 0, 0]), float(r.sif[0, 1, 0])],
         "K_II": [float(r.sif[0, 0, 1]), float(r.sif[0, 1, 1])],
@@ -140,14 +164,17 @@ def _forward_record(args: argparse.Namespace, problem: Problem, crack: Crack, r:
 
 
 def _print_forward(out: dict, crack: Crack) -> None:
-    """The table of ``forward``."""
-    print(f"experiment {out['experiment']}, model {out['model']}, crack {crack.tip_plus} .. "
-          f"{crack.tip_minus}")
-    print(f"{'x':>8} {'y':>8} {'eps_xx':>12} {'eps_yy':>12} {'gamma_xy':>12}")
+    """The table of ``forward``: the model's strains, beside the measured ones of ``--data``."""
+    source = f"data {out['data']}" if out["data"] else f"experiment {out['experiment']}"
+    print(f"{source}, model {out['model']}, crack {crack.tip_plus} .. {crack.tip_minus}")
+    measured = "measured_eps_xx" in out["sensors"][0]
+    head = f"{'x':>8} {'y':>8} {'eps_xx':>12} {'eps_yy':>12} {'gamma_xy':>12}"
+    print(head + (f" {'measured':>12} {'eps_yy':>12} {'gamma_xy':>12}" if measured else ""))
     for s in out["sensors"]:
-        print(
-            f"{s['x']:8.3f} {s['y']:8.3f} {s['eps_xx']:12.6f} {s['eps_yy']:12.6f} {s['gamma_xy']:12.6f}"
-        )
+        row = f"{s['x']:8.3f} {s['y']:8.3f} {s['eps_xx']:12.6f} {s['eps_yy']:12.6f} {s['gamma_xy']:12.6f}"
+        if measured:
+            row += "".join(f" {s[f'measured_{c}']:12.6f}" for c in ("eps_xx", "eps_yy", "gamma_xy"))
+        print(row)
     print(f"K_I  (tip+, tip-): {out['K_I'][0]:.5f} {out['K_I'][1]:.5f}")
     print(f"K_II (tip+, tip-): {out['K_II'][0]:.5f} {out['K_II'][1]:.5f}")
     if out["loss"] is not None:
@@ -155,7 +182,8 @@ def _print_forward(out: dict, crack: Crack) -> None:
     if not out["converged"]:
         print("warning: the model's accuracy check failed for this crack (not converged)")
     if "fitness_vs_reference" in out:
-        print(f"F vs shipped reference (eq. (13)): {out['fitness_vs_reference']:.3e}")
+        against = "the measured strains" if out["data"] else "the shipped reference"
+        print(f"F vs {against} (eq. (13)): {out['fitness_vs_reference']:.3e}")
     print(f"wall {out['wall_seconds']:.2f} s, CPU {out['cpu_seconds']:.2f} s")
 
 
@@ -178,10 +206,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m holocrack", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("forward", help="model response at an experiment's sensors")
-    p.add_argument("--experiment", type=int, choices=(1, 2, 3), required=True)
+    p = sub.add_parser("forward", help="model response at an experiment's or a user's sensors")
+    p.add_argument("--experiment", type=int, choices=(1, 2, 3))
+    p.add_argument("--data", help="a sensor CSV (x, y, eps_xx, eps_yy, gamma_xy): its measured "
+                                  "strains beside the model's (with --problem)")
+    p.add_argument("--problem", help="the problem JSON of --data (plate, material, load)")
     p.add_argument(
-        "--crack", type=_crack, help="X1,Y1,X2,Y2: tips z+ and z- (default: the true crack)"
+        "--crack", type=_crack,
+        help="X1,Y1,X2,Y2: tips z+ and z- (default: the true crack, or the problem's target)"
     )
     p.add_argument("--model", choices=tuple(MODELS), default="hnn")
     p.add_argument("--epochs", type=int, help="HNN training epochs (default 200)")
