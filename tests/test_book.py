@@ -243,7 +243,8 @@ def test_the_api_page_has_a_section_per_module():
     """Every module of the package, and every page of the companion, once, under its own
     heading, followed by its docstring; no other companion module."""
     text = (hc.ROOT / "book" / "api.md").read_text()
-    headed = re.findall(r"^### `([\w.]+)`\n\n```\{eval-rst\}\n\.\. automodule:: ([\w.]+)\n```", text, re.M)
+    headed = re.findall(r"^### `([\w.]+)`\n\n```\{eval-rst\}\n\.\. automodule:: ([\w.]+)\n(?:   :.*\n)*```",
+                        text, re.M)
     assert all(a == b for a, b in headed)
     core = sorted(f"holocrack.{p.stem}" for p in (hc.ROOT / "holocrack").glob("*.py")
                   if p.stem not in ("__init__", "__main__"))
