@@ -84,7 +84,7 @@ def _intervals(df: pd.DataFrame, runs: int) -> dict[str, str | tuple[float, floa
     opt = np.nanquantile(draws[:, 0], q, method="inverted_cdf")
     ratio = np.nanquantile(draws[:, 1], q) if np.isfinite(draws[:, 1]).any() else (np.nan, np.nan)
     level = f"{100 * LEVEL:.0f} %"
-    return {"optimal": f"{level} of the resamples: {opt[0]:.0f} to {opt[1]:.0f}",
+    return {"optimal": f"{opt[0]:.0f} to {opt[1]:.0f} in {level} of the resamples",
             "ratio": f"{level} interval {ratio[0]:.2f} to {ratio[1]:.2f} times the optimum's",
             "optimal_range": tuple(opt), "ratio_range": tuple(ratio)}
 
