@@ -1,4 +1,4 @@
-"""Command line: ``python -m holocrack {forward,detect,import,reference,bench} ...``.
+"""Command line: ``python -m holocrack {forward,detect,design,import,reference,bench} ...``.
 
 Ctrl-C (``KeyboardInterrupt``) ends any command with one line on stderr,
 ``holocrack <command>: interrupted``, and exit status 130 (128 + SIGINT), not a traceback.
@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from .cli_design import add_design_arguments, run_design
 from .cli_detect import add_detect_arguments, run_detect
 from .cli_import import add_import_arguments, run_import
 from .experiments import experiment
@@ -232,6 +233,10 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("detect", help="detect a crack from sensor strains (genetic search)")
     add_detect_arguments(p)
     p.set_defaults(func=run_detect)
+
+    p = sub.add_parser("design", help="sensor positions that best determine a crack anywhere")
+    add_design_arguments(p)
+    p.set_defaults(func=run_design)
 
     p = sub.add_parser("import", help="a full-field node map (DIC, FE export) to a sensor CSV")
     add_import_arguments(p)

@@ -72,6 +72,9 @@ def run_import(args: argparse.Namespace) -> int:
             if table.dtype.names is None or not {"x", "y"} <= set(table.dtype.names):
                 raise ValueError(f"--points {args.points}: expected a CSV with columns x, y")
             points = np.atleast_1d(table["x"] + 1j * table["y"])
+            bad = np.flatnonzero(~np.isfinite(points))
+            if len(bad):
+                raise ValueError(f"--points {args.points}, line {bad[0] + 2}: x, y are not two numbers")
         sensors = select(nodes, grid=tuple(args.grid) if args.grid else None, points=points,
                          every=args.every, min_distance=args.min_distance)
         write_sensors(args.out, sensors)
