@@ -53,7 +53,7 @@ from .objective import add_noise
 from .plot import plot_detection, plot_posterior, plot_types
 from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
-from .problem_io import load_case, read_noise_level, read_target_stops
+from .problem_io import load_case, read_noise_level
 from .run import GENES, Run
 from .stops import PAPER_STOPS, StopRules
 from .strategies import STRATEGIES, Strategy
@@ -99,6 +99,9 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--assumed-noise", type=float, default=ASSUMED_NOISE, metavar="M",
                         help="the sensor noise level the adequacy check assumes where the data's "
                              f"is unknown (default {ASSUMED_NOISE:g})")
+    parser.add_argument("--score-only", action="store_true",
+                        help="the problem JSON's target only scores the answer (its error E is "
+                             "printed): the search stops as on data without a target")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     parser.add_argument("--plot", metavar="FILE.png",
                         help="draw the detected crack (with --posterior also the samples, and a "
@@ -242,8 +245,10 @@ def run_detect(args: argparse.Namespace) -> int:
     try:
         problem, target, level, s, par = _checked(args)
         measured, noise, source = _searched(problem, level, args)
-        scoring = None  # a target given for scoring only: the search runs as without one
-        if target is not None and args.problem is not None and not read_target_stops(args.problem):
+        scoring = None  # a target for scoring only: the search runs as without one
+        if args.score_only:
+            if target is None or args.problem is None:
+                raise ValueError("--score-only needs a problem JSON (--data, --problem) with a target")
             scoring, target = target, None
     except ValueError as e:
         return _fail(str(e))

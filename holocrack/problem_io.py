@@ -9,7 +9,7 @@ The problem JSON (every section and key optional; defaults are the paper's exper
       "load":     {"traction": 1.0},
       "search":   {"x_min": -0.8, "x_max": 0.8, "y_min": -0.8, "y_max": 0.8,
                    "min_length": 0.1},
-      "target":   {"tip_plus": [0.3, 0.0], "tip_minus": [-0.3, 0.0], "stop": true},
+      "target":   {"tip_plus": [0.3, 0.0], "tip_minus": [-0.3, 0.0]},
       "noise":    {"level": 0.05}
     }
 
@@ -18,8 +18,7 @@ and the search space to the paper's (:meth:`~holocrack.problem.SearchSpace.defau
 ``[-0.8L, 0.8L]^2`` with minimum crack length ``0.1L``). Unknown sections or keys, and a key
 given twice, are errors (a typo must not silently fall back to a default). The file is UTF-8
 (a byte-order mark is allowed). ``noise.level`` is the noise the measured data carries, when
-known (:func:`read_noise_level`). A target sets the paper's stop (the termination radius)
-unless ``"stop": false``: then it only scores the answer (:func:`read_target_stops`).
+known (:func:`read_noise_level`).
 """
 
 from __future__ import annotations
@@ -34,18 +33,16 @@ from .checks import check_noise
 from .io import atomic_write_text, read_sensors, read_text
 from .problem import Crack, Plate, Problem, SearchSpace
 
-__all__ = ["load_case", "read_noise_level", "read_problem", "read_target_stops", "write_problem"]
+__all__ = ["load_case", "read_noise_level", "read_problem", "write_problem"]
 
 SECTIONS = {
     "plate": ("L",),
     "material": ("lam", "mu", "plane"),
     "load": ("traction",),
     "search": ("x_min", "x_max", "y_min", "y_max", "min_length"),
-    "target": ("tip_plus", "tip_minus", "stop"),
+    "target": ("tip_plus", "tip_minus"),
     "noise": ("level",),
 }
-#: A section's fields that may be left out.
-OPTIONAL = {"target": ("stop",)}
 
 
 def _number(path: Path, where: str, value) -> float:
@@ -145,10 +142,10 @@ def _search(path: Path, get: dict, L: float) -> SearchSpace:
 
 def _target(path: Path, body: dict, plate: Plate, search: SearchSpace) -> Crack:
     for key in SECTIONS["target"]:
-        if key not in body and key not in OPTIONAL["target"]:
+        if key not in body:
             raise ValueError(f"{path}, field target.{key}: missing")
     try:
-        target = Crack(*(_point(path, f"target.{k}", body[k]) for k in ("tip_plus", "tip_minus")))
+        target = Crack(*(_point(path, f"target.{k}", body[k]) for k in SECTIONS["target"]))
         Problem(plate, search=search).check_crack(target, "target")
     except ValueError as e:
         if str(e).startswith(str(path)):
@@ -218,16 +215,3 @@ def read_noise_level(path) -> float | None:
     except ValueError as e:
         raise ValueError(f"{path}, field noise.level: {e}") from None
 
-
-
-def read_target_stops(path) -> bool:
-    """Whether a problem JSON's target sets the stop rule (the paper's termination radius):
-    ``"target": {..., "stop": false}`` keeps it for scoring only (the error E against it is
-    reported; the search stops as without a target). ``True`` when the field is left out,
-    and for a problem without a target; a value not a JSON boolean is refused by name."""
-    read_problem(path)  # the whole file is valid
-    doc = json.loads(read_text(Path(str(path)), "a problem JSON"))
-    stop = doc.get("target", {}).get("stop", True)
-    if not isinstance(stop, bool):
-        raise ValueError(f"{path}, field target.stop: {stop!r} is not true or false")
-    return stop

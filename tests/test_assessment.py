@@ -111,16 +111,18 @@ def test_the_assessment_sees_the_data_the_search_saw():
 
 
 def test_a_target_for_scoring_only_reports_E_without_setting_the_stop(tmp_path, capsys):
-    """``"target": {..., "stop": false}`` (issue 21): the search runs as without a target
-    (no radius stop), and E against the target is reported, equal to eq. (20) of the
-    reported crack; a non-boolean ``stop`` is refused by name."""
+    """``--score-only`` (issue 21): the problem's target does not set the radius stop (the
+    search runs as without a target) and E against it is reported, equal to eq. (20) of the
+    reported crack; without a target the option is refused by name."""
     data, prob = _case(tmp_path, EXP1.problem.sensors.strains, None)
     doc = json.loads(open(prob).read())
     t = EXP1.crack
     doc["target"] = {"tip_plus": [t.tip_plus.real, t.tip_plus.imag],
-                     "tip_minus": [t.tip_minus.real, t.tip_minus.imag], "stop": False}
-    open(prob, "w").write(json.dumps(doc))
-    rc, out = _cli(capsys, "--data", data, "--problem", prob, "--max-generations", "25", "--json")
+                     "tip_minus": [t.tip_minus.real, t.tip_minus.imag]}
+    scored_prob = tmp_path / "target.json"
+    scored_prob.write_text(json.dumps(doc))
+    rc, out = _cli(capsys, "--data", data, "--problem", str(scored_prob), "--score-only",
+                   "--max-generations", "25", "--json")
     res = json.loads(out)
     assert rc == 0 and res["stop"] != "radius" and res["detection_error"] is None
     scored = Crack(complex(*res["score"]["tip_plus"]), complex(*res["score"]["tip_minus"]))
@@ -128,9 +130,8 @@ def test_a_target_for_scoring_only_reports_E_without_setting_the_stop(tmp_path, 
     best = Crack(complex(res["x_plus"], res["y_plus"]), complex(res["x_minus"], res["y_minus"]))
     assert res["score"]["detection_error"] == pytest.approx(detection_error(best, t), rel=1e-12)
     assert res["score"]["refined_detection_error"] < 0.05
-    rc, out = _cli(capsys, "--data", data, "--problem", prob, "--max-generations", "25")
+    rc, out = _cli(capsys, "--data", data, "--problem", str(scored_prob), "--score-only",
+                   "--max-generations", "25")
     assert rc == 0 and "against the target, given for scoring only" in out
-    doc["target"]["stop"] = "no"
-    open(prob, "w").write(json.dumps(doc))
-    rc = cli.main(["detect", "--data", data, "--problem", prob])
-    assert rc == 2 and "field target.stop: 'no' is not true or false" in capsys.readouterr().err
+    rc = cli.main(["detect", "--data", data, "--problem", prob, "--score-only"])
+    assert rc == 2 and "--score-only needs a problem JSON" in capsys.readouterr().err
