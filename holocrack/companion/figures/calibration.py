@@ -10,12 +10,15 @@ from __future__ import annotations
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
+
 from ... import calibration as cal
-from ...calibration_store import run_calibration
+from ...calibration_store import clean_data, run_calibration
+from ...noise import weighted_residuals
 from ..calibration import page_numbers
 from ..figure import Figure
 
-__all__ = ["FIGURE", "compute"]
+__all__ = ["FIGURE", "compute", "discrepancy"]
 
 FIGURE = Figure(
     "calibration",
@@ -56,6 +59,29 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
                                   budget=p.budget, nlive=p.nlive)
     results = run_calibration(cases, Path(store) / "calibration", processes)
     runs = cal.run_rows(cases, results)
+    runs["discrepancy_chi2"] = discrepancy(cases, clean_data(cases, Path(store) / "calibration",
+                                                             processes), p.degree)
     summary = cal.summary(runs, cal.faulty_rows(cases, results))
     numbers, texts = page_numbers(runs, summary, p)
+    missed = runs[runs.identifiable & ~runs.in_posterior]
+    numbers |= {"missed": len(missed),
+                "missed_discrepant": int((missed.discrepancy_chi2 > cal.CHI2_4D).sum()),
+                "discrepant": int((runs.discrepancy_chi2 > cal.CHI2_4D).sum())}
     return SimpleNamespace(runs=runs, summary=summary, numbers=numbers, texts=texts)
+
+
+def discrepancy(cases, clean, degree: int | None = None) -> list[float]:
+    """Per run (``cases``, their clean strains ``clean``), the chi-square at the true crack of
+    the clean data against the Trefftz model (the posterior's model), weighted by the noise
+    of eq. (19) at the run's level (:func:`holocrack.noise.weighted_residuals`): zero for a
+    model that reproduces the data; above the 4-dof quantile (``CHI2_4D``), the discrepancy
+    alone can move the estimate out of a 95 % region."""
+    models, strains, out = {}, {}, []
+    for c, s in zip(cases, clean, strict=True):
+        if c.layout not in models:
+            models[c.layout] = cal.trefftz_model(cal.layout_problem(c.layout), degree)
+        key = (c.layout, c.crack)
+        if key not in strains:
+            strains[key] = models[c.layout].evaluate([c.true_crack], outputs=("strains",)).strains[0]
+        out.append(float(np.sum(weighted_residuals(strains[key], s, c.noise) ** 2)))
+    return out
