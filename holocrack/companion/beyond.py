@@ -23,13 +23,14 @@ import pandas as pd
 from scipy.stats import chi2
 
 from ..cases import case
+from ..design import tip_spread
 from ..executors import parallel_map
 from ..experiments import experiment
 from ..fem import solve
 from ..models import make_model
 from ..objective import add_noise, fitness
 from ..problem import Crack, Problem
-from ..refine import Residuals, refine, uncertainty
+from ..refine import refine
 from ..trefftz import TrefftzModel
 
 __all__ = [
@@ -206,10 +207,10 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
 
     For each experiment's sensors, cracks of half length ``a`` centred on a ``centres`` x
     ``centres`` grid of the search box (shrunk by ``a``) at each angle: the linearised
-    standard deviation of the tips at noise level ``noise`` (:func:`holocrack.refine.
-    uncertainty` of noise-free data, so no fit is needed), as the root mean square of the
-    two tips' position deviations; NaN where the crack is not identifiable or lies on a
-    sensor. One row per experiment, angle and centre.
+    standard deviation of the tips at noise level ``noise``
+    (:func:`holocrack.design.tip_spread`: the uncertainty of noise-free data, so no fit is
+    needed, as the root mean square of the two tips' position deviations); NaN where the
+    crack is not identifiable or lies on a sensor. One row per experiment, angle and centre.
     """
 
     rows = []
@@ -218,19 +219,10 @@ def visibility_map(experiments: Sequence[int], centres: int, angles_deg: Sequenc
         s = problem.search
         xs = np.linspace(s.x_min + a, s.x_max - a, centres)
         ys = np.linspace(s.y_min + a, s.y_max - a, centres)
-        model = TrefftzModel(problem, degree=32)
         for ang in angles_deg:
-            for x in xs:
-                for y in ys:
-                    crack = Crack.from_center(complex(x, y), a, np.radians(ang))
-                    value = np.nan
-                    if not problem.on_crack(crack).any():
-                        strains = model.evaluate([crack], outputs=("strains",)).strains[0]
-                        res = Residuals(model, strains, problem.plate.L)
-                        r, J = res.both(crack.as_array())
-                        u = uncertainty(r, J, problem, noise, crack.as_array())
-                        if u.identifiable:
-                            value = float(np.sqrt(np.mean(u.std**2) * 2))
-                    rows.append({"experiment": n, "angle": ang, "x_c": x, "y_c": y,
-                                 "tip_std": value})
+            centred = [(x, y) for x in xs for y in ys]
+            cracks = [Crack.from_center(complex(x, y), a, np.radians(ang)) for x, y in centred]
+            spread = tip_spread(problem.plate, s, problem.sensors.z, cracks, noise)
+            rows += [{"experiment": n, "angle": ang, "x_c": x, "y_c": y, "tip_std": float(v)}
+                     for (x, y), v in zip(centred, spread, strict=True)]
     return pd.DataFrame(rows)

@@ -95,13 +95,12 @@ def stored(fn: Callable[..., Any], store, params: dict, **options: Any) -> Any:
     module, name = fn.__module__, fn.__qualname__
     if getattr(importlib.import_module(module), name, None) is not fn:
         raise ValueError(f"stored needs a module-level function, got {module}.{name}")
-    kind = f"{module}.{name}"
-    key = _sha256({"kind": kind, "params": _jsonable(params)})
-    task = Task(key, {"kind": kind, "params": _jsonable(params)}, _compute,
-                (key, module, name, params, options))
+    expected = {"kind": f"{module}.{name}", "params": _jsonable(params)}
+    key = _sha256(expected)
+    task = Task(key, expected, _compute, (key, module, name, params, options))
     try:
         (record,) = stored_or_computed([task], Path(store) / "pages", processes=1)
     except CalibrationError as e:
-        raise PageStoreError(f"{kind} failed ({e.failures[0][1]}); the page's other records are "
+        raise PageStoreError(f"{expected['kind']} failed ({e.failures[0][1]}); the page's other records are "
                              f"saved in {Path(store) / 'pages'}") from None
     return decode(record["result"])
