@@ -15,8 +15,8 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from scipy import stats
 
-__all__ = ["DRAWS", "F_BAR", "LEVEL", "MIN_RUNS", "VERDICTS", "bootstrap", "clopper_pearson", "order",
-           "resolved", "side", "unresolved", "verdict"]
+__all__ = ["DRAWS", "F_BAR", "LEVEL", "MIN_RUNS", "VERDICTS", "bootstrap", "clopper_pearson",
+           "interval_text", "order", "resolved", "side", "unresolved", "verdict"]
 
 #: The verdicts, from best to worst (and, apart, :func:`unresolved`'s words).
 VERDICTS = ("reproduced", "partly", "not reproduced", "reversed")
@@ -78,6 +78,11 @@ def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]
     low = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
     high = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
     return low, high
+
+
+def interval_text(low: float, high: float, fmt: str = ".2g") -> str:
+    """An interval at the book's :data:`LEVEL` in words: ``"95 % interval 0.16 to 0.44"``."""
+    return f"{100 * LEVEL:.0f} % interval {low:{fmt}} to {high:{fmt}}"
 
 
 def side(low: float, high: float, value: float = 0.0) -> int:

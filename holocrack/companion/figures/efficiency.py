@@ -19,7 +19,7 @@ from ..figure import Figure, Row
 from ..plotting import LABELS, strategy_boxes
 from ..store import load_runs, table
 from ..studies import EFFICIENCY_STRATEGIES, efficiency_specs
-from ..verdicts import LEVEL, MIN_RUNS, bootstrap, resolved, unresolved
+from ..verdicts import MIN_RUNS, bootstrap, interval_text, resolved, unresolved
 from ._shared import GA_QUICK, HNN_PAPER, HNN_QUICK, XFEM
 
 __all__ = ["FIGURE", "boxes_figure", "compute", "median_ratio"]
@@ -76,8 +76,7 @@ def _verdict(ratios: list[tuple[float, float, float, int]]) -> str:
 
 
 def _interval(low: float, high: float, runs: int, fmt: str) -> str:
-    return (f"{100 * LEVEL:.0f} % interval {low:{fmt}} to {high:{fmt}}" if runs >= MIN_RUNS
-            else unresolved(runs))
+    return interval_text(low, high, fmt) if runs >= MIN_RUNS else unresolved(runs)
 
 
 def _median_interval(df: pd.DataFrame, column: str, s: str, n: int) -> str:

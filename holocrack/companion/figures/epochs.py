@@ -19,7 +19,7 @@ from ..paper import PAPER_NUMBERS
 from ..plotting import COLORS
 from ..store import load_runs, table
 from ..studies import epoch_specs
-from ..verdicts import DRAWS, LEVEL, MIN_RUNS, unresolved, verdict
+from ..verdicts import DRAWS, LEVEL, MIN_RUNS, interval_text, unresolved, verdict
 from ._shared import GA_QUICK, HNN_PAPER, HNN_QUICK
 
 __all__ = ["FIGURE", "SHARP_RISE", "compute", "epochs_figure", "resampled"]
@@ -85,7 +85,7 @@ def _intervals(df: pd.DataFrame, runs: int) -> dict[str, str | tuple[float, floa
     ratio = np.nanquantile(draws[:, 1], q) if np.isfinite(draws[:, 1]).any() else (np.nan, np.nan)
     level = f"{100 * LEVEL:.0f} %"
     return {"optimal": f"{opt[0]:.0f} to {opt[1]:.0f} in {level} of the resamples",
-            "ratio": f"{level} interval {ratio[0]:.2f} to {ratio[1]:.2f} times the optimum's",
+            "ratio": f"{interval_text(*ratio, '.2f')} times the optimum's",
             "optimal_range": tuple(opt), "ratio_range": tuple(ratio)}
 
 

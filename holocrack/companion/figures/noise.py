@@ -18,6 +18,7 @@ from ..paper import PAPER_NUMBERS
 from ..plotting import COLORS, LABELS
 from ..store import load_runs, table
 from ..studies import NOISE_STRATEGIES, noise_specs
+from ..verdicts import interval_text
 from ._shared import HNN_PAPER, HNN_QUICK, XFEM
 
 __all__ = ["FIGURE", "compute", "noise_figure"]
@@ -53,9 +54,8 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     paper = {s: PAPER_NUMBERS[f"noise15_{s.removeprefix('ga-')}_increase"][0] for s in NOISE_STRATEGIES}
     texts = noise_study.noise_verdicts(intervals, paper)
     for s in ("hnn", "xfem"):  # the table's interval beside our increase
-        texts[f"noise{tag}_{s}_increase_interval"] = (
-            f"{numbers['interval_level']:.0f} % interval {numbers[f'noise{tag}_{s}_low']:+.0f} to "
-            f"{numbers[f'noise{tag}_{s}_high']:+.0f}")
+        texts[f"noise{tag}_{s}_increase_interval"] = interval_text(
+            numbers[f"noise{tag}_{s}_low"], numbers[f"noise{tag}_{s}_high"], "+.0f")
     return SimpleNamespace(df=df, means=means, intervals=intervals, numbers=numbers, texts=texts)
 
 
