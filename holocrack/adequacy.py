@@ -13,6 +13,11 @@ residuals of the best fit sum to a chi-square with ``dof = 3 n_s - 4`` degrees o
   rarer than the usual 5 % because the noise level itself is only known roughly (an
   assumed or slightly wrong ``m`` moves the statistic) and a false alarm sends a user
   looking for a second crack that is not there.
+* The forward model's own error (:mod:`holocrack.noise`): every value's variance is
+  ``(m rms_c)^2 + e^2 ms``, ``e`` the fit's relative model error (``model_error``, at least
+  :data:`~holocrack.noise.MODEL_ERROR`; :func:`fit_adequacy` takes the model's own estimate
+  at the crack), as in the posterior's likelihood: without it, a model error of 1e-3 of the
+  strains on a component small at every sensor is a false alarm at 1 % noise.
 * Noise level: the given ``m``, or, when unknown, an assumed plausible sensor noise
   (``assumed``, default :data:`ASSUMED_NOISE` = 10 %). It is not estimated from the same
   residuals: that estimate makes ``chi2 = dof`` by construction, and the test says nothing.
@@ -33,10 +38,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from .noise import check_level, weighted_residuals
-from .problem import Problem
+from .noise import MODEL_ERROR, check_level, check_model_error, model_error, weighted_residuals
+from .problem import Crack, Problem
+from .responses import Model
 
-__all__ = ["ALPHA", "ASSUMED_NOISE", "Adequacy", "N_PARAMETERS", "OUTLIER_Z", "adequacy"]
+__all__ = ["ALPHA", "ASSUMED_NOISE", "Adequacy", "N_PARAMETERS", "OUTLIER_Z", "adequacy",
+           "fit_adequacy"]  # fmt: skip
 
 #: Significance level of the chi-square test (module notes).
 ALPHA = 0.01
@@ -114,13 +121,14 @@ def _message(a: Adequacy) -> str:
 def adequacy(
     problem: Problem, model: np.ndarray, measured: np.ndarray | None = None,
     noise: float | None = None, *, assumed: float = ASSUMED_NOISE, alpha: float = ALPHA,
-    outlier_z: float = OUTLIER_Z,
+    outlier_z: float = OUTLIER_Z, model_error: float = MODEL_ERROR,
 ) -> Adequacy:
     """The adequacy of the best fit's ``model`` strains (n_s, 3) against the ``measured``
     ones (n_s, 3; default: those ``problem.sensors`` carry), module notes.
 
     ``noise``: the level ``m`` of eq. (19) in (0, 1], or ``None`` (then ``assumed``, also in
-    (0, 1]); ``alpha`` in (0, 1); ``outlier_z`` > 0 the robust z-score of an outlier.
+    (0, 1]); ``alpha`` in (0, 1); ``outlier_z`` > 0 the robust z-score of an outlier;
+    ``model_error`` the fit's relative model error ``e`` in [0, 1) (module notes).
     """
     check_level(noise)
     check_level(assumed, "assumed")
@@ -134,7 +142,7 @@ def adequacy(
     if measured is None:
         raise ValueError("adequacy needs measured strains: pass measured or sensors with strains")
     m = float(assumed if noise is None else noise)
-    r = weighted_residuals(model, measured, m)
+    r = weighted_residuals(model, measured, m, check_model_error(model_error))
     if r.ndim != 1:
         raise ValueError(f"model must be the strains of one crack, (n_s, 3); got {np.shape(model)}")
     dof = r.size - N_PARAMETERS
@@ -148,3 +156,14 @@ def adequacy(
                    _outliers(problem, norms, float(outlier_z), float(alpha)))  # fmt: skip
     out.message = _message(out)
     return out
+
+
+def fit_adequacy(problem: Problem, model: Model, crack: Crack, measured: np.ndarray | None = None,
+                 noise: float | None = None, **options) -> Adequacy:  # fmt: skip
+    """:func:`adequacy` of ``crack``'s fit by the forward ``model`` (its strains at
+    ``problem``'s sensors and its own error estimate there, :func:`holocrack.noise.model_error`);
+    ``options`` those of :func:`adequacy` (``model_error`` the least error)."""
+    r = model.evaluate([crack], outputs=("strains",))
+    floor = options.pop("model_error", MODEL_ERROR)
+    return adequacy(problem, r.strains[0], measured, noise,
+                    model_error=float(model_error(r.states, floor)[0]), **options)  # fmt: skip

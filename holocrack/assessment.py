@@ -5,7 +5,7 @@ After a genetic search (:func:`holocrack.detection.detect`) the reported crack (
 one where the search refined it, else its best) is assessed with the Trefftz model, the
 most accurate forward model:
 
-* the adequacy of its fit (:func:`holocrack.adequacy.adequacy`): the chi-square of the
+* the adequacy of its fit (:func:`holocrack.adequacy.fit_adequacy`): the chi-square of the
   weighted residuals against their degrees of freedom, the outlier sensors and, when there
   are any, the fit without them (the worst left out and the crack refined again by least
   squares on the other sensors, one sensor at a time while the fit is not explained);
@@ -24,7 +24,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .adequacy import ASSUMED_NOISE, Adequacy, adequacy
+from .adequacy import ASSUMED_NOISE, Adequacy, fit_adequacy
+from .noise import MODEL_ERROR
 from .posterior import MAX_EVALUATIONS, Posterior, posterior
 from .problem import Crack, Problem, Sensors
 from .refine import refine
@@ -94,18 +95,18 @@ MAX_LEFT_OUT = 3
 
 
 def _refit(problem: Problem, measured: np.ndarray, crack: Crack, keep: np.ndarray,
-           noise: float | None, assumed: float) -> tuple[Crack, float, Adequacy]:
+           noise: float | None, assumed: float, model_error: float) -> tuple[Crack, float, Adequacy]:
     """The crack refined on the sensors ``keep`` (least squares from ``crack``), its misfit
     and adequacy there."""
     sub = replace(problem, sensors=Sensors(problem.sensors.z[keep], measured[keep]))
     model = TrefftzModel(sub)
     ref = refine(sub, measured[keep], crack, model, noise=noise)
-    strains = model.evaluate([ref.crack], outputs=("strains",)).strains[0]
-    return ref.crack, ref.fitness, adequacy(sub, strains, measured[keep], noise, assumed=assumed)
+    return ref.crack, ref.fitness, fit_adequacy(sub, model, ref.crack, measured[keep], noise,
+                                                assumed=assumed, model_error=model_error)  # fmt: skip
 
 
 def _without(problem: Problem, measured: np.ndarray, crack: Crack, fit: Adequacy,
-             noise: float | None, assumed: float) -> dict:
+             noise: float | None, assumed: float, model_error: float) -> dict:
     """The fit without the outlier sensors: the worst left out and the crack refined on the
     others, again while the fit is not explained and a sensor stands out (a faulty sensor
     pulls the fit, so that sound ones stand out beside it), at most :data:`MAX_LEFT_OUT`."""
@@ -118,7 +119,7 @@ def _without(problem: Problem, measured: np.ndarray, crack: Crack, fit: Adequacy
         worst = int(index[keep][fit.outliers[0]["sensor"]])
         keep[worst] = False
         left.append(worst)
-        crack, misfit, fit = _refit(problem, measured, crack, keep, noise, assumed)
+        crack, misfit, fit = _refit(problem, measured, crack, keep, noise, assumed, model_error)
         if fit.adequate:
             break
     return {"sensors_left_out": left, **dict(zip(GENES, crack.as_array().tolist(), strict=True)),
@@ -127,25 +128,28 @@ def _without(problem: Problem, measured: np.ndarray, crack: Crack, fit: Adequacy
 
 def assess(run: Run, problem: Problem, measured: np.ndarray, noise: float | None = None, *,
            noise_source: str = "given", assumed: float = ASSUMED_NOISE,
-           sample: bool = False, budget: int = MAX_EVALUATIONS, seed: int = 0) -> Assessment:
+           sample: bool = False, budget: int = MAX_EVALUATIONS, seed: int = 0,
+           model_error: float = MODEL_ERROR) -> Assessment:
     """Assess the detection ``run`` on the ``measured`` strains (n_s, 3) it searched.
 
     ``noise``: the level ``m`` of eq. (19) of the data when known, from ``noise_source``;
     ``assumed``: the plausible sensor noise the adequacy test uses when it is not (10 %);
     ``sample``: also sample the posterior, with at most ``budget`` evaluations of the
-    nested sampler and ``seed``.
+    nested sampler and ``seed``; ``model_error``: the least relative error of the Trefftz
+    model that the adequacy test and the likelihood add to the noise (:mod:`holocrack.noise`).
     """
     if noise_source not in NOISE_SOURCES:
         raise ValueError(f"noise_source must be one of {NOISE_SOURCES}, got {noise_source!r}")
     measured = np.asarray(measured, dtype=float)
     noise = None if not noise else float(noise)
     crack = reported_crack(run)
-    strains = TrefftzModel(problem).evaluate([crack], outputs=("strains",)).strains[0]
-    fit = adequacy(problem, strains, measured, noise, assumed=assumed)
+    fit = fit_adequacy(problem, TrefftzModel(problem), crack, measured, noise, assumed=assumed,
+                       model_error=model_error)
     out = Assessment(crack, noise, noise_source if noise else "unknown", fit)
     if fit.outliers:
-        out.without_outliers = _without(problem, measured, crack, fit, noise, assumed)
+        out.without_outliers = _without(problem, measured, crack, fit, noise, assumed, model_error)
     if sample:
         out.posterior = posterior(problem, measured, noise=noise, seed=seed,
-                                  max_evaluations=budget, candidates=_candidates(run))
+                                  max_evaluations=budget, candidates=_candidates(run),
+                                  model_error=model_error)
     return out

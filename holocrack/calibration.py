@@ -49,13 +49,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from .adequacy import adequacy
+from .adequacy import fit_adequacy
 from .checks import check_seed
 from .experiments import sensor_positions
 from .fem import solve
 from .ga import random_cracks
 from .nested import MAX_EVALUATIONS, NLIVE
-from .noise import check_level
+from .noise import MODEL_ERROR, check_level, check_model_error
 from .objective import add_noise
 from .posterior import EXPLORE_DEGREE, TIP_SWAP, posterior
 from .problem import Crack, Plate, Problem, SearchSpace, Sensors
@@ -160,9 +160,11 @@ class CalibrationCase:
     ``source`` and ``fe_mesh`` (``(h_boundary, h_tip)`` times L, ``None`` the reference
     mesh), the posterior's ``budget`` (evaluations of the nested sampler) and ``nlive``, the
     faulty sensor's ``offsets`` (factors; empty: no faulty-sensor test), the ``level`` of
-    the regions and the ``degree`` of every Trefftz model of the run (the posterior's
+    the regions, the ``degree`` of every Trefftz model of the run (the posterior's
     accurate one, the refinements', the adequacy fits' and, with ``source="trefftz"``, the
-    data's; ``None``: automatic, the default; a low fixed degree is a cheap test setting)."""
+    data's; ``None``: automatic, the default; a low fixed degree is a cheap test setting)
+    and the least relative ``model_error`` of the likelihood and the adequacy test
+    (:mod:`holocrack.noise`)."""
 
     layout: str
     crack: tuple[float, float, float, float]
@@ -175,8 +177,10 @@ class CalibrationCase:
     offsets: tuple[float, ...] = ()
     level: float = LEVEL
     degree: int | None = None
+    model_error: float = MODEL_ERROR
 
     def __post_init__(self) -> None:
+        check_model_error(self.model_error, "CalibrationCase.model_error")
         layout_sensors(self.layout)
         Crack.from_array(self.crack)
         check_level(self.noise)
@@ -211,7 +215,7 @@ def calibration_cases(cracks: Sequence[Crack], layouts: Sequence[str], levels: S
     """Every layout, crack, level and draw (``draws`` per crack), in that order; the runs at
     ``faulty_noise`` carry the faulty sensor's ``offsets``. ``options``: the other fields of
     :class:`CalibrationCase` (``source``, ``fe_mesh``, ``budget``, ``nlive``, ``level``,
-    ``degree``)."""
+    ``degree``, ``model_error``)."""
     fe_mesh = options.pop("fe_mesh", None)
     fe_mesh = None if fe_mesh is None else tuple(float(h) for h in fe_mesh)
     return [CalibrationCase(lay, tuple(float(v) for v in c.as_array()), float(m), d,
@@ -258,9 +262,8 @@ def _linearised(problem: Problem, measured: np.ndarray, start: Crack, truth: Cra
 
 def _fit_adequacy(problem: Problem, crack: Crack, measured: np.ndarray, case: CalibrationCase):
     """The adequacy of ``crack``'s fit (the run's Trefftz model) to ``measured``."""
-    model = trefftz_model(problem, case.degree)
-    strains = model.evaluate([crack], outputs=("strains",)).strains[0]
-    return adequacy(problem, strains, measured, case.noise)
+    return fit_adequacy(problem, trefftz_model(problem, case.degree), crack, measured, case.noise,
+                        model_error=case.model_error)
 
 
 def faulty_sensor(problem: Problem, measured: np.ndarray, truth: Crack, case: CalibrationCase,
@@ -299,7 +302,7 @@ def calibrate(case: CalibrationCase, clean: np.ndarray, plate: Plate | None = No
     post = posterior(problem, measured, noise=case.noise, model=model,
                      explore=min(EXPLORE_DEGREE, case.degree or EXPLORE_DEGREE),
                      nlive=case.nlive, max_evaluations=case.budget,
-                     seed=noise_seed(case) % 2**32)  # fmt: skip
+                     seed=noise_seed(case) % 2**32, model_error=case.model_error)  # fmt: skip
     ref, lin_mode = _linearised(problem, measured, post.modes[0].crack, truth, case)
     lin_truth = _linearised(problem, measured, truth, truth, case)[1]
     fit = _fit_adequacy(problem, ref.crack, measured, case)

@@ -48,7 +48,7 @@ from .detection import detect
 from .experiments import experiment
 from .ga import GAParameters
 from .io import atomic_write_text, check_output
-from .noise import check_level
+from .noise import MODEL_ERROR, check_level, check_model_error
 from .objective import add_noise
 from .plot import plot_detection, plot_posterior, plot_types
 from .posterior import MAX_EVALUATIONS
@@ -99,6 +99,10 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--assumed-noise", type=float, default=ASSUMED_NOISE, metavar="M",
                         help="the sensor noise level the adequacy check assumes where the data's "
                              f"is unknown (default {ASSUMED_NOISE:g})")
+    parser.add_argument("--model-error", type=float, default=MODEL_ERROR, metavar="E",
+                        help="the least relative error of the Trefftz model, added to the noise "
+                             "in the adequacy check and the posterior (default "
+                             f"{MODEL_ERROR:g}; the model's own estimate where larger)")
     parser.add_argument("--score-only", action="store_true",
                         help="the problem JSON's target only scores the answer (its error E is "
                              "printed): the search stops as on data without a target")
@@ -183,6 +187,7 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     check_seed(args.seed, "--seed")
     check_noise(args.noise, "--noise")
     check_level(args.assumed_noise, "--assumed-noise")
+    check_model_error(args.model_error, "--model-error")
     check_integer("--posterior-budget", args.posterior_budget, 1)
     if args.max_generations is not None and args.max_generations < 0:
         raise _Refused(f"--max-generations must be at least 0, got {args.max_generations}")
@@ -263,7 +268,8 @@ def run_detect(args: argparse.Namespace) -> int:
                      parameters=par, stops=stops, refine=args.refine, callback=update)
         report = assess(run, problem, measured, noise, noise_source=source,
                         assumed=args.assumed_noise, sample=args.posterior,
-                        budget=args.posterior_budget, seed=args.seed)
+                        budget=args.posterior_budget, seed=args.seed,
+                        model_error=args.model_error)
     except (ValueError, RuntimeError) as e:
         return _fail(str(e))
     finally:

@@ -7,15 +7,18 @@ the measured component over the sensors (:func:`holocrack.noise.noise_scale`, th
 weighting of :mod:`holocrack.refine`) -- the misfit is a log-likelihood, and this module
 gives the whole posterior instead of one minimiser.
 
-Likelihood. With ``S(p) = sum r^2``, ``r`` the residuals weighted at ``m = 1``
-(:func:`holocrack.noise.weighted_residuals`), and ``N = 3 n_s`` components::
+Likelihood. Each value has the variance ``sigma_c^2 = (m rms_c)^2 + e^2 ms`` of eq. (19)'s
+noise and the forward model's error (:mod:`holocrack.noise`: ``e`` the model's own estimate
+of its relative error at the crack, at least ``model_error``, default
+:data:`~holocrack.noise.MODEL_ERROR` = 1e-3; ``ms`` the mean square of the measured values).
+With ``sq_c`` the sum over the ``n_s`` sensors of the squared residuals of component ``c``::
 
-    log L(p | m) = -S / (2 m^2) - N log m - sum_n,c log rms_c - N/2 log(2 pi).
+    log L(p | m) = sum_c [-sq_c / (2 sigma_c^2) - n_s/2 log(2 pi sigma_c^2)].
 
 Noise level. Given (``noise=m`` in (0, 1]): as above. Unknown (``noise=None``): ``m`` has
-the log-uniform prior on :data:`NOISE_PRIOR` = [1e-4, 1] and is marginalised analytically
-(an incomplete gamma function of ``S``, :func:`gaussian_loglike`); its posterior is
-reported from the conditional of ``m`` at each sample (:func:`noise_summary`).
+the log-uniform prior on :data:`NOISE_PRIOR` = [1e-4, 1] and is marginalised numerically
+(:func:`gaussian_loglike`); its posterior is reported from the conditional of ``m`` at each
+sample (:func:`noise_summary`).
 
 Prior. Uniform over the admissible cracks: both tips in the search box ``P``, length at
 least ``min_length``, not through a sensor (:meth:`Problem.on_crack`). The likelihood is
@@ -78,12 +81,14 @@ from .nested import (
     nested_sample,
 )
 from .noise import (
+    MODEL_ERROR,
     NOISE_PRIOR,
     check_level,
+    check_model_error,
     gaussian_loglike,
+    model_error,
     noise_scale,
     noise_summary,
-    weighted_residuals,
 )
 from .problem import Crack, Problem
 from .responses import Model
@@ -141,15 +146,17 @@ def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
 class CrackLikelihood:
     """``log L(p)`` (module notes) of a population of tips ``p`` (n, 4) -> (n,), by one
     ``model.evaluate`` of its admissible cracks; ``-inf`` for the others (outside the box,
-    shorter than ``min_length``, or through a sensor). With ``record``, the sums of squares
-    ``S`` of every evaluated point are kept in :attr:`seen` (by the point's bytes)."""
+    shorter than ``min_length``, or through a sensor). Each crack's model error is the
+    model's own estimate at it (:func:`holocrack.noise.model_error`, at least
+    ``model_error``). With ``record``, the sums of squares per component and the model error
+    of every evaluated point are kept in :attr:`seen` (by the point's bytes)."""
 
     def __init__(self, problem: Problem, measured: np.ndarray, model: Model,
-                 noise: float | None, record: bool = False) -> None:  # fmt: skip
+                 noise: float | None, record: bool = False,
+                 model_error: float = MODEL_ERROR) -> None:  # fmt: skip
         self.problem, self.model, self.noise = problem, model, noise
         self.measured = np.asarray(measured, dtype=float)
-        self.n = self.measured.size
-        self.log_scale = self.measured.shape[0] * float(np.sum(np.log(noise_scale(self.measured))))
+        self.rms, self.floor = noise_scale(self.measured), check_model_error(model_error)
         self.lo, self.hi = _box(problem)
         self.record, self.seen, self.evaluations = record, {}, 0
 
@@ -162,37 +169,41 @@ class CrackLikelihood:
             ok[i] = not np.any(self.problem.on_crack(Crack.from_array(points[i])))
         return ok
 
-    def misfit(self, points: np.ndarray) -> np.ndarray:
-        """``S`` (n,), the sum of squared residuals weighted at ``m = 1``; ``inf`` where
-        inadmissible."""
+    def misfit(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The sums over the sensors of the squared residuals of each component (n, 3),
+        ``inf`` where inadmissible, and each crack's relative model error (n,)."""
         points = np.atleast_2d(np.asarray(points, dtype=float))
-        S = np.full(len(points), np.inf)
-        ok = self.admissible(points)
-        where = np.flatnonzero(ok)
+        sq = np.full((len(points), self.measured.shape[1]), np.inf)
+        error = np.full(len(points), self.floor)
+        where = np.flatnonzero(self.admissible(points))
         for start in range(0, where.size, CHUNK):  # populations of CHUNK: faster than larger
             chunk = where[start : start + CHUNK]
             cracks = [Crack.from_array(p) for p in points[chunk]]
-            strains = self.model.evaluate(cracks, outputs=("strains",)).strains
+            r = self.model.evaluate(cracks, outputs=("strains",))
             self.evaluations += len(cracks)
-            S[chunk] = np.sum(weighted_residuals(strains, self.measured) ** 2, axis=-1)
+            sq[chunk] = np.sum((r.strains - self.measured) ** 2, axis=1)
+            error[chunk] = model_error(r.states, self.floor)
         if self.record:
-            self.seen.update((p.tobytes(), float(v)) for p, v in zip(points, S))
-        return S
+            self.seen.update((p.tobytes(), (q, e)) for p, q, e in zip(points, sq, error))
+        return sq, error
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
-        S = self.misfit(points)
-        out = np.full(S.shape, -np.inf)
-        fin = np.isfinite(S)
-        out[fin] = gaussian_loglike(S[fin], self.n, self.log_scale, self.noise)
+        sq, error = self.misfit(points)
+        out = np.full(len(sq), -np.inf)
+        fin = np.all(np.isfinite(sq), axis=1)
+        out[fin] = gaussian_loglike(sq[fin], self.rms, error[fin], self.measured.shape[0],
+                                    self.noise)  # fmt: skip
         return out
 
 
 def crack_loglike(problem: Problem, measured: np.ndarray, model: Model | None = None,
-                  noise: float | None = None) -> CrackLikelihood:  # fmt: skip
+                  noise: float | None = None,
+                  model_error: float = MODEL_ERROR) -> CrackLikelihood:  # fmt: skip
     """The batched log-likelihood of the tips (:class:`CrackLikelihood`), by default with
     the Trefftz model at its automatic degree."""
     check_level(noise)
-    return CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise)
+    return CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise,
+                           model_error=model_error)  # fmt: skip
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -396,7 +407,7 @@ def posterior(
     problem: Problem, measured: np.ndarray | None = None, *, noise: float | None = None,
     model: Model | None = None, explore: int | None = EXPLORE_DEGREE, nlive: int = NLIVE,
     dlogz: float = DLOGZ, max_evaluations: int = MAX_EVALUATIONS, seed: int = 0,
-    candidates: Sequence[Crack] | None = None,
+    candidates: Sequence[Crack] | None = None, model_error: float = MODEL_ERROR,
 ) -> Posterior:
     """The posterior of the tips given ``measured`` strains (n_s, 3) at ``problem.sensors``
     (default: those the sensors carry), module notes.
@@ -406,19 +417,22 @@ def posterior(
     the fixed Trefftz degree the nested sampler explores with (``None``: the accurate model
     throughout, no importance sampling); ``nlive``, ``dlogz``, ``max_evaluations`` (a
     positive integer, the nested sampler's budget), ``seed``: the samplers'; ``candidates``:
-    cracks the search found (a likely one outside every mode is reported in ``warnings``).
+    cracks the search found (a likely one outside every mode is reported in ``warnings``);
+    ``model_error``: the least relative model error ``e`` in [0, 1) (module notes).
     """
     c0 = time.process_time()
     check_level(noise)
     measured = problem.sensors.strains if measured is None else measured
     if measured is None:
         raise ValueError("posterior needs measured strains: pass measured or sensors with strains")
-    accurate = CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise, True)
+    accurate = CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise, True,
+                               model_error)  # fmt: skip
     rng = np.random.default_rng(seed)
     evaluations = 0
     for degree in _degrees(explore):  # a cheap model too far from the data: explore closer
         cheap = accurate if degree is None else CrackLikelihood(
-            problem, measured, TrefftzModel(problem, degree=degree), noise)
+            problem, measured, TrefftzModel(problem, degree=degree), noise,
+            model_error=model_error)
         explored = nested_sample(cheap, ordered_transform(*_box(problem)), 4, nlive=nlive,
                                  dlogz=dlogz, max_evaluations=max_evaluations, seed=seed)
         evaluations += cheap.evaluations if cheap is not accurate else 0
@@ -431,7 +445,8 @@ def posterior(
             break
     found, idx = _modes(s, problem, rng)
     modes = [CrackMode.of(m) for m in found]
-    S = np.array([accurate.seen.get(p.tobytes(), np.nan) for p in s.points[idx]])
+    seen = [accurate.seen.get(p.tobytes()) for p in s.points[idx]]
+    seen = [v for v in seen if v is not None and np.all(np.isfinite(v[0]))]
     warnings = _warnings(s, explored, max_evaluations, dlogz)
     warnings += _missed(candidates or [], accurate, float(np.max(s.logl)), modes)
     return Posterior(
@@ -439,7 +454,8 @@ def posterior(
         and s.ess >= MIN_ESS, s.log_evidence, s.log_evidence_error,
         evaluations + accurate.evaluations, accurate.evaluations, time.process_time() - c0,
         explored.converged, s.ess,
-        noise_summary(S[np.isfinite(S)], accurate.n, noise, rng),
+        noise_summary(np.array([v[0] for v in seen]), accurate.rms,
+                      np.array([v[1] for v in seen]), accurate.measured.shape[0], noise, rng),
         np.concatenate([np.repeat(m.mode.points, m.mode.counts, axis=0) for m in modes]),
         warnings,
     )

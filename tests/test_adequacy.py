@@ -12,7 +12,7 @@ from scipy import stats
 
 import holocrack as hc
 from holocrack.adequacy import ALPHA, CAUSES, adequacy
-from holocrack.noise import noise_scale, weighted_residuals
+from holocrack.noise import noise_scale
 from holocrack.posterior import gaussian_loglike
 
 
@@ -37,7 +37,8 @@ def test_the_chi_square_test_has_its_size_on_simulated_fits():
         A = (B / rms).reshape(4, -1).T
         b = ((measured - E0) / rms).ravel()
         p_hat = np.linalg.lstsq(A, b, rcond=None)[0]
-        pvals.append(adequacy(problem, E0 + np.tensordot(p_hat, B, axes=1), measured, m).p_value)
+        pvals.append(adequacy(problem, E0 + np.tensordot(p_hat, B, axes=1), measured, m,
+                              model_error=0.0).p_value)  # data without a model error
     pvals = np.array(pvals)
     flagged = np.mean(pvals < ALPHA)
     bound = 3 * math.sqrt(ALPHA * (1 - ALPHA) / n_sims)  # 3 binomial standard deviations
@@ -81,14 +82,19 @@ def test_the_statistic_is_the_likelihood_s_weighted_sum_of_squares():
     problem, E0 = _reference()
     measured = hc.add_noise(E0, 0.05, np.random.default_rng(4))
     model = E0 * 1.01
-    a = adequacy(problem, model, measured, noise=0.05)
-    r = (model - measured) / (0.05 * np.sqrt(np.mean(measured**2, axis=0)))
+    rms = np.sqrt(np.mean(measured**2, axis=0))
+    a = adequacy(problem, model, measured, noise=0.05, model_error=0.0)
+    r = (model - measured) / (0.05 * rms)
     assert a.chi2 == pytest.approx(np.sum(r**2), rel=1e-12)
-    S = np.sum(weighted_residuals(model, measured) ** 2)
-    n = measured.size
+    # the model error e adds e^2 times the mean square of the data to every variance
+    b = adequacy(problem, model, measured, noise=0.05, model_error=0.02)
+    r = (model - measured) / np.sqrt((0.05 * rms) ** 2 + 0.02**2 * np.mean(measured**2))
+    assert b.chi2 == pytest.approx(np.sum(r**2), rel=1e-12) and b.chi2 < a.chi2
+    sq = np.sum((model - measured) ** 2, axis=0)
+    n_s = measured.shape[0]
     # log L(S) - log L(0) = -chi2 / 2 for the known-noise likelihood of the posterior
-    drop = gaussian_loglike(S, n, 0.0, 0.05) - gaussian_loglike(0.0, n, 0.0, 0.05)
-    assert -2 * drop == pytest.approx(a.chi2, rel=1e-12)
+    drop = gaussian_loglike(sq, rms, 0.02, n_s, 0.05) - gaussian_loglike(0 * sq, rms, 0.02, n_s, 0.05)
+    assert -2 * drop[0] == pytest.approx(b.chi2, rel=1e-12)
 
 
 @pytest.mark.parametrize("noise", [0.0, -0.01, 1.01, float("nan")])

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from scipy import integrate, stats
+from scipy import integrate, special, stats
 
 import holocrack as hc
 from holocrack.nested import Mode, Samples, box, find_modes, fold, importance_sample, nested_sample
@@ -144,16 +144,47 @@ def test_a_sample_set_symmetric_in_the_tip_order_folds_to_one_mode(p):
 
 
 def test_known_and_marginal_noise_likelihoods_are_their_closed_forms():
-    n, m = 30, 0.05
+    n_s, m = 10, 0.05
     rng = np.random.default_rng(0)
-    r = m * rng.standard_normal(n)
-    S = float(np.sum((r / m) ** 2)) * m**2  # the sum of squares at m = 1
-    np.testing.assert_allclose(gaussian_loglike(S, n, 0.0, m), np.sum(stats.norm.logpdf(r, 0, m)))
-    lm = np.linspace(math.log(1e-4), 0.0, 400_001)  # log m, the prior uniform on it
-    for S in (1e-4, 0.075, 3.0, 40.0, 800.0):  # the log-uniform marginal against quadrature
-        g = -0.5 * S * np.exp(-2 * lm) - n * lm - 0.5 * n * math.log(2 * math.pi)
-        ref = g.max() + math.log(integrate.simpson(np.exp(g - g.max()), x=lm) / math.log(1e4))
-        assert gaussian_loglike(S, n, 0.0, None) == pytest.approx(ref, abs=1e-7)
+    rms = np.array([1.0, 0.5, 0.2])
+    r = m * rms * rng.standard_normal((n_s, 3))
+    sq = np.sum(r**2, axis=0)[None, :]
+    ref = np.sum(stats.norm.logpdf(r, 0, m * rms))
+    np.testing.assert_allclose(gaussian_loglike(sq, rms, 0.0, n_s, m), ref)
+    # the model error adds e^2 ms to every variance, ms the mean of rms^2
+    e, sig = 0.01, np.sqrt((m * rms) ** 2 + 0.01**2 * np.mean(rms**2))
+    np.testing.assert_allclose(gaussian_loglike(sq, rms, e, n_s, m),
+                               np.sum(stats.norm.logpdf(r, 0, sig)))
+    # unknown level: the log-uniform marginal of the closed form (incomplete gamma)
+    a, lo, hi = 1.5 * n_s, 1e-4, 1.0
+    for scale in (0.01, 0.3, 1.0, 5.0):  # the conditional of m inside the prior
+        q = sq * scale**2
+        S = float(np.sum(q / rms**2))
+        closed = (-n_s * np.sum(np.log(rms)) - a * math.log(2 * math.pi) + math.log(0.5)
+                  + a * math.log(2 / S) + special.gammaln(a)
+                  + math.log(special.gammainc(a, S / (2 * lo**2)) - special.gammainc(a, S / (2 * hi**2)))
+                  - math.log(math.log(hi / lo)))  # fmt: skip
+        assert gaussian_loglike(q, rms, 0.0, n_s, None)[0] == pytest.approx(closed, abs=1e-6)
+    # with a model error, against brute-force quadrature in log m
+    lm = np.linspace(math.log(lo), math.log(hi), 200_001)
+    s2 = (np.exp(lm)[:, None] * rms) ** 2 + e**2 * np.mean(rms**2)
+    g = np.sum(-0.5 * sq / s2 - 0.5 * n_s * np.log(2 * math.pi * s2), axis=1)
+    brute = g.max() + math.log(integrate.simpson(np.exp(g - g.max()), x=lm) / math.log(hi / lo))
+    assert gaussian_loglike(sq, rms, e, n_s, None)[0] == pytest.approx(brute, abs=1e-6)
+
+
+def test_the_model_error_is_the_trefftz_change_with_a_floor():
+    from holocrack.noise import MODEL_ERROR, model_error
+    from holocrack.trefftz import TrefftzModel
+
+    problem = hc.experiment(1, load_data=False).problem
+    crack = hc.experiment(1, load_data=False).crack
+    r = TrefftzModel(problem, degree=12).evaluate([crack], outputs=("strains",))
+    e = model_error(r.states)
+    assert e[0] == pytest.approx(math.sqrt(r.states[0].change)) and e[0] > MODEL_ERROR
+    assert model_error([None]).tolist() == [MODEL_ERROR]  # no estimate: the floor
+    with pytest.raises(ValueError, match="floor must be a relative model error"):
+        model_error(r.states, -1.0)
 
 
 def test_admissible_fraction_matches_monte_carlo():
