@@ -9,14 +9,42 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import psutil
 
 from .problem import Crack, Problem, Sensors
 
-__all__ = ["MAX_NOISE", "check_integer", "check_noise", "check_searchable", "check_seed",
-           "measured_values"]
+__all__ = ["MAX_NOISE", "SCALE_LIMIT", "UNKNOWNS", "available_memory", "check_count",
+           "check_integer", "check_memory", "check_noise", "check_scale", "check_searchable",
+           "check_seed", "measured_values"]  # fmt: skip
 
 #: The largest noise level ``m`` accepted (eq. (19); 1 is 100 %).
 MAX_NOISE = 1.0
+#: The unknowns of a crack: the x and y of its two tips (eq. (12)).
+UNKNOWNS = 4
+#: Measured strains whose RMS is more than this factor above or below the model's for the
+#: problem's plate, load and material (:func:`check_scale`) are refused: the shipped cases
+#: (experiments I-III, the 18 of :mod:`holocrack.cases`) lie within 0.98 and 2.43, per cent
+#: data at about 100, microstrain at 1e6.
+SCALE_LIMIT = 30.0
+#: Units that data off by about that power of ten are likely in.
+_UNITS = {2: "per cent? divide by 100", 3: "per mille? divide by 1000",
+          4: "basis points? divide by 1e4", 6: "microstrain? multiply by 1e-6",
+          9: "nanostrain? multiply by 1e-9"}  # fmt: skip
+
+
+def available_memory() -> float:
+    """Bytes of memory available to this process now (psutil)."""
+    return float(psutil.virtual_memory().available)
+
+
+def check_memory(need: float, what: str, hint: str) -> None:
+    """Refuse, naming ``what`` and the ``hint`` of how to need less, a computation whose
+    estimate ``need`` (bytes) exceeds the memory available now (:func:`available_memory`):
+    a clear error instead of a process the system kills without a word."""
+    have = available_memory()
+    if need > have:
+        raise ValueError(f"{what} needs about {need / 2**30:.1f} GiB, more than the "
+                         f"{have / 2**30:.1f} GiB available; {hint}")
 
 
 def check_seed(seed, name: str = "seed") -> int:
@@ -69,7 +97,65 @@ def measured_values(measurements, problem: Problem, data: str) -> np.ndarray:
         raise ValueError(f"measured {data} are not finite at sensor {i}, column {j}: {values[i, j]}")
     if not np.any(values):
         raise ValueError(f"measured {data} are all zero: the fitness (eq. (13)) is undefined")
+    check_count(values, f"the measured {data}")
     return values
+
+
+def check_count(values: np.ndarray | None, source: str) -> None:
+    """Refuse data (n_s, c) with no more values than a crack has unknowns
+    (:data:`UNKNOWNS`), named by ``source``."""
+    if values is not None and np.size(values) <= UNKNOWNS:
+        raise ValueError(f"{source}: {len(values)} sensor(s) give {np.size(values)} values, "
+                         f"fewer than the {UNKNOWNS} unknowns of a crack (the x and y of its two "
+                         f"tips): these data cannot determine a crack; give at least 2 sensors "
+                         f"(more to tell the crack from the noise)")  # fmt: skip
+
+
+def _rms(x: np.ndarray) -> float:
+    """The root mean square of ``x``, without overflow or underflow of the squares."""
+    top = float(np.max(np.abs(x)))
+    return top * math.sqrt(float(np.mean((x / top) ** 2))) if top > 0 else 0.0
+
+
+def _reference_crack(problem: Problem) -> Crack | None:
+    """A crack of the search space through no sensor: centred in the box, of its minimum
+    length (at least 0.1 L), horizontal, vertical or a quarter box off the centre."""
+    b = problem.search
+    centre = complex((b.x_min + b.x_max) / 2, (b.y_min + b.y_max) / 2)
+    h = max(b.min_length, 0.1 * problem.plate.L)
+    shift = complex(b.x_max - b.x_min, b.y_max - b.y_min) / 4
+    for c, d in ((centre, h), (centre, 1j * h), (centre + shift, h), (centre - shift, 1j * h)):
+        crack = Crack(c + d / 2, c - d / 2)
+        if not problem.on_crack(crack).any():
+            return crack
+    return None
+
+
+def check_scale(problem: Problem, measured: np.ndarray | None, source: str) -> None:
+    """Refuse measured strains (n_s, 3) off the plate's scale by more than
+    :data:`SCALE_LIMIT`, named by ``source``: their RMS against that of the Trefftz model's
+    strains at a crack of the search space (under the problem's load and material). Data
+    that are not finite or all zero are left to :func:`measured_values`."""
+    if measured is None or not np.all(np.isfinite(measured)) or not np.any(measured):
+        return
+    crack = _reference_crack(problem)
+    if crack is None:
+        return
+    from .trefftz import TrefftzModel  # the check's model, whatever the search's
+
+    model = TrefftzModel(problem).evaluate([crack], outputs=("strains",)).strains[0]
+    expected, got = _rms(model), _rms(np.asarray(measured, dtype=float))
+    ratio = got / expected if expected > 0 else math.inf
+    if 1 / SCALE_LIMIT <= ratio <= SCALE_LIMIT:
+        return
+    power = round(math.log10(ratio)) if 0 < ratio < math.inf else None
+    hint = _UNITS.get(power, f"off by about 1e{power}")
+    raise ValueError(
+        f"{source}: the measured strains (RMS {got:.3g}) are {ratio:.3g} times the strains this "
+        f"plate's load and material give (RMS {expected:.3g}, the Trefftz model at a crack of "
+        f"the search space), more than a factor {SCALE_LIMIT:g} off: the data are likely in "
+        f"other units than plain strain ({hint}; strain is a plain number: 0.001 is 0.1 % or "
+        f"1000 microstrain), or the problem JSON's load or material is not theirs")
 
 
 def check_searchable(problem: Problem, deltas: dict[str, float], target: Crack | None,

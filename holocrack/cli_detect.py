@@ -18,21 +18,19 @@ prints the level and where it comes from (``noise`` line; the refined crack's ``
 
 Refused before the search, beside the options: data that cannot determine a crack (no more
 strain values than its 4 unknowns: a single sensor), and strains on the wrong scale for the
-plate (:func:`check_scale`: their RMS more than :data:`SCALE_LIMIT` times larger or smaller
-than the Trefftz model's at a crack of the search space, under the problem's load and
-material; per cent, per mille or microstrain data), named by their file.
+plate (:func:`holocrack.checks.check_scale`: their RMS more than
+:data:`~holocrack.checks.SCALE_LIMIT` times larger or smaller than the Trefftz model's at a
+crack of the search space, under the problem's load and material; per cent, per mille or
+microstrain data), named by their file (:func:`holocrack.detection.detect` refuses both too).
 
-``--records`` writes the whole run as :meth:`holocrack.run.Run.save` would, but as strict
-JSON: a non-finite number (the NaN of an uncertainty the sensors cannot determine, an
-infinite condition number) is written as ``null``, which :meth:`~holocrack.run.Run.from_json`
-reads back (as ``None``, or NaN in a table).
+``--records`` writes the whole run (:meth:`holocrack.run.Run.save`, strict JSON: a
+non-finite number, the NaN of an uncertainty the sensors cannot determine or an infinite
+condition number, as ``null``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -42,35 +40,24 @@ from tqdm import tqdm
 
 from .adequacy import ASSUMED_NOISE
 from .assessment import Assessment, assess
-from .checks import check_integer, check_noise, check_seed
-from .cli_report import json_ready, print_outcome
+from .checks import check_count, check_integer, check_noise, check_scale, check_seed
+from .cli_report import print_outcome
 from .detection import detect
 from .experiments import experiment
 from .ga import GAParameters
-from .io import atomic_write_text, check_output
+from .io import check_output
 from .noise import MODEL_ERROR, check_level, check_model_error
 from .objective import add_noise
 from .plot import plot_detection, plot_posterior, plot_types
 from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
 from .problem_io import load_case, read_noise_level
-from .run import GENES, Run
+from .run import Run
 from .stops import PAPER_STOPS, StopRules
 from .strategies import STRATEGIES, Strategy
 from .strategies import strategy as resolve
 
-__all__ = ["SCALE_LIMIT", "add_detect_arguments", "check_scale", "run_detect", "save_records"]
-
-#: Measured strains whose RMS is more than this factor above or below the model's for the
-#: problem's plate, load and material (:func:`check_scale`) are refused: the shipped cases
-#: (experiments I-III, the 18 of :mod:`holocrack.cases`) lie within 0.98 and 2.43, per cent
-#: data at about 100, microstrain at 1e6.
-SCALE_LIMIT = 30.0
-#: Units that data off by about that power of ten are likely in.
-_UNITS = {2: "per cent? divide by 100", 3: "per mille? divide by 1000",
-          4: "basis points? divide by 1e4", 6: "microstrain? multiply by 1e-6",
-          9: "nanostrain? multiply by 1e-9"}
-
+__all__ = ["add_detect_arguments", "run_detect"]
 
 def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``python -m holocrack detect``."""
@@ -144,41 +131,12 @@ def _case(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None
         raise _Refused("--data needs --problem FILE.json")
     problem, target = load_case(args.data, args.problem)
     level = read_noise_level(args.problem)
-    _check_count(problem, args.data)
-    check_scale(problem, args.data)
+    try:
+        check_count(problem.sensors.strains, args.data)
+        check_scale(problem, problem.sensors.strains, args.data)
+    except ValueError as e:
+        raise _Refused(str(e)) from None
     return problem, target, level
-
-
-def _check_count(problem: Problem, source: str) -> None:
-    """Refuse data with no more strain values than a crack has unknowns (its tips' x, y)."""
-    values = problem.sensors.strains
-    if values is not None and values.size <= len(GENES):
-        n = len(problem.sensors.z)
-        raise _Refused(f"{source}: {n} sensor(s) give {values.size} strain values, fewer than "
-                       f"the {len(GENES)} unknowns of a crack (the x and y of its two tips): "
-                       f"these data cannot determine a crack; give at least 2 sensors (more to "
-                       f"tell the crack from the noise)")
-
-
-def _rms(x: np.ndarray) -> float:
-    """The root mean square of ``x``, without overflow or underflow of the squares."""
-    top = float(np.max(np.abs(x)))
-    return top * math.sqrt(float(np.mean((x / top) ** 2))) if top > 0 else 0.0
-
-
-def _reference_crack(problem: Problem) -> Crack | None:
-    """A crack of the search space through no sensor: centred in the box, of its minimum
-    length (at least 0.1 L), horizontal, vertical or a quarter box off the centre."""
-    b = problem.search
-    centre = complex((b.x_min + b.x_max) / 2, (b.y_min + b.y_max) / 2)
-    h = max(b.min_length, 0.1 * problem.plate.L)
-    shift = complex(b.x_max - b.x_min, b.y_max - b.y_min) / 4
-    for c, d in ((centre, h), (centre, 1j * h), (centre + shift, h), (centre - shift, 1j * h)):
-        crack = Crack(c + d / 2, c - d / 2)
-        if not problem.on_crack(crack).any():
-            return crack
-    return None
-
 
 
 def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None, Strategy,
@@ -199,34 +157,6 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     s = resolve(args.strategy or ("ga-hnn" if args.experiment is not None else "ga-trefftz"))
     overrides = {} if args.max_generations is None else {"max_generations": args.max_generations}
     return problem, target, level, s, s.parameters(**overrides)
-
-
-def check_scale(problem: Problem, source: str) -> None:
-    """Refuse measured strains off the plate's scale by more than :data:`SCALE_LIMIT`: their
-    RMS against that of the Trefftz model's strains at a crack of the search space (under
-    the problem's load and material). Data that are not finite or all zero are left to
-    :func:`holocrack.detection.detect`'s own checks."""
-    measured = problem.sensors.strains
-    if measured is None or not np.all(np.isfinite(measured)) or not np.any(measured):
-        return
-    crack = _reference_crack(problem)
-    if crack is None:
-        return
-    from .trefftz import TrefftzModel  # the check's model, whatever the search's
-
-    model = TrefftzModel(problem).evaluate([crack], outputs=("strains",)).strains[0]
-    expected, got = _rms(model), _rms(measured)
-    ratio = got / expected if expected > 0 else math.inf
-    if 1 / SCALE_LIMIT <= ratio <= SCALE_LIMIT:
-        return
-    power = round(math.log10(ratio)) if 0 < ratio < math.inf else None
-    hint = _UNITS.get(power, f"off by about 1e{power}")
-    raise _Refused(
-        f"{source}: the measured strains (RMS {got:.3g}) are {ratio:.3g} times the strains this "
-        f"plate's load and material give (RMS {expected:.3g}, the Trefftz model at a crack of "
-        f"the search space), more than a factor {SCALE_LIMIT:g} off: the data are likely in "
-        f"other units than plain strain ({hint}; strain is a plain number: 0.001 is 0.1 % or "
-        f"1000 microstrain), or the problem JSON's load or material is not theirs")
 
 
 def _searched(problem: Problem, level: float | None, args: argparse.Namespace
@@ -287,13 +217,6 @@ def _stops(target: Crack | None, level: float | None, noise: float | None) -> St
     return replace(PAPER_STOPS, noise=level) if level else None
 
 
-def save_records(path, run: Run) -> None:
-    """Write ``run`` to ``path`` as :meth:`Run.save` does, but as strict JSON: every
-    non-finite number as ``null``."""
-    doc = json_ready(json.loads(run.to_json()))
-    atomic_write_text(path, json.dumps(doc, allow_nan=False) + "\n")
-
-
 def _fail(msg: str) -> int:
     print(f"holocrack detect: error: {msg}", file=sys.stderr)
     return 2
@@ -305,7 +228,7 @@ def _write_outputs(args: argparse.Namespace, run: Run, report: Assessment, probl
     and says that the result above is complete."""
     rc = 0
     for option, path, write in (
-        ("--records", args.records, lambda: save_records(args.records, run)),
+        ("--records", args.records, lambda: run.save(args.records)),
         ("--plot", args.plot, lambda: _plots(args.plot, run, report, problem, target)),
     ):
         if path is None:

@@ -11,28 +11,18 @@ import math
 import numpy as np
 
 from .assessment import Assessment
+from .io import json_ready
 from .nested import fold
 from .objective import detection_error
 from .posterior import TIP_SWAP, Posterior
 from .problem import Crack
 from .run import GENES, Run
 
-__all__ = ["json_ready", "print_outcome"]
+__all__ = ["print_outcome"]
 
 #: How the text names where the noise level comes from.
 _SOURCES = {"given": "given with the data (problem JSON)", "added": "added by --noise",
             "unknown": "unknown"}
-
-
-def json_ready(value):
-    """``value`` with every non-finite float as ``None`` (valid JSON)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_ready(v) for v in value]
-    return value
 
 
 def _pm(value: float, std: float, ok: bool) -> str:

@@ -24,7 +24,7 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 
-from .checks import check_noise, check_searchable, check_seed, measured_values
+from .checks import check_noise, check_scale, check_searchable, check_seed, measured_values
 from .evaluation import Evaluator
 from .ga import GAParameters
 from .models import make_model
@@ -89,6 +89,8 @@ def detect(
     clocks = time.process_time(), time.perf_counter()
     init_rng, rng, noise_rng = (np.random.default_rng(q) for q in np.random.SeedSequence(seed).spawn(3))
     measured = measured_values(measurements, problem, par.data)
+    if par.data == "strains":
+        check_scale(problem, measured, "detect: measurements")
     measured = add_noise(measured, noise, noise_rng) if noise else measured
     model = _model(s, par, problem, model, model_options)
     ga = Search(s, problem, par, Evaluator(model, measured, par.data, rng), rng, target=target,
@@ -110,6 +112,9 @@ def _settings(strategy, parameters, overrides, refine) -> tuple[Strategy, GAPara
         par = s.parameters(parameters, **overrides)
     except ValueError as e:
         raise ValueError(f"detect: {e}") from None
+    if not (refine is None or isinstance(refine, bool | np.bool_)):
+        raise ValueError(f"detect: refine must be True, False or None (the strategy's), "
+                         f"got {refine!r}")
     refine = s.refine if refine is None else bool(refine)
     if par.polish and par.data != "strains":
         raise ValueError("detect: GAParameters.polish refines on strains; use polish=False "

@@ -28,7 +28,7 @@ NUMBERS = (1, 2, 3)
 
 
 def _check_number(n: int) -> None:
-    if n not in NUMBERS:
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n not in NUMBERS:
         raise ValueError(f"experiment must be one of {NUMBERS}, got {n!r}")
 
 

@@ -6,6 +6,7 @@ import csv
 import math
 import os
 import tempfile
+from array import array
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,7 +14,8 @@ import numpy as np
 
 from .problem import Sensors
 
-__all__ = ["atomic_write_text", "check_output", "read_sensors", "read_text", "write_sensors"]
+__all__ = ["atomic_write_text", "check_output", "json_ready", "read_sensors", "read_text",
+           "write_sensors"]
 
 REQUIRED = ("x", "y", "eps_xx", "eps_yy", "gamma_xy")
 DISPLACEMENT = ("u_x", "u_y")
@@ -69,6 +71,17 @@ def check_output(path: str | os.PathLike, option: str, types: Sequence[str] | No
     return p
 
 
+def json_ready(value):
+    """``value`` with every non-finite float as ``None`` (valid JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(v) for v in value]
+    return value
+
+
 def read_text(path: Path, what: str) -> str:
     """The UTF-8 text of ``path`` (a byte-order mark is dropped).
 
@@ -86,62 +99,105 @@ def read_text(path: Path, what: str) -> str:
         ) from None
 
 
-def read_sensors(path) -> Sensors:
-    """Sensors from a CSV with a header naming at least ``x, y, eps_xx, eps_yy, gamma_xy``.
+def _rows(path: Path):
+    """``(line number, fields)`` of the CSV's non-blank lines, streamed (UTF-8, a byte-order
+    mark dropped); ``ValueError`` naming the file when it cannot be read or is not UTF-8."""
+    try:
+        f = open(path, "rb")
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read sensor data ({e.strerror})") from None
+    with f:
+        offset = 0
+        for lineno, raw in enumerate(f, 1):
+            try:
+                line = raw.decode("utf-8-sig" if lineno == 1 else "utf-8")
+            except UnicodeDecodeError as e:
+                raise ValueError(
+                    f"{path}: sensor data is not UTF-8 text (byte 0x{raw[e.start]:02x} at offset "
+                    f"{offset + e.start}, line {lineno}); save the file as UTF-8") from None
+            offset += len(raw)
+            if line.strip():
+                yield lineno, next(csv.reader([line]))
 
-    ``u_x, u_y`` columns, when present, give the measured displacements; other columns
-    (``id``) are ignored. Raises ``ValueError`` naming the file, the line and the field for a
-    missing column, a malformed or non-finite number, a sensor position given twice, or
-    all-zero strains.
-    """
-    path = Path(str(path))
-    text = read_text(path, "sensor data")
-    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
-    if not rows:
-        raise ValueError(f"{path}: empty file, expected a header with {', '.join(REQUIRED)}")
-    header = [h.strip() for h in rows[0]]
+
+def _header(path: Path, fields: list[str]) -> list[str]:
+    """The column names, checked: every required one, none twice."""
+    header = [h.strip() for h in fields]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise ValueError(f"{path}, line 1: column(s) {', '.join(twice)} given twice; each column "
+                         f"once")  # fmt: skip
     missing = [c for c in REQUIRED if c not in header]
     if missing:
         raise ValueError(
             f"{path}, line 1: missing column(s) {', '.join(missing)}; expected a header with "
             f"{', '.join(REQUIRED)} (and optionally {', '.join(DISPLACEMENT)})"
         )
+    return header
+
+
+def _values(path: Path, lineno: int, row: list[str], header: list[str], index: dict) -> list[float]:
+    """The numbers of one data row, checked: its field count, each a finite number."""
+    if len(row) != len(header):
+        raise ValueError(
+            f"{path}, line {lineno}: {len(row)} fields, expected {len(header)} ({', '.join(header)})"
+        )
+    rec = []
+    for c, i in index.items():
+        raw = row[i].strip()
+        try:
+            v = float(raw)
+        except ValueError:
+            raise ValueError(f"{path}, line {lineno}, field {c}: {raw!r} is not a number") from None
+        if not math.isfinite(v):
+            raise ValueError(f"{path}, line {lineno}, field {c}: {raw!r} is not finite")
+        rec.append(v)
+    return rec
+
+
+def _check_once(path: Path, xy: np.ndarray, lines: np.ndarray) -> None:
+    """Refuse a sensor position given twice, naming the first such line and the earlier one."""
+    order = np.lexsort((lines, xy[:, 1], xy[:, 0]))
+    same = np.flatnonzero(np.all(xy[order[1:]] == xy[order[:-1]], axis=1))
+    if same.size:
+        later = order[1:][same]
+        k = int(np.argmin(lines[later]))
+        i, j = int(order[same[k]]), int(later[k])
+        raise ValueError(
+            f"{path}, line {lines[j]}: a sensor at ({float(xy[j, 0])!r}, {float(xy[j, 1])!r}) is "
+            f"already on line {lines[i]}; each sensor position once"
+        )
+
+
+def read_sensors(path) -> Sensors:
+    """Sensors from a CSV with a header naming at least ``x, y, eps_xx, eps_yy, gamma_xy``.
+
+    ``u_x, u_y`` columns, when present, give the measured displacements; other columns
+    (``id``) are ignored. The file is streamed (a row at a time into one float array, about
+    8 bytes a value). Raises ``ValueError`` naming the file, the line and the field for a
+    missing or doubled column, a malformed or non-finite number, a sensor position given
+    twice, or all-zero strains.
+    """
+    path = Path(str(path))
+    rows = _rows(path)
+    first = next(rows, None)
+    if first is None:
+        raise ValueError(f"{path}: empty file, expected a header with {', '.join(REQUIRED)}")
+    header = _header(path, first[1])
     has_u = all(c in header for c in DISPLACEMENT)
-    cols = REQUIRED + (DISPLACEMENT if has_u else ())
-    index = {c: header.index(c) for c in cols}
-    values = []
-    at: dict[tuple[float, float], int] = {}  # sensor position -> its line
-    lines = [i + 1 for i, line in enumerate(text.splitlines()) if line.strip()]
-    for lineno, row in zip(lines[1:], rows[1:]):
-        if len(row) != len(header):
-            raise ValueError(
-                f"{path}, line {lineno}: {len(row)} fields, expected {len(header)} ({', '.join(header)})"
-            )
-        rec = []
-        for c in cols:
-            raw = row[index[c]].strip()
-            try:
-                v = float(raw)
-            except ValueError:
-                raise ValueError(f"{path}, line {lineno}, field {c}: {raw!r} is not a number") from None
-            if not math.isfinite(v):
-                raise ValueError(f"{path}, line {lineno}, field {c}: {raw!r} is not finite")
-            rec.append(v)
-        position = (rec[0], rec[1])
-        if position in at:
-            raise ValueError(
-                f"{path}, line {lineno}: a sensor at ({rec[0]!r}, {rec[1]!r}) is already on line "
-                f"{at[position]}; each sensor position once"
-            )
-        at[position] = lineno
-        values.append(rec)
+    index = {c: header.index(c) for c in REQUIRED + (DISPLACEMENT if has_u else ())}
+    values, lines = array("d"), array("q")
+    for lineno, row in rows:
+        values.extend(_values(path, lineno, row, header, index))
+        lines.append(lineno)
     if not values:
         raise ValueError(f"{path}: no sensor rows after the header")
-    a = np.array(values)
-    strains = a[:, 2:5]
+    a = np.frombuffer(values, dtype=float).reshape(-1, len(index))
+    _check_once(path, a[:, :2], np.frombuffer(lines, dtype=np.int64))
+    strains = a[:, 2:5].copy()
     if not np.any(strains):
         raise ValueError(f"{path}: all strains are zero; the fitness (eq. (13)) is undefined")
-    return Sensors(a[:, 0] + 1j * a[:, 1], strains, a[:, 5:7] if has_u else None)
+    return Sensors(a[:, 0] + 1j * a[:, 1], strains, a[:, 5:7].copy() if has_u else None)
 
 
 def write_sensors(path, sensors: Sensors) -> None:

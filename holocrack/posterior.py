@@ -33,7 +33,9 @@ Sampling, in two stages.
 1. Explore (:func:`holocrack.nested.nested_sample`): dynesty's nested sampling of a cheap
    likelihood, the Trefftz model at the fixed degree ``explore`` (default
    :data:`EXPLORE_DEGREE`, about 1 ms a crack in a population of :data:`CHUNK`), with a
-   budget of evaluations (``max_evaluations``): it finds the modes wherever they are.
+   budget of evaluations (``max_evaluations``): it finds the modes wherever they are. Its
+   likelihood adds the least model error only, not the cheap model's own (several per cent
+   at degree 16), which would widen its posterior far beyond the accurate one's.
 2. Correct (:func:`holocrack.nested.importance_sample`): importance sampling of the
    accurate likelihood (``model``, default the automatic degree) from a Student-t mixture
    about the explored modes (:data:`IS_SAMPLES` draws; once more about its own modes where
@@ -148,13 +150,16 @@ class CrackLikelihood:
     ``model.evaluate`` of its admissible cracks; ``-inf`` for the others (outside the box,
     shorter than ``min_length``, or through a sensor). Each crack's model error is the
     model's own estimate at it (:func:`holocrack.noise.model_error`, at least
-    ``model_error``). With ``record``, the sums of squares per component and the model error
-    of every evaluated point are kept in :attr:`seen` (by the point's bytes)."""
+    ``model_error``), or with ``estimate=False`` that least one alone (the exploration's
+    cheap model: its own error, several per cent at degree 16, would widen its posterior far
+    beyond the accurate one's, and the importance weights would collapse). With ``record``,
+    the sums of squares per component and the model error of every evaluated point are kept
+    in :attr:`seen` (by the point's bytes)."""
 
     def __init__(self, problem: Problem, measured: np.ndarray, model: Model,
                  noise: float | None, record: bool = False,
-                 model_error: float = MODEL_ERROR) -> None:  # fmt: skip
-        self.problem, self.model, self.noise = problem, model, noise
+                 model_error: float = MODEL_ERROR, estimate: bool = True) -> None:  # fmt: skip
+        self.problem, self.model, self.noise, self.estimate = problem, model, noise, estimate
         self.measured = np.asarray(measured, dtype=float)
         self.rms, self.floor = noise_scale(self.measured), check_model_error(model_error)
         self.lo, self.hi = _box(problem)
@@ -182,7 +187,8 @@ class CrackLikelihood:
             r = self.model.evaluate(cracks, outputs=("strains",))
             self.evaluations += len(cracks)
             sq[chunk] = np.sum((r.strains - self.measured) ** 2, axis=1)
-            error[chunk] = model_error(r.states, self.floor)
+            if self.estimate:
+                error[chunk] = model_error(r.states, self.floor)
         if self.record:
             self.seen.update((p.tobytes(), (q, e)) for p, q, e in zip(points, sq, error))
         return sq, error
@@ -432,7 +438,7 @@ def posterior(
     for degree in _degrees(explore):  # a cheap model too far from the data: explore closer
         cheap = accurate if degree is None else CrackLikelihood(
             problem, measured, TrefftzModel(problem, degree=degree), noise,
-            model_error=model_error)
+            model_error=model_error, estimate=False)
         explored = nested_sample(cheap, ordered_transform(*_box(problem)), 4, nlive=nlive,
                                  dlogz=dlogz, max_evaluations=max_evaluations, seed=seed)
         evaluations += cheap.evaluations if cheap is not accurate else 0

@@ -27,6 +27,7 @@ __all__ = [
     "Problem",
     "SearchSpace",
     "Sensors",
+    "MIN_GAP",
     "ON_CRACK_TOL",
     "SEARCH_HALF",
     "SEARCH_MIN_LENGTH",
@@ -37,6 +38,11 @@ PLANES = ("stress", "strain")
 #: Points closer than this to a crack (times ``L``) are on it: the fields jump across a crack,
 #: so no model has a value there (the one rule of every model and entrance).
 ON_CRACK_TOL = 1e-9
+#: The least distance of an internal crack's tip from the plate's boundary (times ``L``):
+#: nearer, no model resolves the ligament (a crack of tips at +-0.999 L gives the Trefftz
+#: model no converged fit and the HNN a K_II of 0.2 for a symmetric mode-I crack); a crack
+#: through the boundary is an edge crack (:class:`holocrack.edge.EdgeCrack`).
+MIN_GAP = 0.02
 #: The paper's search space: the box ``[-0.8L, 0.8L]^2`` ...
 SEARCH_HALF = 0.8
 #: ... and the minimum crack length ``0.1L`` (section "Numerical experiments").
@@ -151,8 +157,10 @@ class Plate:
         _positive("Plate.mu", self.mu)
         if self.plane not in PLANES:
             raise ValueError(f"Plate.plane must be one of {PLANES}, got {self.plane!r}")
-        if self.lam_tilde <= -self.mu:
-            raise ValueError(f"Plate.lam={self.lam} gives a non-positive-definite material")
+        if 3.0 * self.lam + 2.0 * self.mu <= 0.0:
+            raise ValueError(f"Plate.lam={self.lam} with mu={self.mu} is not an elastic material: "
+                             f"its bulk modulus lam + 2 mu / 3 is not positive (Poisson's ratio "
+                             f"outside (-1, 0.5)); expected lam > -2 mu / 3")
         if self.traction is None:
             object.__setattr__(self, "traction", float(self.lam))
         _finite("Plate.traction", self.traction)
@@ -335,11 +343,18 @@ class Problem:
             object.__setattr__(self, "search", SearchSpace.default(self.plate.L))
 
     def check_crack(self, crack: Crack, name: str = "crack") -> None:
-        """Raise ``ValueError`` unless the crack lies strictly inside the plate."""
+        """Raise ``ValueError`` unless the crack lies inside the plate, each tip at least
+        :data:`MIN_GAP` ``L`` from its boundary."""
         L = self.plate.L
         for tip in (crack.tip_plus, crack.tip_minus):
             if not (abs(tip.real) < L and abs(tip.imag) < L):
                 raise ValueError(f"{name} tip {tip} is not strictly inside the plate [-{L}, {L}]^2")
+            gap = L - max(abs(tip.real), abs(tip.imag))
+            if gap < MIN_GAP * L:
+                raise ValueError(
+                    f"{name} tip {tip} is {gap:.3g} from the plate's boundary, less than "
+                    f"{MIN_GAP:g} L: no model resolves so thin a ligament; a crack through the "
+                    f"boundary is an edge crack (holocrack.edge.EdgeCrack)")
 
     def on_crack(self, crack: Crack, points: np.ndarray | None = None) -> np.ndarray:
         """True for the points (default: the sensors) within ``ON_CRACK_TOL * L`` of the crack."""

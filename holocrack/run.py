@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from .io import atomic_write_text
+from .io import atomic_write_text, json_ready
 from .objective import detection_error
 from .problem import Crack
 
@@ -98,5 +98,8 @@ class Run:
         return cls(doc["outcome"], *frames)
 
     def save(self, path) -> None:
-        """Write :meth:`to_json` atomically to ``path``."""
-        atomic_write_text(path, self.to_json() + "\n")
+        """Write :meth:`to_json` atomically to ``path`` as strict JSON: a non-finite number
+        (the NaN of an uncertainty the sensors cannot determine) as ``null``, which
+        :meth:`from_json` reads back as ``None`` (NaN in a table)."""
+        doc = json_ready(json.loads(self.to_json()))
+        atomic_write_text(path, json.dumps(doc, allow_nan=False) + "\n")

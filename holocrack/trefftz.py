@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from .boundary import boundary_nodes, gauss_legendre
+from .checks import check_memory
 from .potentials import (
     crack_frames,
     displacements_from_potentials,
@@ -78,6 +79,9 @@ STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
 MAX_DEGREE = 96
 #: Default tolerance on the change of the responses between the last two degrees.
 TOL = 1e-6
+#: Bytes an evaluation holds per crack, point and basis term (measured: 2170 bytes per
+#: crack and point at degree 20, in tracemalloc's peak).
+BYTES_PER_TERM = 110
 
 
 def _n_edge(K: int) -> int:
@@ -417,6 +421,10 @@ class TrefftzModel:
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"cracks[{k}]")
             self.problem.check_off_crack(c, z, f"crack {k}")
+        check_memory(BYTES_PER_TERM * len(cracks) * z.size * (max(st[-1] for st in self.stages) + 1),
+                     f"the Trefftz model at {z.size} points for {len(cracks)} crack(s)",
+                     "evaluate fewer points (thin a full-field map: holocrack import --every) or "
+                     "fewer cracks at once")  # fmt: skip
         states, strains = self.fit(cracks, z)
         residual = np.array([s.residual for s in states])
         return Responses(

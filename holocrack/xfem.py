@@ -27,10 +27,10 @@ from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
-import psutil
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .checks import check_memory
 from .problem import Crack, Problem
 from .responses import Responses, check_outputs
 from .xfem_assembly import (
@@ -61,24 +61,15 @@ def memory_estimate(mesh_size: float) -> float:
     return BYTES_PER_DOF * dofs * math.log2(dofs)
 
 
-def _available_memory() -> float:
-    """Bytes of memory available to this process now."""
-    return float(psutil.virtual_memory().available)
-
-
 def _check_options(mesh_size: float, tip_radius: float, j_radius: float) -> None:
     """``ValueError`` for a mesh size out of range or too large for the memory, or bad radii."""
     if (isinstance(mesh_size, bool) or not isinstance(mesh_size, int | float)
             or not 0.0 < mesh_size <= MAX_MESH_SIZE):
         raise ValueError(f"XFEM mesh_size must be in (0, {MAX_MESH_SIZE}] (units of L, at least "
                          f"{round(2 / MAX_MESH_SIZE)} elements per side), got {mesh_size!r}")
-    need, have = memory_estimate(mesh_size), _available_memory()
-    if need > have:
-        n = round(2.0 / mesh_size)
-        raise ValueError(
-            f"XFEM mesh_size {mesh_size!r}: {n} x {n} elements need about {need / 2**30:.1f} GiB "
-            f"for the sparse solve, more than the {have / 2**30:.1f} GiB available"
-        )
+    n = round(2.0 / mesh_size)
+    check_memory(memory_estimate(mesh_size), f"XFEM mesh_size {mesh_size!r}: the sparse solve of "
+                 f"{n} x {n} elements", "choose a coarser mesh_size")
     if not tip_radius >= 0.0:
         raise ValueError(f"tip_radius must be >= 0, got {tip_radius!r}")
     if not j_radius > 0.0:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import holocrack as hc
-from holocrack import cli, cli_detect, detect
+from holocrack import checks, cli, cli_detect, detect
 from holocrack.ga import GAParameters
 from holocrack.io import read_sensors, write_sensors
 from holocrack.objective import add_noise
@@ -32,7 +32,7 @@ def _cli(capsys, *argv: str) -> tuple[int, str, str]:
     (["--model", "xfem", "--mesh-size", "0.7"], "XFEM mesh_size must be in (0, 0.25]"),
     (["--model", "xfem", "--mesh-size", "1e6"], "XFEM mesh_size must be in (0, 0.25]"),
     (["--model", "xfem", "--mesh-size", "0"], "XFEM mesh_size must be in (0, 0.25]"),
-    (["--model", "xfem", "--mesh-size", "0.0005"], "GiB for the sparse solve, more than the"),
+    (["--model", "xfem", "--mesh-size", "0.0005"], "the sparse solve of 4000 x 4000 elements needs about"),
     (["--model", "xfem", "--epochs", "5"], "--epochs applies to --model hnn, not to --model xfem"),
     (["--model", "hnn", "--mesh-size", "0.1"], "--mesh-size applies to --model xfem, not to"),
     (["--model", "xfem", "--kernel", "c"], "--kernel applies to --model hnn"),
@@ -139,6 +139,34 @@ def test_non_utf8_and_bom(tmp_path):
     (tmp_path / "p.json").write_bytes(b'{"plate": {"L": 1.0}} \xff')
     with pytest.raises(ValueError, match="p.json: the problem is not UTF-8 text"):
         read_problem(tmp_path / "p.json")
+
+
+def test_a_column_given_twice_is_refused(tmp_path):
+    write_sensors(tmp_path / "s.csv", E1.problem.sensors)
+    lines = (tmp_path / "s.csv").read_text().splitlines()
+    lines = [f"{line},{line.split(',')[3]}" for line in lines]  # eps_xx once more
+    (tmp_path / "s.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError) as e:
+        read_sensors(tmp_path / "s.csv")
+    assert str(e.value) == f"{tmp_path / 's.csv'}, line 1: column(s) eps_xx given twice; each column once"
+
+
+def test_a_large_sensor_csv_is_streamed_within_its_size(tmp_path):
+    """20,000 rows: the reader's peak Python memory stays below the file's size."""
+    import tracemalloc
+
+    n = 20_000
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-0.9, 0.9, (n, 2))
+    big = hc.Sensors(xy[:, 0] + 1j * xy[:, 1], rng.standard_normal((n, 3)))
+    write_sensors(tmp_path / "big.csv", big)
+    size = (tmp_path / "big.csv").stat().st_size
+    tracemalloc.start()
+    got = read_sensors(tmp_path / "big.csv")
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    np.testing.assert_array_equal(got.strains, big.strains)
+    assert peak < size, (peak, size)
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -258,10 +286,24 @@ def test_one_sensor_is_refused_before_the_search(capsys, tmp_path, no_search):
     data, prob = _user_case(tmp_path, E1.problem.sensors.strains, n=1)
     rc, out, err = _cli(capsys, "detect", "--data", data, "--problem", prob)
     assert rc == 2 and out == ""
-    assert err == (f"holocrack detect: error: {data}: 1 sensor(s) give 3 strain values, fewer than "
+    assert err == (f"holocrack detect: error: {data}: 1 sensor(s) give 3 values, fewer than "
                    f"the 4 unknowns of a crack (the x and y of its two tips): these data cannot "
                    f"determine a crack; give at least 2 sensors (more to tell the crack from the "
                    f"noise)\n")
+
+
+def test_the_api_refuses_what_the_command_line_refuses():
+    """detect itself: one sensor, microstrain data, a refine that is not a bool."""
+    p = E1.problem
+    one = Problem(p.plate, hc.Sensors(p.sensors.z[:1], p.sensors.strains[:1]), p.search)
+    with pytest.raises(ValueError, match=r"^the measured strains: 1 sensor\(s\) give 3 values, "
+                                         r"fewer than the 4 unknowns of a crack"):
+        detect(None, one, "ga-trefftz", max_generations=0)
+    with pytest.raises(ValueError, match=r"^detect: measurements: the measured strains .* are "
+                                         r"9.8\de\+05 times .*microstrain\? multiply by 1e-6"):
+        detect(p.sensors.strains * 1e6, p, "ga-trefftz", max_generations=0)
+    with pytest.raises(ValueError, match="detect: refine must be True, False or None"):
+        detect(None, p, "ga-trefftz", refine="no", max_generations=0)
 
 
 @pytest.mark.parametrize("factor, hint", [
@@ -279,7 +321,7 @@ def test_strains_on_a_wrong_scale_are_refused_before_the_search(capsys, tmp_path
         rc, out, err = _cli(capsys, "detect", "--data", data, "--problem", prob)
     assert rc == 2 and out == "" and err.count("\n") == 1
     assert err.startswith(f"holocrack detect: error: {data}: the measured strains (RMS ")
-    assert f"more than a factor {cli_detect.SCALE_LIMIT:g} off: the data are likely in other " \
+    assert f"more than a factor {checks.SCALE_LIMIT:g} off: the data are likely in other " \
            f"units than plain strain {hint}" in err
     assert "or the problem JSON's load or material is not theirs" in err
 
@@ -292,12 +334,12 @@ def test_every_shipped_case_is_on_the_scale_of_its_plate():
     problems += [(name, load_case(*case_paths(name))[0]) for name in CASES]
     assert len(problems) == 21
     for name, problem in problems:
-        cli_detect.check_scale(problem, name)
+        checks.check_scale(problem, problem.sensors.strains, name)
         # a tenth of the band either way still passes: the band is far from every case
-        for factor in (cli_detect.SCALE_LIMIT / 10, 10 / cli_detect.SCALE_LIMIT):
+        for factor in (checks.SCALE_LIMIT / 10, 10 / checks.SCALE_LIMIT):
             scaled = replace(problem, sensors=hc.Sensors(problem.sensors.z,
                                                          problem.sensors.strains * factor))
-            cli_detect.check_scale(scaled, name)
+            checks.check_scale(scaled, scaled.sensors.strains, name)
 
 
 def test_records_are_strict_json_when_the_sensors_cannot_determine_the_crack(capsys, tmp_path,
@@ -338,3 +380,43 @@ def test_the_problem_jsons_noise_level_is_used_with_a_target_too(capsys, tmp_pat
                       "30")
     assert "noise         level m = 0.05, given with the data (problem JSON)" in out
     assert "noise level m = 0.05, given)" in out
+
+
+def test_a_trefftz_evaluation_larger_than_the_memory_is_refused(monkeypatch):
+    """The estimate (BYTES_PER_TERM per crack, point and basis term at the largest degree)
+    against the memory available: refused by name before any allocation."""
+    from holocrack import checks as ck
+    from holocrack.trefftz import BYTES_PER_TERM, TrefftzModel
+
+    monkeypatch.setattr(ck, "available_memory", lambda: 2.0**20)  # 1 MiB left
+    z = np.linspace(-0.9, 0.9, 1000) + 0.5j
+    need = BYTES_PER_TERM * 2 * z.size * 49 / 2**30
+    with pytest.raises(ValueError, match=rf"^the Trefftz model at 1000 points for 2 crack\(s\) "
+                                         rf"needs about {need:.1f} GiB, more than the 0.0 GiB "
+                                         rf"available; evaluate fewer points"):
+        TrefftzModel(E1.problem).evaluate([E1.crack, E1.crack], points=z)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Plate(lam=-5.0), r"Plate.lam=-5.0 with mu=1.0 is not an elastic material: its bulk "
+                              r"modulus lam \+ 2 mu / 3 is not positive"),
+    (lambda: hc.experiment(1.0), r"experiment must be one of \(1, 2, 3\), got 1.0"),
+    (lambda: hc.experiment(True), r"experiment must be one of \(1, 2, 3\), got True"),
+    (lambda: E1.problem.check_crack(hc.Crack(0.999 + 0j, -0.999 + 0j)),
+     r"crack tip \(0.999\+0j\) is 0.001 from the plate's boundary, less than 0.02 L: no model "
+     r"resolves so thin a ligament; a crack through the boundary is an edge crack"),
+])
+def test_silent_inputs_are_refused_by_name(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+    Plate(lam=-0.6)  # just above -2 mu / 3: Poisson's ratio near -1, an elastic material
+
+
+def test_a_saved_run_is_strict_json(tmp_path):
+    """Run.save writes a NaN (an uncertainty the sensors cannot determine) as null."""
+    run = detect(None, E1.problem, "ga-trefftz", max_generations=0, refine=False)
+    run.outcome["best_fitness_std"] = float("nan")
+    run.save(tmp_path / "r.json")
+    text = (tmp_path / "r.json").read_text()
+    assert "NaN" not in text and json.loads(text)["outcome"]["best_fitness_std"] is None
+    assert hc.Run.from_json(text).outcome["x_plus"] == run.outcome["x_plus"]
