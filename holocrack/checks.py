@@ -11,7 +11,7 @@ import math
 import numpy as np
 import psutil
 
-from .problem import Crack, Problem, Sensors
+from .problem import Crack, Problem, Sensors, strain_from_stress
 
 __all__ = ["MAX_NOISE", "SCALE_LIMIT", "UNKNOWNS", "available_memory", "check_count",
            "check_integer", "check_memory", "check_noise", "check_scale", "check_searchable",
@@ -21,8 +21,8 @@ __all__ = ["MAX_NOISE", "SCALE_LIMIT", "UNKNOWNS", "available_memory", "check_co
 MAX_NOISE = 1.0
 #: The unknowns of a crack: the x and y of its two tips (eq. (12)).
 UNKNOWNS = 4
-#: Measured strains whose RMS is more than this factor above or below the model's for the
-#: problem's plate, load and material (:func:`check_scale`) are refused: the shipped cases
+#: Measured strains whose RMS is more than this factor above or below the uncracked plate's
+#: under the problem's load and material (:func:`check_scale`) are refused: the shipped cases
 #: (experiments I-III, the 18 of :mod:`holocrack.cases`) lie within 0.98 and 2.43, per cent
 #: data at about 100, microstrain at 1e6.
 SCALE_LIMIT = 30.0
@@ -117,34 +117,17 @@ def _rms(x: np.ndarray) -> float:
     return top * math.sqrt(float(np.mean((x / top) ** 2))) if top > 0 else 0.0
 
 
-def _reference_crack(problem: Problem) -> Crack | None:
-    """A crack of the search space through no sensor: centred in the box, of its minimum
-    length (at least 0.1 L), horizontal, vertical or a quarter box off the centre."""
-    b = problem.search
-    centre = complex((b.x_min + b.x_max) / 2, (b.y_min + b.y_max) / 2)
-    h = max(b.min_length, 0.1 * problem.plate.L)
-    shift = complex(b.x_max - b.x_min, b.y_max - b.y_min) / 4
-    for c, d in ((centre, h), (centre, 1j * h), (centre + shift, h), (centre - shift, 1j * h)):
-        crack = Crack(c + d / 2, c - d / 2)
-        if not problem.on_crack(crack).any():
-            return crack
-    return None
-
-
 def check_scale(problem: Problem, measured: np.ndarray | None, source: str) -> None:
     """Refuse measured strains (n_s, 3) off the plate's scale by more than
-    :data:`SCALE_LIMIT`, named by ``source``: their RMS against that of the Trefftz model's
-    strains at a crack of the search space (under the problem's load and material). Data
-    that are not finite or all zero are left to :func:`measured_values`."""
+    :data:`SCALE_LIMIT`, named by ``source``: their RMS against that of the uncracked
+    plate's uniform strains under its load and material (``sigma_yy = T``,
+    :func:`~holocrack.problem.strain_from_stress`; a crack changes them by a factor of a
+    few). Data that are not finite or all zero are left to :func:`measured_values`."""
     if measured is None or not np.all(np.isfinite(measured)) or not np.any(measured):
         return
-    crack = _reference_crack(problem)
-    if crack is None:
-        return
-    from .trefftz import TrefftzModel  # the check's model, whatever the search's
-
-    model = TrefftzModel(problem).evaluate([crack], outputs=("strains",)).strains[0]
-    expected, got = _rms(model), _rms(np.asarray(measured, dtype=float))
+    plate = problem.plate
+    expected = _rms(np.array(strain_from_stress(plate, 0.0, plate.traction, 0.0)))
+    got = _rms(np.asarray(measured, dtype=float))
     ratio = got / expected if expected > 0 else math.inf
     if 1 / SCALE_LIMIT <= ratio <= SCALE_LIMIT:
         return
@@ -152,10 +135,10 @@ def check_scale(problem: Problem, measured: np.ndarray | None, source: str) -> N
     hint = _UNITS.get(power, f"off by about 1e{power}")
     raise ValueError(
         f"{source}: the measured strains (RMS {got:.3g}) are {ratio:.3g} times the strains this "
-        f"plate's load and material give (RMS {expected:.3g}, the Trefftz model at a crack of "
-        f"the search space), more than a factor {SCALE_LIMIT:g} off: the data are likely in "
-        f"other units than plain strain ({hint}; strain is a plain number: 0.001 is 0.1 % or "
-        f"1000 microstrain), or the problem JSON's load or material is not theirs")
+        f"plate's load and material give (RMS {expected:.3g}, the uncracked plate under its "
+        f"load), more than a factor {SCALE_LIMIT:g} off: the data are likely in other units "
+        f"than plain strain ({hint}; strain is a plain number: 0.001 is 0.1 % or 1000 "
+        f"microstrain), or the problem JSON's load or material is not theirs")
 
 
 def check_searchable(problem: Problem, deltas: dict[str, float], target: Crack | None,

@@ -19,9 +19,9 @@ prints the level and where it comes from (``noise`` line; the refined crack's ``
 Refused before the search, beside the options: data that cannot determine a crack (no more
 strain values than its 4 unknowns: a single sensor), and strains on the wrong scale for the
 plate (:func:`holocrack.checks.check_scale`: their RMS more than
-:data:`~holocrack.checks.SCALE_LIMIT` times larger or smaller than the Trefftz model's at a
-crack of the search space, under the problem's load and material; per cent, per mille or
-microstrain data), named by their file (:func:`holocrack.detection.detect` refuses both too).
+:data:`~holocrack.checks.SCALE_LIMIT` times larger or smaller than the uncracked plate's
+under the problem's load and material; per cent, per mille or microstrain data), named by
+their file (:func:`holocrack.detection.detect` refuses both too).
 
 ``--records`` writes the whole run (:meth:`holocrack.run.Run.save`, strict JSON: a
 non-finite number, the NaN of an uncertainty the sensors cannot determine or an infinite

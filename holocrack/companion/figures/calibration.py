@@ -14,7 +14,7 @@ import numpy as np
 
 from ... import calibration as cal
 from ...calibration_store import clean_data, run_calibration
-from ...noise import weighted_residuals
+from ...noise import MODEL_ERROR, model_error, weighted_residuals
 from ..calibration import page_numbers
 from ..figure import Figure
 
@@ -66,22 +66,27 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     missed = runs[runs.identifiable & ~runs.in_posterior]
     numbers |= {"missed": len(missed),
                 "missed_discrepant": int((missed.discrepancy_chi2 > cal.CHI2_4D).sum()),
-                "discrepant": int((runs.discrepancy_chi2 > cal.CHI2_4D).sum())}
+                "discrepant": int((runs.discrepancy_chi2 > cal.CHI2_4D).sum()),
+                "model_error": MODEL_ERROR}
     return SimpleNamespace(runs=runs, summary=summary, numbers=numbers, texts=texts)
 
 
 def discrepancy(cases, clean, degree: int | None = None) -> list[float]:
     """Per run (``cases``, their clean strains ``clean``), the chi-square at the true crack of
-    the clean data against the Trefftz model (the posterior's model), weighted by the noise
-    of eq. (19) at the run's level (:func:`holocrack.noise.weighted_residuals`): zero for a
-    model that reproduces the data; above the 4-dof quantile (``CHI2_4D``), the discrepancy
-    alone can move the estimate out of a 95 % region."""
-    models, strains, out = {}, {}, []
+    the clean data against the Trefftz model (the posterior's model), weighted as the
+    likelihood weighs them: the noise of eq. (19) at the run's level and the model's own
+    error at the crack (:func:`holocrack.noise.weighted_residuals`,
+    :func:`holocrack.noise.model_error`): zero for a model that reproduces the data; above
+    the 4-dof quantile (``CHI2_4D``), the discrepancy alone can move the estimate out of a
+    95 % region."""
+    models, fits, out = {}, {}, []
     for c, s in zip(cases, clean, strict=True):
         if c.layout not in models:
             models[c.layout] = cal.trefftz_model(cal.layout_problem(c.layout), degree)
         key = (c.layout, c.crack)
-        if key not in strains:
-            strains[key] = models[c.layout].evaluate([c.true_crack], outputs=("strains",)).strains[0]
-        out.append(float(np.sum(weighted_residuals(strains[key], s, c.noise) ** 2)))
+        if key not in fits:
+            fits[key] = models[c.layout].evaluate([c.true_crack], outputs=("strains",))
+        r = fits[key]
+        error = float(model_error(r.states, c.model_error)[0])
+        out.append(float(np.sum(weighted_residuals(r.strains[0], s, c.noise, error) ** 2)))
     return out
