@@ -44,6 +44,7 @@ from .checks import check_count, check_integer, check_noise, check_scale, check_
 from .cli_report import print_outcome
 from .detection import detect
 from .experiments import experiment
+from .fullfield import MAX_SENSORS, thin
 from .ga import GAParameters
 from .io import check_output
 from .noise import MODEL_ERROR, check_level, check_model_error
@@ -90,6 +91,10 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the least relative error of the Trefftz model, added to the noise "
                              "in the adequacy check and the posterior (default "
                              f"{MODEL_ERROR:g}; the model's own estimate where larger)")
+    parser.add_argument("--max-sensors", type=int, default=MAX_SENSORS, metavar="N",
+                        help="data with more sensors (a full-field map) are thinned to at most N, "
+                             f"spread over the map (default {MAX_SENSORS}; "
+                             "holocrack.fullfield.thin)")
     parser.add_argument("--score-only", action="store_true",
                         help="the problem JSON's target only scores the answer (its error E is "
                              "printed): the search stops as on data without a target")
@@ -130,6 +135,12 @@ def _case(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None
     if args.problem is None:
         raise _Refused("--data needs --problem FILE.json")
     problem, target = load_case(args.data, args.problem)
+    if problem.sensors.n > args.max_sensors:
+        kept = thin(problem.sensors, args.max_sensors)
+        print(f"holocrack detect: note: {args.data} has {problem.sensors.n} sensors; the detection "
+              f"uses {kept.n} of them, spread over the map (--max-sensors {args.max_sensors})",
+              file=sys.stderr)  # fmt: skip
+        problem = replace(problem, sensors=kept)
     level = read_noise_level(args.problem)
     try:
         check_count(problem.sensors.strains, args.data)
@@ -147,6 +158,7 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     check_level(args.assumed_noise, "--assumed-noise")
     check_model_error(args.model_error, "--model-error")
     check_integer("--posterior-budget", args.posterior_budget, 1)
+    check_integer("--max-sensors", args.max_sensors, 4)
     if args.max_generations is not None and args.max_generations < 0:
         raise _Refused(f"--max-generations must be at least 0, got {args.max_generations}")
     if args.plot is not None:
