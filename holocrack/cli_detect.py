@@ -158,7 +158,9 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     check_level(args.assumed_noise, "--assumed-noise")
     check_model_error(args.model_error, "--model-error")
     check_integer("--posterior-budget", args.posterior_budget, 1)
-    check_integer("--max-sensors", args.max_sensors, 4)
+    if args.max_sensors < 4:
+        raise _Refused(f"--max-sensors must be at least 4 (a crack has 4 unknowns), got "
+                       f"{args.max_sensors}")
     if args.max_generations is not None and args.max_generations < 0:
         raise _Refused(f"--max-generations must be at least 0, got {args.max_generations}")
     if args.plot is not None:

@@ -86,6 +86,9 @@ def test_the_posterior_on_the_command_line(tmp_path, capsys):
     (["--posterior-budget", "0"], "--posterior-budget must be a positive integer"),
     (["--assumed-noise", "0"], "--assumed-noise must be a level m in (0, 1]"),
     (["--assumed-noise", "1.5"], "--assumed-noise must be a level m in (0, 1]"),
+    (["--model-error", "-0.1"], "--model-error must be a relative model error in [0, 1), got -0.1"),
+    (["--model-error", "1"], "--model-error must be a relative model error in [0, 1), got 1.0"),
+    (["--max-sensors", "3"], "--max-sensors must be at least 4 (a crack has 4 unknowns), got 3"),
 ])
 def test_bad_assessment_options_are_refused_by_name(capsys, argv, message):
     rc = cli.main(["detect", "--experiment", "1", *argv])
