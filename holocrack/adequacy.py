@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from .noise import MODEL_ERROR, check_level, check_model_error, model_error, weighted_residuals
+from .noise import MODEL_ERROR, check_level, check_model_error, estimated_error, weighted_residuals
 from .problem import Crack, Problem
 from .responses import Model
 
@@ -62,7 +62,8 @@ CAUSES = ("another crack", "an edge crack", "other supports or loads", "a faulty
 class Adequacy:
     """The adequacy of a fit (module notes): ``chi2`` of the weighted residuals with ``dof``
     degrees of freedom, its ``p_value``, ``adequate`` (``p_value >= alpha``), the ``noise``
-    level used and whether it was ``noise_given``; ``sensor_residuals`` (n_s,) the weighted
+    level used and whether it was ``noise_given``; the relative ``model_error`` ``e`` the
+    weighting added (:mod:`holocrack.noise`); ``sensor_residuals`` (n_s,) the weighted
     residual norm per sensor; ``outliers``, each ``{"sensor", "x", "y", "residual"}``
     (residual in noise standard deviations); ``message`` for a user."""
 
@@ -73,6 +74,7 @@ class Adequacy:
     alpha: float
     noise: float
     noise_given: bool
+    model_error: float
     sensor_residuals: np.ndarray
     outliers: list[dict] = field(default_factory=list)
     message: str = ""
@@ -82,7 +84,8 @@ class Adequacy:
         return {
             "adequate": self.adequate, "p_value": self.p_value, "chi2": self.chi2,
             "dof": self.dof, "alpha": self.alpha, "noise": self.noise,
-            "noise_given": self.noise_given, "outliers": [dict(o) for o in self.outliers],
+            "noise_given": self.noise_given, "model_error": self.model_error,
+            "outliers": [dict(o) for o in self.outliers],
             "message": self.message,
         }  # fmt: skip
 
@@ -142,7 +145,8 @@ def adequacy(
     if measured is None:
         raise ValueError("adequacy needs measured strains: pass measured or sensors with strains")
     m = float(assumed if noise is None else noise)
-    r = weighted_residuals(model, measured, m, check_model_error(model_error))
+    e = check_model_error(model_error)
+    r = weighted_residuals(model, measured, m, e)
     if r.ndim != 1:
         raise ValueError(f"model must be the strains of one crack, (n_s, 3); got {np.shape(model)}")
     dof = r.size - N_PARAMETERS
@@ -152,7 +156,7 @@ def adequacy(
     chi2 = float(np.sum(r**2))
     p = float(stats.chi2.sf(chi2, dof))
     norms = np.linalg.norm(r.reshape(measured.shape), axis=1)
-    out = Adequacy(p >= alpha, p, chi2, dof, float(alpha), m, noise is not None, norms,
+    out = Adequacy(p >= alpha, p, chi2, dof, float(alpha), m, noise is not None, e, norms,
                    _outliers(problem, norms, float(outlier_z), float(alpha)))  # fmt: skip
     out.message = _message(out)
     return out
@@ -161,9 +165,9 @@ def adequacy(
 def fit_adequacy(problem: Problem, model: Model, crack: Crack, measured: np.ndarray | None = None,
                  noise: float | None = None, **options) -> Adequacy:  # fmt: skip
     """:func:`adequacy` of ``crack``'s fit by the forward ``model`` (its strains at
-    ``problem``'s sensors and its own error estimate there, :func:`holocrack.noise.model_error`);
+    ``problem``'s sensors and its own error estimate there, :func:`holocrack.noise.estimated_error`);
     ``options`` those of :func:`adequacy` (``model_error`` the least error)."""
     r = model.evaluate([crack], outputs=("strains",))
     floor = options.pop("model_error", MODEL_ERROR)
     return adequacy(problem, r.strains[0], measured, noise,
-                    model_error=float(model_error(r.states, floor)[0]), **options)  # fmt: skip
+                    model_error=float(estimated_error(r.states, 1, floor)[0]), **options)  # fmt: skip

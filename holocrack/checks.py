@@ -13,12 +13,14 @@ import psutil
 
 from .problem import Crack, Problem, Sensors, strain_from_stress
 
-__all__ = ["MAX_NOISE", "SCALE_LIMIT", "UNKNOWNS", "available_memory", "check_count",
+__all__ = ["CHECKED_FROM", "MAX_NOISE", "SCALE_LIMIT", "UNKNOWNS", "available_memory", "check_count",
            "check_integer", "check_memory", "check_noise", "check_scale", "check_searchable",
            "check_seed", "measured_values"]  # fmt: skip
 
 #: The largest noise level ``m`` accepted (eq. (19); 1 is 100 %).
 MAX_NOISE = 1.0
+#: Memory estimates (bytes) from which :func:`check_memory` asks the system.
+CHECKED_FROM = 2.0**28
 #: The unknowns of a crack: the x and y of its two tips (eq. (12)).
 UNKNOWNS = 4
 #: Measured strains whose RMS is more than this factor above or below the uncracked plate's
@@ -40,7 +42,10 @@ def available_memory() -> float:
 def check_memory(need: float, what: str, hint: str) -> None:
     """Refuse, naming ``what`` and the ``hint`` of how to need less, a computation whose
     estimate ``need`` (bytes) exceeds the memory available now (:func:`available_memory`):
-    a clear error instead of a process the system kills without a word."""
+    a clear error instead of a process the system kills without a word. Estimates below
+    :data:`CHECKED_FROM` pass unasked (asking the system costs about 0.1 ms)."""
+    if need < CHECKED_FROM:
+        return
     have = available_memory()
     if need > have:
         raise ValueError(f"{what} needs about {need / 2**30:.1f} GiB, more than the "
@@ -105,10 +110,11 @@ def check_count(values: np.ndarray | None, source: str) -> None:
     """Refuse data (n_s, c) with no more values than a crack has unknowns
     (:data:`UNKNOWNS`), named by ``source``."""
     if values is not None and np.size(values) <= UNKNOWNS:
+        least = UNKNOWNS // max(1, np.size(values) // max(1, len(values))) + 1
         raise ValueError(f"{source}: {len(values)} sensor(s) give {np.size(values)} values, "
                          f"fewer than the {UNKNOWNS} unknowns of a crack (the x and y of its two "
-                         f"tips): these data cannot determine a crack; give at least 2 sensors "
-                         f"(more to tell the crack from the noise)")  # fmt: skip
+                         f"tips): these data cannot determine a crack; give at least {least} "
+                         f"sensors (more to tell the crack from the noise)")  # fmt: skip
 
 
 def _rms(x: np.ndarray) -> float:

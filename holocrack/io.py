@@ -99,34 +99,49 @@ def read_text(path: Path, what: str) -> str:
         ) from None
 
 
-def _rows(path: Path):
-    """``(line number, fields)`` of the CSV's non-blank lines, streamed (UTF-8, a byte-order
-    mark dropped); ``ValueError`` naming the file when it cannot be read or is not UTF-8."""
+def _bad_utf8(path: Path) -> ValueError:
+    """The error for a file that is not UTF-8: its first bad byte, offset and line (read
+    whole, on this error's path only)."""
+    raw = Path(path).read_bytes()
+    start = 3 if raw.startswith(b"\xef\xbb\xbf") else 0
     try:
-        f = open(path, "rb")
+        raw[start:].decode("utf-8")
+    except UnicodeDecodeError as e:
+        at = start + e.start
+        line = raw[:at].count(b"\n") + 1
+        return ValueError(f"{path}: sensor data is not UTF-8 text (byte 0x{raw[at]:02x} at offset "
+                          f"{at}, line {line}); save the file as UTF-8")  # fmt: skip
+    return ValueError(f"{path}: sensor data is not UTF-8 text; save the file as UTF-8")
+
+
+def _rows(path: Path):
+    """``(line number, fields)`` of the CSV's non-blank rows, streamed (UTF-8, a byte-order
+    mark dropped; lines ended by LF, CRLF or a lone CR); ``ValueError`` naming the file when
+    it cannot be read, is not UTF-8 or is not CSV."""
+    try:
+        f = open(path, encoding="utf-8-sig", newline="")
     except OSError as e:
         raise ValueError(f"{path}: cannot read sensor data ({e.strerror})") from None
     with f:
-        offset = 0
-        for lineno, raw in enumerate(f, 1):
-            try:
-                line = raw.decode("utf-8-sig" if lineno == 1 else "utf-8")
-            except UnicodeDecodeError as e:
-                raise ValueError(
-                    f"{path}: sensor data is not UTF-8 text (byte 0x{raw[e.start]:02x} at offset "
-                    f"{offset + e.start}, line {lineno}); save the file as UTF-8") from None
-            offset += len(raw)
-            if line.strip():
-                yield lineno, next(csv.reader([line]))
+        reader = csv.reader(f)
+        try:
+            for row in reader:
+                if any(field.strip() for field in row):
+                    yield reader.line_num, row
+        except UnicodeDecodeError:
+            raise _bad_utf8(path) from None
+        except csv.Error as e:
+            raise ValueError(f"{path}, line {reader.line_num}: not CSV ({e})") from None
 
 
 def _header(path: Path, fields: list[str]) -> list[str]:
-    """The column names, checked: every required one, none twice."""
+    """The column names, checked: every required one, none of those used given twice."""
     header = [h.strip() for h in fields]
-    twice = sorted({h for h in header if header.count(h) > 1})
+    used = REQUIRED + DISPLACEMENT
+    twice = [c for c in used if header.count(c) > 1]
     if twice:
-        raise ValueError(f"{path}, line 1: column(s) {', '.join(twice)} given twice; each column "
-                         f"once")  # fmt: skip
+        raise ValueError(f"{path}, line 1: column(s) {', '.join(repr(c) for c in twice)} given "
+                         f"twice; each column once")  # fmt: skip
     missing = [c for c in REQUIRED if c not in header]
     if missing:
         raise ValueError(

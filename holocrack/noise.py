@@ -10,7 +10,7 @@ largest degree). That error is a second, independent Gaussian term of standard d
 ``e ms^(1/2)`` on every value, ``ms = mean_c rms_c^2`` the mean square of all measured values
 and ``e`` the model's relative error at the crack (:func:`model_error`: the Trefftz model's
 own estimate, the change of its strains between its last two degrees, at least
-:data:`MODEL_ERROR`). So each value has the variance (:func:`noise_sigma`)::
+:data:`MODEL_ERROR`; :func:`estimated_error`). So each value has the variance (:func:`noise_sigma`)::
 
     sigma_c^2 = (m rms_c)^2 + e^2 ms.
 
@@ -34,7 +34,7 @@ from scipy import special
 from .checks import check_noise
 
 __all__ = ["MODEL_ERROR", "NOISE_PRIOR", "check_level", "check_model_error", "gaussian_loglike",
-           "model_error", "noise_scale", "noise_sigma", "noise_summary",
+           "estimated_error", "noise_scale", "noise_sigma", "noise_summary",
            "weighted_residuals"]  # fmt: skip
 
 #: Support of the log-uniform prior of an unknown noise level ``m``.
@@ -83,13 +83,15 @@ def noise_scale(measured: np.ndarray) -> np.ndarray:
     return rms
 
 
-def model_error(states: Sequence, floor: float = MODEL_ERROR) -> np.ndarray:
-    """The relative model error ``e`` (N,) of each crack's fit from its model's ``states``
-    (:attr:`holocrack.responses.Responses.states`): ``sqrt(change)``, the Trefftz model's
-    change of the strains between its last two degrees (eq. (13)'s fitness,
+def estimated_error(states: Sequence, n: int, floor: float = MODEL_ERROR) -> np.ndarray:
+    """The relative model error ``e`` (n,) of each of ``n`` cracks' fits from their model's
+    ``states`` (:attr:`holocrack.responses.Responses.states`): ``sqrt(change)``, the Trefftz
+    model's change of the strains between its last two degrees (eq. (13)'s fitness,
     :class:`holocrack.trefftz.TrefftzState`), at least ``floor``; ``floor`` for a model
-    without that estimate."""
+    without that estimate (or without one state a crack)."""
     floor = check_model_error(floor, "floor")
+    if len(states) != n:
+        return np.full(n, floor)
     change = np.array([getattr(s, "change", 0.0) for s in states], dtype=float)
     return np.maximum(np.sqrt(np.where(np.isfinite(change), change, 1.0)), floor)
 
@@ -128,8 +130,10 @@ def weighted_residuals(model: np.ndarray, measured: np.ndarray, m: float = 1.0,
 def _levels(n: int) -> np.ndarray:
     """The nodes of the trapezoidal rule in ``log m`` over :data:`NOISE_PRIOR`: spaced at
     most half the conditional's width ``1 / sqrt(2 n)`` (and 0.02), where the rule on a
-    Gaussian inside the prior is exact to about 1e-8 (a conditional cut off at the prior's
-    end, data that ask for ``m`` below 1e-4 without a model error, to about 1e-2)."""
+    Gaussian inside the prior is exact to about 1e-8. A conditional cut off at either end of
+    the prior is integrated less well (data that ask for ``m`` below 1e-4 without a model
+    error, or above 1, a crack far from the data: errors of 1e-2 to a few tenths of a nat,
+    growing with ``n``), where the likelihood is either at its cap or negligible."""
     lo, hi = (math.log(v) for v in NOISE_PRIOR)
     h = min(0.02, 0.5 / math.sqrt(2.0 * n))
     return np.linspace(lo, hi, int(math.ceil((hi - lo) / h)) + 1)

@@ -87,8 +87,8 @@ from .noise import (
     NOISE_PRIOR,
     check_level,
     check_model_error,
+    estimated_error,
     gaussian_loglike,
-    model_error,
     noise_scale,
     noise_summary,
 )
@@ -149,7 +149,7 @@ class CrackLikelihood:
     """``log L(p)`` (module notes) of a population of tips ``p`` (n, 4) -> (n,), by one
     ``model.evaluate`` of its admissible cracks; ``-inf`` for the others (outside the box,
     shorter than ``min_length``, or through a sensor). Each crack's model error is the
-    model's own estimate at it (:func:`holocrack.noise.model_error`, at least
+    model's own estimate at it (:func:`holocrack.noise.estimated_error`, at least
     ``model_error``), or with ``estimate=False`` that least one alone (the exploration's
     cheap model: its own error, several per cent at degree 16, would widen its posterior far
     beyond the accurate one's, and the importance weights would collapse). With ``record``,
@@ -188,7 +188,7 @@ class CrackLikelihood:
             self.evaluations += len(cracks)
             sq[chunk] = np.sum((r.strains - self.measured) ** 2, axis=1)
             if self.estimate:
-                error[chunk] = model_error(r.states, self.floor)
+                error[chunk] = estimated_error(r.states, len(cracks), self.floor)
         if self.record:
             self.seen.update((p.tobytes(), (q, e)) for p, q, e in zip(points, sq, error))
         return sq, error

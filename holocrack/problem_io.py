@@ -31,7 +31,7 @@ import numpy as np
 
 from .checks import check_noise
 from .io import atomic_write_text, read_sensors, read_text
-from .problem import Crack, Plate, Problem, SearchSpace
+from .problem import MIN_GAP, Crack, Plate, Problem, SearchSpace
 
 __all__ = ["load_case", "read_noise_level", "read_problem", "write_problem"]
 
@@ -133,9 +133,12 @@ def _search(path: Path, get: dict, L: float) -> SearchSpace:
         search = SearchSpace(**box)
     except ValueError as e:
         raise ValueError(f"{path}, field search: {e}") from None
-    if box["x_min"] <= -L or box["x_max"] >= L or box["y_min"] <= -L or box["y_max"] >= L:
+    inner = (1.0 - MIN_GAP) * L
+    if box["x_min"] < -inner or box["x_max"] > inner or box["y_min"] < -inner or box["y_max"] > inner:
         raise ValueError(
-            f"{path}, field search: the search space must lie strictly inside the plate"
+            f"{path}, field search: the search space must lie inside the plate, at least "
+            f"{MIN_GAP:g} L from its boundary (within [-{inner:g}, {inner:g}]^2): a crack tip "
+            f"nearer the boundary is refused"
         )
     return search
 

@@ -174,17 +174,18 @@ def test_known_and_marginal_noise_likelihoods_are_their_closed_forms():
 
 
 def test_the_model_error_is_the_trefftz_change_with_a_floor():
-    from holocrack.noise import MODEL_ERROR, model_error
+    from holocrack.noise import MODEL_ERROR, estimated_error
     from holocrack.trefftz import TrefftzModel
 
     problem = hc.experiment(1, load_data=False).problem
     crack = hc.experiment(1, load_data=False).crack
     r = TrefftzModel(problem, degree=12).evaluate([crack], outputs=("strains",))
-    e = model_error(r.states)
+    e = estimated_error(r.states, 1)
     assert e[0] == pytest.approx(math.sqrt(r.states[0].change)) and e[0] > MODEL_ERROR
-    assert model_error([None]).tolist() == [MODEL_ERROR]  # no estimate: the floor
+    assert estimated_error([None], 1).tolist() == [MODEL_ERROR]  # no estimate: the floor
+    assert estimated_error([], 2).tolist() == [MODEL_ERROR] * 2  # a model without states
     with pytest.raises(ValueError, match="floor must be a relative model error"):
-        model_error(r.states, -1.0)
+        estimated_error(r.states, 1, -1.0)
 
 
 def test_admissible_fraction_matches_monte_carlo():

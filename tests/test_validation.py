@@ -148,7 +148,7 @@ def test_a_column_given_twice_is_refused(tmp_path):
     (tmp_path / "s.csv").write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError) as e:
         read_sensors(tmp_path / "s.csv")
-    assert str(e.value) == f"{tmp_path / 's.csv'}, line 1: column(s) eps_xx given twice; each column once"
+    assert str(e.value) == f"{tmp_path / 's.csv'}, line 1: column(s) 'eps_xx' given twice; each column once"
 
 
 def test_a_large_sensor_csv_is_streamed_within_its_size(tmp_path):

@@ -14,7 +14,7 @@ import numpy as np
 
 from ... import calibration as cal
 from ...calibration_store import clean_data, run_calibration
-from ...noise import MODEL_ERROR, model_error, weighted_residuals
+from ...noise import estimated_error, weighted_residuals
 from ..calibration import page_numbers
 from ..figure import Figure
 
@@ -67,7 +67,7 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     numbers |= {"missed": len(missed),
                 "missed_discrepant": int((missed.discrepancy_chi2 > cal.CHI2_4D).sum()),
                 "discrepant": int((runs.discrepancy_chi2 > cal.CHI2_4D).sum()),
-                "model_error": MODEL_ERROR}
+                "model_error": cases[0].model_error}
     return SimpleNamespace(runs=runs, summary=summary, numbers=numbers, texts=texts)
 
 
@@ -76,7 +76,7 @@ def discrepancy(cases, clean, degree: int | None = None) -> list[float]:
     the clean data against the Trefftz model (the posterior's model), weighted as the
     likelihood weighs them: the noise of eq. (19) at the run's level and the model's own
     error at the crack (:func:`holocrack.noise.weighted_residuals`,
-    :func:`holocrack.noise.model_error`): zero for a model that reproduces the data; above
+    :func:`holocrack.noise.estimated_error`): zero for a model that reproduces the data; above
     the 4-dof quantile (``CHI2_4D``), the discrepancy alone can move the estimate out of a
     95 % region."""
     models, fits, out = {}, {}, []
@@ -87,6 +87,6 @@ def discrepancy(cases, clean, degree: int | None = None) -> list[float]:
         if key not in fits:
             fits[key] = models[c.layout].evaluate([c.true_crack], outputs=("strains",))
         r = fits[key]
-        error = float(model_error(r.states, c.model_error)[0])
+        error = float(estimated_error(r.states, 1, c.model_error)[0])
         out.append(float(np.sum(weighted_residuals(r.strains[0], s, c.noise, error) ** 2)))
     return out
