@@ -384,14 +384,17 @@ def test_the_problem_jsons_noise_level_is_used_with_a_target_too(capsys, tmp_pat
 
 def test_a_trefftz_evaluation_larger_than_the_memory_is_refused(monkeypatch):
     """The estimate (BYTES_PER_TERM per crack, point and basis term at the largest degree)
-    against the memory available: refused by name before any allocation."""
+    against the memory available: refused by name before any allocation (estimates below
+    CHECKED_FROM pass unasked)."""
     from holocrack import checks as ck
     from holocrack.trefftz import BYTES_PER_TERM, TrefftzModel
 
     monkeypatch.setattr(ck, "available_memory", lambda: 2.0**20)  # 1 MiB left
-    z = np.linspace(-0.9, 0.9, 1000) + 0.5j
-    need = BYTES_PER_TERM * 2 * z.size * 49 / 2**30
-    with pytest.raises(ValueError, match=rf"^the Trefftz model at 1000 points for 2 crack\(s\) "
+    z = np.linspace(-0.9, 0.9, 30_000) + 0.5j
+    need = BYTES_PER_TERM * 2 * z.size * 49
+    assert need > ck.CHECKED_FROM
+    need /= 2**30
+    with pytest.raises(ValueError, match=rf"^the Trefftz model at 30000 points for 2 crack\(s\) "
                                          rf"needs about {need:.1f} GiB, more than the 0.0 GiB "
                                          rf"available; evaluate fewer points"):
         TrefftzModel(E1.problem).evaluate([E1.crack, E1.crack], points=z)
