@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,13 +10,10 @@ import torch
 
 import holocrack as hc
 from holocrack import hnn, hnn_c, hnn_network, hnn_torch, potentials
+from holocrack.companion.validation import ABAQUS_EXP1 as ABAQUS
 from holocrack.problem import Crack, Plate, Problem, Sensors
 
 torch.set_num_threads(1)
-
-ABAQUS = (
-    Path(__file__).resolve().parents[2] / "shared" / "validation" / "exp1_abaqus_sensor_strains.txt"
-)
 
 
 def _t(x) -> torch.Tensor:
@@ -317,7 +313,6 @@ def exp1_seeds():
     return exp, hnn.HNNModel(exp.problem).evaluate([exp.crack] * 24, seed=list(range(24)))
 
 
-@pytest.mark.skipif(not ABAQUS.is_file(), reason="the authors' Abaqus data is not in this checkout")
 def test_experiment_1_true_crack_matches_abaqus_within_paper_accuracy(exp1_seeds):
     """F (eq. obj_function) at the true crack after 200 epochs, against the authors' Abaqus
     strains: median <= 0.006 (authors' implementation: 0.004-0.006).
