@@ -5,19 +5,15 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import holocrack as hc
 from holocrack import cases, trefftz, trefftz_basis
+from holocrack.companion.validation import ABAQUS_EXP1 as ABAQUS
 from holocrack.problem import Crack, Plate, Problem, Sensors
 from holocrack.trefftz import TrefftzModel
-
-ABAQUS = (
-    Path(__file__).resolve().parents[2] / "shared" / "validation" / "exp1_abaqus_sensor_strains.txt"
-)
 
 
 def _stress(plate: Plate, eps: np.ndarray) -> np.ndarray:
@@ -82,10 +78,9 @@ def test_experiment_1_sif_and_the_abaqus_strains():
     F_I = r.sif[0, :, 0] / (exp.problem.plate.traction * math.sqrt(math.pi * exp.crack.a))
     np.testing.assert_allclose(F_I, 1.12318, atol=2e-4)
     assert np.max(np.abs(r.sif[0, :, 1])) < 1e-10  # symmetric: no mode II
-    if ABAQUS.is_file():
-        ab = np.loadtxt(ABAQUS, skiprows=1)
-        np.testing.assert_allclose(exp.problem.sensors.z, ab[:, 1] + 1j * ab[:, 2])
-        assert hc.fitness(r.strains[0], ab[:, 3:6]) <= 2e-6
+    ab = np.loadtxt(ABAQUS, skiprows=1)
+    np.testing.assert_allclose(exp.problem.sensors.z, ab[:, 1] + 1j * ab[:, 2])
+    assert hc.fitness(r.strains[0], ab[:, 3:6]) <= 2e-6
 
 
 @pytest.mark.parametrize("name", cases.CASES)
