@@ -17,8 +17,9 @@ from ...calibration_store import clean_data, run_calibration
 from ...noise import estimated_error, weighted_residuals
 from ..calibration import page_numbers
 from ..figure import Figure
+from ..page_store import stored
 
-__all__ = ["FIGURE", "compute", "discrepancy"]
+__all__ = ["FIGURE", "compute", "discrepancy", "discrepancy_chi2"]
 
 FIGURE = Figure(
     "calibration",
@@ -53,14 +54,11 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     ``"calibration"``), its records read from (or computed into) ``<store>/calibration``:
     ``runs`` (one row a run), ``summary`` (per layout and level: coverage, flags, false
     alarms, faulty sensors, with their intervals), ``numbers`` and ``texts``."""
-    true_cracks = cal.random_admissible_cracks(p.cracks, p.crack_seed)  # off every layout's sensors
-    cases = cal.calibration_cases(true_cracks, p.layouts, p.levels, p.draws, p.offsets, p.faulty_noise,
-                                  source=p.source, fe_mesh=p.fe_mesh, degree=p.degree,
-                                  budget=p.budget, nlive=p.nlive)
+    cases = _cases(p)
     results = run_calibration(cases, Path(store) / "calibration", processes)
     runs = cal.run_rows(cases, results)
-    runs["discrepancy_chi2"] = discrepancy(cases, clean_data(cases, Path(store) / "calibration",
-                                                             processes), p.degree)
+    runs["discrepancy_chi2"] = stored(discrepancy_chi2, store, {"settings": vars(p)},
+                                      records=str(Path(store) / "calibration"), processes=processes)
     summary = cal.summary(runs, cal.faulty_rows(cases, results))
     numbers, texts = page_numbers(runs, summary, p)
     missed = runs[runs.identifiable & ~runs.in_posterior]
@@ -69,6 +67,23 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
                 "discrepant": int((runs.discrepancy_chi2 > cal.CHI2_4D).sum()),
                 "model_error": cases[0].model_error}
     return SimpleNamespace(runs=runs, summary=summary, numbers=numbers, texts=texts)
+
+
+def _cases(p: SimpleNamespace) -> list[cal.CalibrationCase]:
+    """The study's runs for the page's settings ``p``."""
+    true_cracks = cal.random_admissible_cracks(p.cracks, p.crack_seed)  # off every layout's sensors
+    return cal.calibration_cases(true_cracks, p.layouts, p.levels, p.draws, p.offsets, p.faulty_noise,
+                                 source=p.source, fe_mesh=p.fe_mesh, degree=p.degree,
+                                 budget=p.budget, nlive=p.nlive)
+
+
+def discrepancy_chi2(settings: dict, records: str, processes: int | None = None) -> list[float]:
+    """:func:`discrepancy` of every run of the study of ``settings`` (the page's), its clean
+    data read from the study's ``records`` directory: a page record
+    (:func:`~holocrack.companion.page_store.stored`), computed once (about 90 Trefftz fits at
+    the paper's settings)."""
+    cases = _cases(SimpleNamespace(**settings))
+    return discrepancy(cases, clean_data(cases, records, processes), settings["degree"])
 
 
 def discrepancy(cases, clean, degree: int | None = None) -> list[float]:
