@@ -182,3 +182,41 @@ def test_a_failed_notebook_is_named_by_its_cells_error():
     assert describe_failure(e) == ("ValueError: run_study: processes=1 and "
                                    "HOLOCRACK_SCHEDULER=tcp://h:8786 (cell In [4])")
     assert describe_failure(OSError("disk full\nmore")) == "OSError: disk full"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_to_make_figures_ends_every_process_it_started(tmp_path, sig):
+    """The runner's notebook workers, their kernels (in sessions of their own) and the
+    kernels' study workers all end; one line says where the runs are and that the same
+    command resumes."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    log = tmp_path / "runner.log"
+    with log.open("w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "holocrack.companion", "--profile", "quick",
+                                 "--only", "noise", "--out", str(tmp_path / "out"), "--jobs", "1",
+                                 "--processes", "2", "--store", str(tmp_path / "store")],
+                                env=env, stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        children: list[psutil.Process] = []
+        while len(children) < 5 and time.monotonic() < deadline:  # worker, kernel, study pool
+            assert proc.poll() is None, log.read_text()
+            children = psutil.Process(proc.pid).children(recursive=True)
+            time.sleep(0.2)
+        assert len(children) >= 5, log.read_text()
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=60)
+        gone = time.monotonic() + 20
+        while _alive(children) and time.monotonic() < gone:
+            time.sleep(0.1)
+        assert not _alive(children), [p.cmdline() for p in _alive(children)]
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    text = log.read_text()
+    assert rc == 128 + sig, text
+    assert text.rstrip().endswith(
+        f"python -m holocrack.companion: interrupted by {signal.Signals(sig).name}; every run "
+        f"completed so far is saved in {tmp_path / 'store'}, and the same command resumes there")
+    assert "Traceback" not in text

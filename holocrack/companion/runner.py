@@ -1,6 +1,11 @@
 """Executing the notebooks with papermill: what ``make figures`` runs
 (``python -m holocrack.companion``).
 
+SIGTERM (what ``kill``, ``timeout`` and batch schedulers send) and SIGINT (Ctrl-C) end every
+process the runner started -- the notebook workers, their kernels and the kernels' study
+workers, which each save a run the moment it completes -- and print one line: the same
+command resumes from the run store.
+
 ``make figures SCHEDULER=tcp://host:8786`` sets ``$HOLOCRACK_SCHEDULER``: each notebook's
 studies then compute their missing runs on that Dask cluster, which wins over the
 ``processes`` every notebook is given (:func:`holocrack.study.run_study`: that count sizes
@@ -14,6 +19,8 @@ import logging
 import multiprocessing
 import os
 import shutil
+import signal
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -22,14 +29,51 @@ from typing import Any
 
 import nbformat
 import papermill
+import psutil
 
 from ..executors import SCHEDULER_ENV
 from .drawings import write_flowcharts
 from .figures import NEEDS, NOTEBOOKS, START_ORDER
 from .profiles import PROFILES, ROOT, figures_dir, store_dir
 
-__all__ = ["describe_failure", "execute", "execute_all", "main",
+__all__ = ["Interrupted", "describe_failure", "execute", "execute_all", "main",
            "notebook_parameters"]
+
+#: Seconds the runner's processes have to end after SIGTERM before SIGKILL.
+GRACE = 10.0
+
+
+class Interrupted(Exception):
+    """The runner got SIGTERM or SIGINT; every process it started has ended."""
+
+
+def _end_children() -> None:
+    """SIGTERM to every process this one started (recursively: pool workers, kernels in
+    their own sessions, the kernels' study workers), SIGKILL to those left after
+    :data:`GRACE` seconds."""
+    procs = psutil.Process().children(recursive=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except psutil.NoSuchProcess:
+            pass
+    _, alive = psutil.wait_procs(procs, timeout=GRACE)
+    for p in alive:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            pass
+
+
+def _ignore_sigint() -> None:
+    """A notebook worker leaves Ctrl-C to the runner (a terminal sends it to the whole
+    process group), which ends the workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    _end_children()
+    raise Interrupted(signal.Signals(signum).name)
 
 def notebook_parameters(name: str) -> dict[str, str]:
     """The parameters of ``notebooks/<name>.ipynb``: name to its default (source text)."""
@@ -110,7 +154,8 @@ def execute_all(names: Sequence[str], out_dir: Path, parameters: Callable[[str],
     failed: dict[str, str] = {}
     t0 = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max(1, min(jobs, len(waiting))), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max(1, min(jobs, len(waiting))), mp_context=ctx,
+                             initializer=_ignore_sigint) as pool:
         while waiting or running:
             for name in list(waiting):
                 needs = [d for d in NEEDS.get(name, ()) if d in names]
@@ -148,6 +193,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="where the executed notebooks go (the book reads book/results)")
     parser.add_argument("--fresh", action="store_true",
                         help="delete the profile's run store first: recompute every run")
+    parser.add_argument("--store", default=None,
+                        help="the run store (default results/<profile>): given to every "
+                             "notebook that has a store parameter")
     parser.add_argument("--only", nargs="+", choices=NOTEBOOKS, help="these notebooks only")
     parser.add_argument("--processes", type=int, default=None,
                         help="worker processes of each notebook's studies (default: the CPU "
@@ -167,7 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if value is not None and value < 1:
             parser.error(f"--{flag} must be a positive integer, got {value}")
     write_flowcharts(ROOT / "book" / "images")
-    store = store_dir(args.profile)
+    store = store_dir(args.profile, args.store)
     if args.fresh and store.is_dir():
         print(f"FRESH: removing the run store {store}", flush=True)
         shutil.rmtree(store)
@@ -178,8 +226,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def parameters(name: str) -> dict[str, Any]:
         params: dict[str, Any] = {"profile": args.profile}
-        if "processes" in notebook_parameters(name):
+        declared = notebook_parameters(name)
+        if "processes" in declared:
             params["processes"] = processes
+        if args.store is not None and "store" in declared:
+            params["store"] = str(Path(args.store).resolve())
         return params
 
     t0 = time.perf_counter()
@@ -188,7 +239,16 @@ def main(argv: Sequence[str] | None = None) -> int:
              f"process(es) each for other work" if address else f"{processes} study process(es) each")
     print(f"{len(names)} notebooks (profile {args.profile}), {args.jobs} at once, {where}",
           flush=True)
-    failed = execute_all(names, Path(args.out), parameters, args.jobs)
+    handlers = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        failed = execute_all(names, Path(args.out), parameters, args.jobs)
+    except Interrupted as e:
+        print(f"python -m holocrack.companion: interrupted by {e}; every run completed so far is "
+              f"saved in {store}, and the same command resumes there", file=sys.stderr, flush=True)
+        return 128 + getattr(signal, str(e))
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
     print(f"{len(names) - len(failed)} of {len(names)} notebooks in "
           f"{time.perf_counter() - t0:.0f} s; figures in {figures_dir(args.profile)}", flush=True)
     for name, reason in failed.items():
