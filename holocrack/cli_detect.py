@@ -46,6 +46,7 @@ from .checks import check_integer, check_noise, check_seed
 from .cli_report import json_ready, print_outcome
 from .detection import detect
 from .experiments import experiment
+from .fullfield import MAX_SENSORS, thin
 from .ga import GAParameters
 from .io import atomic_write_text, check_output
 from .noise import check_level
@@ -99,6 +100,10 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--assumed-noise", type=float, default=ASSUMED_NOISE, metavar="M",
                         help="the sensor noise level the adequacy check assumes where the data's "
                              f"is unknown (default {ASSUMED_NOISE:g})")
+    parser.add_argument("--max-sensors", type=int, default=MAX_SENSORS, metavar="N",
+                        help="data with more sensors (a full-field map) are thinned to at most N, "
+                             f"spread over the map (default {MAX_SENSORS}; "
+                             "holocrack.fullfield.thin)")
     parser.add_argument("--score-only", action="store_true",
                         help="the problem JSON's target only scores the answer (its error E is "
                              "printed): the search stops as on data without a target")
@@ -139,6 +144,12 @@ def _case(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | None
     if args.problem is None:
         raise _Refused("--data needs --problem FILE.json")
     problem, target = load_case(args.data, args.problem)
+    if problem.sensors.n > args.max_sensors:
+        kept = thin(problem.sensors, args.max_sensors)
+        print(f"holocrack detect: note: {args.data} has {problem.sensors.n} sensors; the detection "
+              f"uses {kept.n} of them, spread over the map (--max-sensors {args.max_sensors})",
+              file=sys.stderr)  # fmt: skip
+        problem = replace(problem, sensors=kept)
     level = read_noise_level(args.problem)
     _check_count(problem, args.data)
     check_scale(problem, args.data)
@@ -184,6 +195,9 @@ def _checked(args: argparse.Namespace) -> tuple[Problem, Crack | None, float | N
     check_noise(args.noise, "--noise")
     check_level(args.assumed_noise, "--assumed-noise")
     check_integer("--posterior-budget", args.posterior_budget, 1)
+    if args.max_sensors < 4:
+        raise _Refused(f"--max-sensors must be at least 4 (a crack has 4 unknowns), got "
+                       f"{args.max_sensors}")
     if args.max_generations is not None and args.max_generations < 0:
         raise _Refused(f"--max-generations must be at least 0, got {args.max_generations}")
     if args.plot is not None:

@@ -39,7 +39,8 @@ from scipy.spatial import cKDTree
 from .io import read_text
 from .problem import Sensors
 
-__all__ = ["ALIASES", "PLAUSIBLE_STRAIN", "SHEAR_NAMES", "NodeMap", "read_node_map", "select"]
+__all__ = ["ALIASES", "MAX_SENSORS", "PLAUSIBLE_STRAIN", "SHEAR_NAMES", "NodeMap", "read_node_map",
+           "select", "thin"]  # fmt: skip
 
 #: Our column -> the names it is found under (lower case; blanks, punctuation, bracketed
 #: units and the words tensor, engineering, percent removed).
@@ -50,6 +51,11 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "eps_yy": ("epsyy", "eyy", "e22", "le22", "strainyy", "epsy", "ey", "eptoyy"),
     "shear": ("gammaxy", "gxy", "epsxy", "exy", "e12", "le12", "strainxy", "eptoxy"),
 }
+#: The most sensors a detection uses by default: more are thinned (:func:`thin`). The
+#: Trefftz model costs about 2 ms a fit plus 4 us a point, so 400 sensors cost about 1.5
+#: times 100 (a full map of 10,000 points, 21 times), and the GA's cracks rarely pass
+#: through a sensor (on a dense map they do, and such a crack has no strains).
+MAX_SENSORS = 400
 #: The largest strain read as absolute without a unit stated: linear elasticity ends far below.
 PLAUSIBLE_STRAIN = 0.05
 #: The separators detected, in the order tried.
@@ -287,3 +293,18 @@ def select(nodes: NodeMap, grid: tuple[int, int] | None = None, points: np.ndarr
         chosen = np.arange(0, nodes.n, every)
     chosen = _thin(z, chosen, min_distance)
     return Sensors(z[chosen], nodes.strains[chosen])
+
+
+def thin(sensors: Sensors, n: int) -> Sensors:
+    """At most ``n`` of ``sensors`` spread over them: the sensor nearest the centre of each
+    cell of a ``k x k`` grid over their extent, ``k = floor(sqrt(n))`` (:func:`select`);
+    ``sensors`` themselves when there are no more than ``n``. Thinning keeps each kept
+    sensor's own value (no averaging, so no smoothing bias near the crack); the detection's
+    spread grows as the data it uses shrink."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 4:
+        raise ValueError(f"thin: n must be an integer of at least 4 sensors, got {n!r}")
+    if sensors.n <= n:
+        return sensors
+    k = math.isqrt(n)
+    kept = select(NodeMap(sensors.z, sensors.strains), grid=(k, k))
+    return Sensors(kept.z, kept.strains)

@@ -105,3 +105,66 @@ def test_bad_maps_are_named_with_line_and_field(maps, tmp_path, capsys):
     assert err.count("\n") == 1 and "bad.txt, line 8" in err and "Traceback" not in err
     assert main(["import", str(plain), "--out", str(tmp_path / "s.txt"), "--every", "2"]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def _full_map(n_side: int = 70, noise: float = 0.01):
+    """Experiment I's plate and crack seen at the nodes of an ``n_side`` square grid (the
+    Trefftz model's strains with the noise of eq. (19)), nodes on the crack line left out."""
+    import holocrack as hc
+    from holocrack.trefftz import TrefftzModel
+
+    ex = hc.experiment(1, load_data=False)
+    g = np.linspace(-0.95, 0.95, n_side)
+    z = (g[None, :] + 1j * g[:, None]).ravel()
+    z = z[ex.crack.distance(z) > 0.02]
+    clean = TrefftzModel(ex.problem).evaluate([ex.crack], points=z, outputs=("strains",)).strains[0]
+    measured = hc.add_noise(clean, noise, np.random.default_rng(3))
+    return ex, hc.Sensors(z, measured)
+
+
+def test_a_thinned_map_gives_the_full_map_s_crack_within_its_uncertainty():
+    """4,800 nodes thinned to 100: the crack refined on all of them lies within the 95 % region
+    of the one refined on the 100 (whose spread is several times the full map's); thinning
+    keeps each node's own value."""
+    from dataclasses import replace
+
+    from holocrack.fullfield import thin
+    from holocrack.refine import refine
+    from holocrack.trefftz import TrefftzModel
+
+    ex, full = _full_map()
+    few = thin(full, 100)
+    assert few.n <= 100 and few.n >= 90 and full.n > 4000
+    idx = [int(np.argmin(np.abs(full.z - z))) for z in few.z]
+    np.testing.assert_array_equal(few.strains, full.strains[idx])
+    fits = {}
+    for name, s in (("full", full), ("few", few)):
+        p = replace(ex.problem, sensors=s)
+        fits[name] = refine(p, s.strains, ex.crack, TrefftzModel(p), noise=0.01)
+    a, b = (fits[k].crack.as_array() for k in ("full", "few"))
+    inv = np.linalg.inv(fits["few"].uncertainty.cov)
+    assert (a - b) @ inv @ (a - b) <= 9.49
+    spread = {k: np.sqrt(np.trace(fits[k].uncertainty.cov)) for k in fits}
+    assert spread["full"] < spread["few"] / 3
+
+
+def test_detect_thins_a_full_map_and_says_so(tmp_path, capsys):
+    import json
+
+    from holocrack.io import write_sensors
+
+    ex, full = _full_map(40)
+    write_sensors(tmp_path / "map.csv", full)
+    (tmp_path / "p.json").write_text('{"plate": {"L": 1.0}, "material": {"lam": 1.0, "mu": 1.0}, '
+                                     '"load": {"traction": 1.0}}')
+    rc = main(["detect", "--data", str(tmp_path / "map.csv"), "--problem", str(tmp_path / "p.json"),
+               "--max-generations", "0", "--max-sensors", "64", "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert (f"holocrack detect: note: {tmp_path / 'map.csv'} has {full.n} sensors; the detection "
+            f"uses 64 of them, spread over the map (--max-sensors 64)") in err
+    assert json.loads(out)["adequacy"]["dof"] == 3 * 64 - 4
+    with pytest.raises(ValueError, match="thin: n must be an integer of at least 4 sensors"):
+        from holocrack.fullfield import thin
+
+        thin(full, 3)
