@@ -19,6 +19,7 @@ from .detection import detect
 from .edge_study import random_edge_cracks
 from .experiments import experiment
 from .fem import solve
+from .fullfield import MAX_SENSORS
 from .ga import random_cracks
 from .hnn import HNNModel
 from .models import make_model
@@ -30,7 +31,8 @@ from .trefftz import TrefftzModel
 from .trefftz_edge import N_POLES, EdgeTrefftzModel
 from .xfem import XFEMModel
 
-__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "posterior_rows", "run_bench"]
+__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "map_rows", "posterior_rows",
+           "run_bench"]
 
 Row = tuple[str, float, str]
 
@@ -79,6 +81,31 @@ def _trefftz_rows(reps: int) -> list[Row]:
         rows.append((f"edge-crack trefftz, {n} mouth poles, 9 random edge cracks, strains only",
                      1e3 * _per_eval(EdgeTrefftzModel(exp.problem, n_poles=n), edges, reps,
                                      outputs=("strains",)), "ms"))  # fmt: skip
+    return rows
+
+
+def map_rows(reps: int = 3) -> list[Row]:
+    """A full-field map's cost (issue 21): the Trefftz model's CPU per evaluation of
+    experiment I's crack at 100, 400 (:data:`holocrack.fullfield.MAX_SENSORS`, what
+    ``detect`` thins a map to) and 10,000 points of a grid (those within 0.1 L of the crack
+    left out: the degree is judged at the points, and one beside a tip raises it), and their
+    ratios to 100."""
+    exp = experiment(1, load_data=False)
+    model = TrefftzModel(exp.problem)
+    rows: list[Row] = []
+    per = {}
+    for n in (100, MAX_SENSORS, 10_000):
+        k = math.isqrt(n)
+        g = np.linspace(-0.95, 0.95, k)
+        z = (g[None, :] + 1j * g[:, None]).ravel()
+        z = z[exp.crack.distance(z) > 0.1]
+        per[n] = _best(lambda z=z: model.evaluate([exp.crack], points=z, outputs=("strains",)), reps)
+        rows.append((f"trefftz at {z.size} points of a {k} x {k} map grid (experiment I's crack), "
+                     f"strains only", 1e3 * per[n], "ms"))  # fmt: skip
+    for n in (MAX_SENSORS, 10_000):
+        rows.append((f"ratio: trefftz at the {n}-point grid / the 100-point one (detect thins to "
+                     f"{MAX_SENSORS})",
+                     per[n] / per[100], "x"))  # fmt: skip
     return rows
 
 
@@ -159,6 +186,7 @@ def run_bench(args: argparse.Namespace) -> int:
     sections = [
         ("Forward models: CPU per evaluation", lambda: cost_rows(args.quick)),
         ("Forward models: accuracy at the true cracks", accuracy_rows),
+        ("A full-field map", map_rows),
     ]
     if not args.quick:
         sections.append(("Detections", detection_rows))
