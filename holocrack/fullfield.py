@@ -296,15 +296,27 @@ def select(nodes: NodeMap, grid: tuple[int, int] | None = None, points: np.ndarr
 
 
 def thin(sensors: Sensors, n: int) -> Sensors:
-    """At most ``n`` of ``sensors`` spread over them: the sensor nearest the centre of each
-    cell of a ``k x k`` grid over their extent, ``k = floor(sqrt(n))`` (:func:`select`);
-    ``sensors`` themselves when there are no more than ``n``. Thinning keeps each kept
-    sensor's own value (no averaging, so no smoothing bias near the crack); the detection's
-    spread grows as the data it uses shrink."""
+    """At most ``n`` of ``sensors`` spread over them: in each cell of a ``k x k`` grid over
+    their extent (``k = floor(sqrt(n))``), the sensor nearest the cell's centre, cells
+    without a sensor skipped (a map masked along the crack, a specimen that is not
+    square); ``sensors`` themselves when there are no more than ``n``. Thinning keeps each
+    kept sensor's own values, displacements included (no averaging, so no smoothing bias
+    near the crack); the detection's spread grows as the data it uses shrink. Sensors along
+    a line keep about ``k`` of them."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 4:
         raise ValueError(f"thin: n must be an integer of at least 4 sensors, got {n!r}")
     if sensors.n <= n:
         return sensors
     k = math.isqrt(n)
-    kept = select(NodeMap(sensors.z, sensors.strains), grid=(k, k))
-    return Sensors(kept.z, kept.strains)
+    z = sensors.z
+    x0, x1, y0, y1 = z.real.min(), z.real.max(), z.imag.min(), z.imag.max()
+    w, h = max(x1 - x0, 1e-300) / k, max(y1 - y0, 1e-300) / k
+    ix = np.minimum(((z.real - x0) / w).astype(int), k - 1)
+    iy = np.minimum(((z.imag - y0) / h).astype(int), k - 1)
+    centre = (x0 + (ix + 0.5) * w) + 1j * (y0 + (iy + 0.5) * h)
+    cell = iy * k + ix
+    order = np.lexsort((np.abs(z - centre), cell))  # by cell, nearest the centre first
+    first = order[np.r_[True, cell[order][1:] != cell[order][:-1]]]
+    keep = np.sort(first)
+    u = None if sensors.displacements is None else sensors.displacements[keep]
+    return Sensors(z[keep], sensors.strains[keep], u)

@@ -72,6 +72,8 @@ def _ignore_sigint() -> None:
 
 
 def _on_signal(signum: int, frame: Any) -> None:
+    for sig in (signal.SIGTERM, signal.SIGINT):  # a second Ctrl-C must not cut the ending short
+        signal.signal(sig, signal.SIG_IGN)
     _end_children()
     raise Interrupted(signal.Signals(signum).name)
 
