@@ -2,9 +2,9 @@
 (``python -m holocrack.companion``).
 
 SIGTERM (what ``kill``, ``timeout`` and batch schedulers send) and SIGINT (Ctrl-C) end every
-process the runner started -- the notebook workers, their kernels and the kernels' study
-workers, which each save a run the moment it completes -- and print one line: the same
-command resumes from the run store.
+process the runner started -- the kernels first (each stops its study's workers, which have
+saved every run they completed), then the notebook workers, which return as their kernel
+dies -- and print one line: the same command resumes from the run store.
 
 ``make figures SCHEDULER=tcp://host:8786`` sets ``$HOLOCRACK_SCHEDULER``: each notebook's
 studies then compute their missing runs on that Dask cluster, which wins over the
@@ -47,22 +47,32 @@ class Interrupted(Exception):
     """The runner got SIGTERM or SIGINT; every process it started has ended."""
 
 
-def _end_children() -> None:
-    """SIGTERM to every process this one started (recursively: pool workers, kernels in
-    their own sessions, the kernels' study workers), SIGKILL to those left after
-    :data:`GRACE` seconds."""
-    procs = psutil.Process().children(recursive=True)
-    for p in procs:
+def _end_kernels() -> None:
+    """SIGTERM to the kernels among this process's descendants (each stops its study's pool
+    itself, :mod:`holocrack.executors`, whose workers and resource trackers end with it),
+    SIGKILL to those left after :data:`GRACE` seconds. The notebook workers then see their
+    kernel die and return, so that their pool shuts down in order: signalling the workers or
+    the trackers directly races multiprocessing's own cleanup (a tracker then prints a
+    traceback)."""
+    kernels = [p for p in psutil.Process().children(recursive=True) if _is_kernel(p)]
+    for p in kernels:
         try:
             p.terminate()
         except psutil.NoSuchProcess:
             pass
-    _, alive = psutil.wait_procs(procs, timeout=GRACE)
+    _, alive = psutil.wait_procs(kernels, timeout=GRACE)
     for p in alive:
         try:
             p.kill()
         except psutil.NoSuchProcess:
             pass
+
+
+def _is_kernel(p: psutil.Process) -> bool:
+    try:
+        return any("ipykernel" in part for part in p.cmdline())
+    except psutil.Error:
+        return False
 
 
 def _ignore_sigint() -> None:
@@ -74,7 +84,7 @@ def _ignore_sigint() -> None:
 def _on_signal(signum: int, frame: Any) -> None:
     for sig in (signal.SIGTERM, signal.SIGINT):  # a second Ctrl-C must not cut the ending short
         signal.signal(sig, signal.SIG_IGN)
-    _end_children()
+    _end_kernels()
     raise Interrupted(signal.Signals(signum).name)
 
 def notebook_parameters(name: str) -> dict[str, str]:
