@@ -21,7 +21,8 @@ Files differ in how they say it, and :func:`read_node_map` reads what they say o
 Positions are in the file's length unit: ``origin`` (subtracted) and ``scale`` (divided by)
 carry them into the problem's coordinates (the plate's centre at 0, lengths in L).
 :func:`select` picks the sensors: the nodes nearest to a grid over the map or to given
-points, or every n-th node, thinned to a minimum distance. Gauge lengths and rosettes are
+points, or every n-th node, thinned to a minimum distance. :func:`thin` keeps at most ``n``
+of a detection's sensors spread over them (``detect --max-sensors``). Gauge lengths and rosettes are
 not modelled: a sensor is the strain at one node.
 """
 
