@@ -22,8 +22,8 @@ Positions are in the file's length unit: ``origin`` (subtracted) and ``scale`` (
 carry them into the problem's coordinates (the plate's centre at 0, lengths in L).
 :func:`select` picks the sensors: the nodes nearest to a grid over the map or to given
 points, or every n-th node, thinned to a minimum distance. :func:`thin` keeps at most ``n``
-of a detection's sensors spread over them (``detect --max-sensors``). Gauge lengths and rosettes are
-not modelled: a sensor is the strain at one node.
+of a detection's sensors spread over them (``detect --max-sensors``). Gauge lengths and
+rosettes are not modelled: a sensor is the strain at one node.
 """
 
 from __future__ import annotations
@@ -53,9 +53,9 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "shear": ("gammaxy", "gxy", "epsxy", "exy", "e12", "le12", "strainxy", "eptoxy"),
 }
 #: The most sensors a detection uses by default: more are thinned (:func:`thin`). The
-#: Trefftz model costs about 2 ms a fit plus 4 us a point, so 400 sensors cost about 1.5
-#: times 100 (a full map of 10,000 points, 21 times), and the GA's cracks rarely pass
-#: through a sensor (on a dense map they do, and such a crack has no strains).
+#: Trefftz model's cost is a fit plus a part per point, so 400 sensors cost a few times 100
+#: (``make bench`` prints the ratios), and the GA's cracks rarely pass through a sensor (on
+#: a dense map they do, and such a crack has no strains).
 MAX_SENSORS = 400
 #: The largest strain read as absolute without a unit stated: linear elasticity ends far below.
 PLAUSIBLE_STRAIN = 0.05

@@ -44,7 +44,11 @@ GRACE = 10.0
 
 
 class Interrupted(Exception):
-    """The runner got SIGTERM or SIGINT; every process it started has ended."""
+    """The runner got ``signal`` (SIGTERM or SIGINT); every process it started has ended."""
+
+    def __init__(self, sig: signal.Signals) -> None:
+        super().__init__(sig.name)
+        self.signal = sig
 
 
 def _end_kernels() -> None:
@@ -85,7 +89,7 @@ def _on_signal(signum: int, frame: Any) -> None:
     for sig in (signal.SIGTERM, signal.SIGINT):  # a second Ctrl-C must not cut the ending short
         signal.signal(sig, signal.SIG_IGN)
     _end_kernels()
-    raise Interrupted(signal.Signals(signum).name)
+    raise Interrupted(signal.Signals(signum))
 
 def notebook_parameters(name: str) -> dict[str, str]:
     """The parameters of ``notebooks/<name>.ipynb``: name to its default (source text)."""
@@ -257,7 +261,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as e:
         print(f"python -m holocrack.companion: interrupted by {e}; every run completed so far is "
               f"saved in {store}, and the same command resumes there", file=sys.stderr, flush=True)
-        return 128 + getattr(signal, str(e))
+        return 128 + e.signal
     finally:
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
