@@ -23,7 +23,6 @@ memory) leaves workers that notice within :data:`PARENT_POLL` seconds and exit.
 
 from __future__ import annotations
 
-import copy
 import multiprocessing
 import os
 import signal
@@ -72,12 +71,7 @@ class StudyInterrupted(BaseException):
 
 @dataclass(frozen=True)
 class Job:
-    """What a worker needs for one run: no file is read on the worker's machine.
-
-    A job unpickled from a Dask message may hold its arrays at any byte offset of the
-    message; torch's kernels (the HNN's) assume 16-byte aligned complex numbers and stop
-    the worker with a segmentation fault on others, so :func:`compute` runs a deep copy.
-    """
+    """What a worker needs for one run: no file is read on the worker's machine."""
 
     spec: RunSpec
     key: str
@@ -119,7 +113,6 @@ def compute(job: Job, attempt: int = 0) -> str:
     """
     if _STARTED is not None:
         _STARTED.put(job.key)
-    job = copy.deepcopy(job)  # its arrays in memory numpy allocated (see the Job)
     spec, s = job.spec, job.spec.resolved
     if s.model not in _WARM:  # the kernel's build or compile before the first timed run
         warm_up(s.model, **spec.model)

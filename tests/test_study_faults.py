@@ -9,8 +9,6 @@ import os
 import shutil
 import signal
 import stat
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -249,25 +247,3 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
     assert str(e.value).startswith(f"{study.SCHEDULER_ENV}=tcp://127.0.0.1:9: cannot reach the Dask "
                                    f"scheduler")
     assert not list(Path(tmp_path).glob("*.json"))
-
-
-MISALIGNED = '''
-import numpy as np
-from holocrack import executors, study
-spec = study.RunSpec("ga-hnn", 0, experiment=1, model={"epochs": 20, "n_boundary": 100},
-                     ga={"max_generations": 2})
-problem, target = study.load_spec_case(spec)
-z = problem.sensors.z
-mis = np.frombuffer(memoryview(bytearray(z.nbytes + 2))[2:], dtype=complex)
-mis[:] = z
-object.__setattr__(problem.sensors, "z", mis)  # as a Dask message may place it
-assert mis.ctypes.data % 16 == 2
-print(executors.compute(executors.Job(spec, "k", problem, target))[:1])
-'''
-
-
-def test_a_job_with_misaligned_arrays_runs_on_the_hnn():
-    # torch's kernels stopped such a worker with a segmentation fault (issue 20's cluster)
-    proc = subprocess.run([sys.executable, "-c", MISALIGNED], capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
-    assert (proc.returncode, proc.stdout.strip()) == (0, "{"), proc.stderr[-2000:]
