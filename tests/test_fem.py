@@ -4,20 +4,16 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from holocrack.companion.validation import ABAQUS_EXP1  # the authors' published strains
 from holocrack.experiments import data_path, experiment, sensor_positions, true_crack
 from holocrack.fem import FEModel, field_grid, solve
 from holocrack.io import read_sensors
 from holocrack.objective import fitness
 from holocrack.problem import Crack, Plate, Problem, Sensors, strain_from_stress
-
-#: the authors' published Abaqus strains, shipped with holocrack (holocrack/data/validation)
-ABAQUS_EXP1 = Path(__file__).resolve().parents[1] / "holocrack" / "data" / "validation" / \
-    "exp1_abaqus_sensor_strains.txt"
 
 COARSE = {"h_boundary": 0.04, "h_tip": 2e-4}
 
