@@ -23,6 +23,7 @@ memory) leaves workers that notice within :data:`PARENT_POLL` seconds and exit.
 
 from __future__ import annotations
 
+import copy
 import multiprocessing
 import os
 import signal
@@ -110,7 +111,13 @@ def compute(job: Job, attempt: int = 0) -> str:
 
     ``attempt`` (0 for the first) changes nothing in the run: it makes each attempt's
     arguments, hence its key on an executor that keys tasks by them (Dask), its own.
+
+    The run computes on a deep copy of ``job``: a job unpickled from a Dask message may hold
+    its arrays at any byte offset of the message, and torch's complex kernels (the HNN's)
+    end the worker with a segmentation fault on a misaligned array; numpy allocates the
+    copy's arrays aligned.
     """
+    job = copy.deepcopy(job)
     if _STARTED is not None:
         _STARTED.put(job.key)
     spec, s = job.spec, job.spec.resolved

@@ -38,8 +38,9 @@ def _wait(what: str, ready, timeout: float = START_TIMEOUT):
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """``dask scheduler`` and two ``dask worker`` (one process, one thread each, under a nanny
-    that restarts a killed one), the workers' ``sitecustomize`` killing the run of seed 1
-    once (the KILLER of test_study_faults); yields the scheduler's address."""
+    that restarts a killed one, its log in ``worker<i>.log``), the workers' ``sitecustomize``
+    killing the run of seed 1 once (the KILLER of test_study_faults); yields the scheduler's
+    address and the kill's marker file (beside the logs)."""
     from test_study_faults import KILLER
 
     d = tmp_path_factory.mktemp("cluster")
@@ -55,11 +56,11 @@ def cluster(tmp_path_factory):
                         .get("address"))
         worker_env = {**env, "PYTHONPATH": os.pathsep.join([str(d / "site"), env.get("PYTHONPATH", "")]),
                       "HOLOCRACK_TEST_KILL_SEED": "1", "HOLOCRACK_TEST_KILL_ONCE": str(d / "killed")}
-        for _ in range(2):
-            procs.append(subprocess.Popen([str(DASK), "worker", "--scheduler-file", str(file),
-                                           "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
-                                          env=worker_env, stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL))
+        for i in range(2):
+            with open(d / f"worker{i}.log", "w") as log:
+                procs.append(subprocess.Popen([str(DASK), "worker", "--scheduler-file", str(file),
+                                               "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                              env=worker_env, stdout=subprocess.DEVNULL, stderr=log))
         import distributed
 
         with distributed.Client(address, timeout=START_TIMEOUT) as client:
@@ -88,10 +89,16 @@ def test_a_study_on_a_real_cluster_equals_processes_record_for_record(cluster, t
 
 
 def test_a_quick_notebook_computes_its_runs_on_the_cluster(cluster, tmp_path, monkeypatch):
-    address, _ = cluster
+    address, killed = cluster
     monkeypatch.setenv(study.SCHEDULER_ENV, address)
     target = runner.execute("snapshots", tmp_path / "nb", {
         "profile": "quick", "store": str(tmp_path / "store"), "figures_dir": str(tmp_path / "fig"),
         "processes": 1}, log=False)
     assert target.is_file() and (tmp_path / "fig" / "pop_snapshots.png").is_file()
     assert len(list((tmp_path / "store").glob("*.json"))) == 1
+    # no worker died but the one killed on purpose (signal 9): the nanny's restarts and the
+    # study's retries would hide a crash (the HNN on a misaligned array: signal 11)
+    deaths = [line for log in sorted(killed.parent.glob("worker*.log"))
+              for line in log.read_text().splitlines() if "was killed by signal" in line
+              or "exited with status" in line]  # fmt: skip
+    assert len(deaths) <= 1 and all(d.endswith("was killed by signal 9") for d in deaths), deaths

@@ -1,6 +1,6 @@
 """Studies under faults: a killed worker, workers that cannot start, a truncated, copied or
-edited record, an unwritable store, the umask, provenance, and a Dask cluster equal to
-processes."""
+edited record, an unwritable store, the umask, provenance, a Dask cluster equal to processes,
+and a job whose arrays a Dask message left misaligned."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import os
 import shutil
 import signal
 import stat
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -247,3 +249,44 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
     assert str(e.value).startswith(f"{study.SCHEDULER_ENV}=tcp://127.0.0.1:9: cannot reach the Dask "
                                    f"scheduler")
     assert not list(Path(tmp_path).glob("*.json"))
+
+
+MISALIGNED = '''
+import dataclasses
+import json
+
+import numpy as np
+
+from holocrack import executors, experiment
+from holocrack.study import RunSpec
+
+
+def misaligned(a):
+    """``a`` copied 2 bytes past an aligned address, as a Dask message may hold it."""
+    out = np.zeros(a.nbytes + 2, dtype=np.uint8)[2:].view(a.dtype).reshape(a.shape)
+    out[...] = a
+    return out
+
+
+e = experiment(1)
+sensors = dataclasses.replace(e.problem.sensors)
+for name in ("z", "strains"):
+    object.__setattr__(sensors, name, misaligned(getattr(e.problem.sensors, name)))
+problem = dataclasses.replace(e.problem)
+object.__setattr__(problem, "sensors", sensors)
+assert problem.sensors.z.ctypes.data % 16 == 2
+spec = RunSpec("ga-hnn", 0, ga={"max_generations": 1, "n_initial": 12, "epochs": 5, "epochs_short": 5})
+print(json.loads(executors.compute(executors.Job(spec, "k", problem, e.crack)))["outcome"]["key"])
+'''
+
+
+def test_a_job_with_misaligned_arrays_runs(tmp_path):
+    """A job whose sensor arrays lie off alignment (unpickled from a Dask message) runs: torch's
+    complex kernels ended the worker with a segmentation fault on them (SIGSEGV, status -11)."""
+    script = tmp_path / "misaligned.py"
+    script.write_text(MISALIGNED)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "k"

@@ -237,11 +237,34 @@ def page_numbers(runs: pd.DataFrame, summary: pd.DataFrame,
                                    "The truth lies in a listed mode's region"),
         "post_verdict": _verdict(summary, "posterior coverage", LEVEL, "the posterior's region"),
         "lin_verdict": _verdict(summary, "linearised coverage", LEVEL, "the linearised ellipse"),
+        "mode_verdict": _mode_verdict(runs, summary),
         "alarm_verdict": _limit_verdict(summary, "false alarm", 1 - LEVEL, True, "false alarms"),
         "faulty_verdict": ("no run at this profile: the faulty sensor's level is not among "
                            "the levels run" if len(faulty) == 0 else _offset_verdict(faulty)),
     }  # fmt: skip
     return nums, texts
+
+
+def _mode_verdict(runs: pd.DataFrame, summary: pd.DataFrame) -> str:
+    """Whether the pooled interval of "truth in a listed mode" (the non-identifiable runs of
+    every layout and level) holds :data:`LEVEL`, and each miss in words: its layout, level,
+    the true crack's angle to the load (the plate is pulled along y), its squared Mahalanobis
+    distance to the nearest of its modes, and whether the whole posterior's region holds it."""
+    f = _pooled(summary, "truth in a listed mode")
+    if f["n"] == 0:
+        return "no run was non-identifiable"
+    holds = "holds" if f["high"] >= LEVEL else "does not hold"
+    out = (f"pooled over every layout and level, its interval {holds} {100 * LEVEL:g} %: each "
+           f"listed mode's region is a {100 * LEVEL:g} % region, so even a calibrated posterior "
+           f"leaves the truth outside all of them in about {100 * (1 - LEVEL):g} % of such runs")
+    for _, r in runs[~runs.identifiable & ~runs.in_mode].iterrows():
+        angle = math.degrees(math.atan2(abs(r["x+"] - r["x-"]), abs(r["y+"] - r["y-"])))
+        inside = "inside" if r.in_posterior else "outside"
+        out += (f". Missed: {LAYOUT_LABELS[r.layout]} at {100 * r.noise:g} % noise, a crack at "
+                f"{angle:.1f} degrees to the load (a crack along the load is hardly opened by "
+                f"it), a squared distance of {r.d2_mode:.1f} to the nearest of its {r.modes} "
+                f"modes against {CHI2_4D:.2f}, {inside} the whole posterior's region")
+    return out
 
 
 def _offset_verdict(faulty: pd.DataFrame) -> str:

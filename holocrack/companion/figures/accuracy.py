@@ -77,11 +77,12 @@ def fields_figure(r: SimpleNamespace, p: SimpleNamespace) -> tuple[plt.Figure, p
                              squeeze=False)
     for row, n in zip(axes, p.experiments):
         m = r.maps[n]
-        im0 = row[0].pcolormesh(m["X"], m["Y"], m["reference"], shading="auto", cmap="viridis")
+        im0 = row[0].pcolormesh(m["X"], m["Y"], m["reference"], shading="auto", cmap="viridis",
+                                 rasterized=True)
         fig.colorbar(im0, ax=row[0], shrink=0.85, label=r"$\varepsilon_{yy}$")
         for ax, name in zip(row[1:], ("XFEM", "HNN")):
             im = ax.pcolormesh(m["X"], m["Y"], np.log10(np.maximum(m[name], 1e-12)),
-                               shading="auto", vmin=-7, vmax=-1, cmap="magma")
+                               shading="auto", vmin=-7, vmax=-1, cmap="magma", rasterized=True)
             fig.colorbar(im, ax=ax, shrink=0.85, label=r"$\log_{10}|\Delta\varepsilon_{yy}|$")
         exp = experiment(n)
         for ax, title in zip(row, ("reference FE", f"XFEM h = {p.mesh_size}L", "HNN")):

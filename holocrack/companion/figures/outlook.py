@@ -13,8 +13,9 @@ from types import SimpleNamespace
 from ... import edge_study as es
 from ..figure import Figure
 from ..outlook import accuracy_rows, hnn_rows, internal_hnn, page_numbers
+from ..page_store import stored
 
-__all__ = ["FIGURE", "compute"]
+__all__ = ["FIGURE", "compute", "edge_accuracy"]
 
 FIGURE = Figure(
     "outlook",
@@ -48,12 +49,23 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     where = Path(store) / "edge"
     cracks = es.random_edge_cracks(p.edge_cracks, p.crack_seed)
     data = es.edge_data(cracks, p.layouts, where, processes, fe_mesh=p.fe_mesh)
+    settings = {k: getattr(p, k) for k in ("edge_cracks", "crack_seed", "layouts", "fe_mesh")}
     r = SimpleNamespace(sif=es.edge_sif(p.sif_depths, p.sif_heights, where, processes), cracks=cracks,
-                        data=data, acc=accuracy_rows(cracks, data, p.layouts),
+                        data=data, acc=stored(edge_accuracy, store, settings, records=str(where)),
                         runs=es.edge_runs(cracks, data, p.layouts, p.levels, where, processes,
                                           max_generations=p.max_generations),
-                        internal=internal_hnn(p.hnn_epochs))  # fmt: skip
+                        internal=stored(internal_hnn, store, {"epochs": p.hnn_epochs}))  # fmt: skip
     r.hnn = hnn_rows(cracks, es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes),
                      data, p.layouts)
     r.numbers, r.texts = page_numbers(r.sif, r.acc, r.runs, r.hnn, r.internal)
     return r
+
+
+def edge_accuracy(edge_cracks: int, crack_seed: int, layouts: list[str], fe_mesh: list | None,
+                  records: str):
+    """:func:`~holocrack.companion.outlook.accuracy_rows` of the page's random edge cracks
+    (``edge_cracks`` from ``crack_seed``) against their FE data read from the edge study's
+    ``records`` directory: a page record (:func:`~holocrack.companion.page_store.stored`),
+    computed once (the one-tip Trefftz model with and without poles, per crack and layout)."""
+    cracks = es.random_edge_cracks(edge_cracks, crack_seed)
+    return accuracy_rows(cracks, es.edge_data(cracks, layouts, records, fe_mesh=fe_mesh), layouts)
