@@ -191,9 +191,11 @@ def _print_forward(out: dict, crack: Crack) -> None:
 def _reference(args: argparse.Namespace) -> int:
     from .cases import make_case_data  # gmsh and the FE: only this command needs them
     from .fem import make_reference
+    from .multi_cases import make_multi_data
 
     make_reference(args.out)
     make_case_data(None if args.out is None else f"{args.out}/cases")
+    make_multi_data(None if args.out is None else f"{args.out}/multi")
     return 0
 
 
@@ -243,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=run_import)
 
     p = sub.add_parser(
-        "reference", help="regenerate the shipped reference FE data (experiments and cases)"
+        "reference", help="regenerate the shipped reference FE data (experiments, cases, several cracks)"
     )
     p.add_argument("--out", help="output folder (default: the package's data folder)")
     p.set_defaults(func=_reference)

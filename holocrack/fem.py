@@ -45,6 +45,7 @@ import skfem
 from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
+from .cracks import segment_distance
 from .experiments import experiment
 from .fracture import interaction_density, sif_from_interaction
 from .io import atomic_write_text, write_sensors
@@ -84,24 +85,33 @@ class FESolution:
 
     Attributes
     ----------
-    plate, crack : what was solved.
+    plate, crack : what was solved: a crack, or a tuple of several (:attr:`cracks`).
     mesh : the gmsh triangulation.
     basis : the scikit-fem vector P2 basis on it.
     u : (n_dofs,) displacement coefficients, rigid motion removed (see module docstring).
     reaction : largest absolute reaction at the three supports (force), round-off.
     sif : (2, 2) ``sif[t] = (K_I, K_II)`` at tip ``t`` (0: ``tip_plus``, 1: ``tip_minus``),
-        stress x sqrt(length).
+        stress x sqrt(length); (n, 2, 2), one per crack, for a tuple of ``n`` cracks.
     seconds : wall time of mesh, assembly, solve and SIFs.
     """
 
     plate: Plate
-    crack: Crack
+    crack: Crack | tuple[Crack, ...]
     mesh: CrackMesh
     basis: skfem.CellBasis
     u: np.ndarray
     reaction: float
     sif: np.ndarray
     seconds: float
+
+    @property
+    def cracks(self) -> tuple[Crack, ...]:
+        """The cracks solved, as a tuple (of one for a single crack)."""
+        return (self.crack,) if isinstance(self.crack, Crack) else tuple(self.crack)
+
+    def distance(self, z: np.ndarray) -> np.ndarray:
+        """Distance (length) of points ``z`` to the nearest crack."""
+        return np.min([c.distance(z) for c in self.cracks], axis=0)
 
     @property
     def n_dofs(self) -> int:
@@ -133,12 +143,12 @@ class FESolution:
         the field is two-valued) or outside the plate.
         """
         z = np.atleast_1d(np.asarray(points, dtype=complex))
-        d = self.crack.distance(z)
+        d = self.distance(z)
         on = d <= ON_CRACK_TOL * self.plate.L
         if np.any(on):
             i = int(np.argmax(on))
             raise ValueError(
-                f"point {i} at {z[i]} lies on the crack {self.crack} (distance {d[i]:.3g}); "
+                f"point {i} at {z[i]} lies on a crack of {self.crack} (distance {d[i]:.3g}); "
                 "the displacement jumps there, so its strain is undefined"
             )
         elem, lam = _locate(self.basis.mesh, z)
@@ -249,7 +259,7 @@ def _sif(
 
 def solve(
     plate: Plate,
-    crack: Crack,
+    crack: Crack | Sequence[Crack],
     *,
     half_height: float | None = None,
     h_boundary: float | None = None,
@@ -263,7 +273,9 @@ def solve(
     Parameters
     ----------
     plate : material, plane, load, half side ``L`` (the width is ``2L``).
-    crack : the crack, both tips inside the plate at least ``2 h_tip`` from its boundary.
+    crack : the crack, or a sequence of several (their faces all traction free; the SIFs
+        then one (2, 2) per crack); every tip inside the plate at least ``2 h_tip`` from its
+        boundary, and the cracks at least ``2 h_tip`` apart.
     half_height : plate half height (length), default ``L`` (the paper's square); the
         K_I strip check uses a tall plate.
     h_boundary, h_tip : element sizes (length), default ``H_BOUNDARY L`` and ``H_TIP L``.
@@ -274,14 +286,10 @@ def solve(
     H = W if half_height is None else float(half_height)
     h_boundary = H_BOUNDARY * W if h_boundary is None else float(h_boundary)
     h_tip = H_TIP * W if h_tip is None else float(h_tip)
-    gap = min(min(W - abs(z.real), H - abs(z.imag)) for z in (crack.tip_plus, crack.tip_minus))
-    if gap < 2.0 * h_tip:
-        raise ValueError(
-            f"crack {crack} touches the plate boundary (a tip is {gap:.3g} from it, need at "
-            f"least 2 h_tip = {2 * h_tip:.3g}); the reference FE needs an internal crack"
-        )
+    cracks = [crack] if isinstance(crack, Crack) else list(crack)
+    gaps = [_gap(k, cracks, W, H, h_tip) for k in range(len(cracks))]
     cm = mesh_plate(
-        crack, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading, sensors=sensors,
+        cracks, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading, sensors=sensors,
         h_sensor=h_sensor,
     )
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
@@ -290,8 +298,31 @@ def solve(
     K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
     u, reaction = _solve_supported(basis, K, _traction_load(basis, plate, H), W, H)
     u = _remove_rigid_motion(basis, u)
-    sif = _sif(basis, u, plate, crack, gap)
-    return FESolution(plate, crack, cm, basis, u, reaction, sif, time.perf_counter() - t0)
+    sif = np.stack([_sif(basis, u, plate, c, g) for c, g in zip(cracks, gaps)])
+    solved = crack if isinstance(crack, Crack) else tuple(cracks)
+    return FESolution(plate, solved, cm, basis, u, reaction,
+                      sif[0] if isinstance(crack, Crack) else sif, time.perf_counter() - t0)
+
+
+def _gap(k: int, cracks: Sequence[Crack], W: float, H: float, h_tip: float) -> float:
+    """The room (length) around crack ``k``'s tips for its SIF's annulus: the least distance
+    of its tips to the plate's boundary and of the crack to the other cracks; raises
+    ``ValueError`` below ``2 h_tip``."""
+    c = cracks[k]
+    gap = min(min(W - abs(z.real), H - abs(z.imag)) for z in (c.tip_plus, c.tip_minus))
+    if gap < 2.0 * h_tip:
+        raise ValueError(
+            f"crack {c} touches the plate boundary (a tip is {gap:.3g} from it, need at "
+            f"least 2 h_tip = {2 * h_tip:.3g}); the reference FE needs an internal crack"
+        )
+    for j, other in enumerate(cracks):
+        if j != k:
+            d = segment_distance(c, other)
+            if d < 2.0 * h_tip:
+                raise ValueError(f"cracks {min(j, k)} and {max(j, k)} are {d:.3g} apart, less "
+                                 f"than 2 h_tip = {2 * h_tip:.3g}: the mesh cannot part them")
+            gap = min(gap, d)
+    return gap
 
 
 def _traction_load(basis: skfem.CellBasis, plate: Plate, H: float) -> np.ndarray:

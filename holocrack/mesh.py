@@ -1,17 +1,18 @@
 """Crack-conforming triangle meshes of the cracked plate with gmsh.
 
 The plate ``[-L, L] x [-H, H]`` (``H = L`` for the paper's square) is meshed with the crack
-embedded as a line; gmsh's ``Crack`` plugin then duplicates the crack's interior nodes, so
-the two faces are separate boundaries that can open (the tips stay shared). The element size
-is graded from ``h_tip`` at both tips to ``h_boundary`` away from them (the paper's section
-"Numerical experiments": ``0.01L`` at the boundary, ``0.002L`` at the tips), optionally
-``h_sensor`` around given sensor points. The mesh is linear (3-node triangles, straight
+(or each of several cracks) embedded as a line; gmsh's ``Crack`` plugin then duplicates the
+cracks' interior nodes, so the two faces are separate boundaries that can open (the tips stay
+shared). The element size is graded from ``h_tip`` at every tip to ``h_boundary`` away from
+them (the paper's section "Numerical experiments": ``0.01L`` at the boundary, ``0.002L`` at
+the tips), optionally ``h_sensor`` around given sensor points. The mesh is linear (3-node triangles, straight
 edges); :mod:`holocrack.fem` puts second-order (P2) elements on it, which is exact geometry
 since every boundary and the crack are straight.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,7 +57,7 @@ def _threshold(field: Any, points: list[int], size_min: float, size_max: float, 
 
 
 def mesh_plate(
-    crack: Crack,
+    crack: Crack | Sequence[Crack],
     half_width: float = 1.0,
     half_height: float | None = None,
     *,
@@ -66,11 +67,13 @@ def mesh_plate(
     sensors: np.ndarray | None = None,
     h_sensor: float | None = None,
 ) -> CrackMesh:
-    """Mesh the plate with the straight crack ``crack`` as a duplicated internal line.
+    """Mesh the plate with the straight crack ``crack`` (or each crack of a sequence) as a
+    duplicated internal line.
 
     Parameters
     ----------
-    crack : the crack; both tips strictly inside the plate.
+    crack : the crack, or several (apart: :func:`holocrack.cracks.check_cracks`); every tip
+        strictly inside the plate.
     half_width, half_height : plate half sides (length); ``half_height`` defaults to
         ``half_width``.
     h_boundary : element size at the boundary and in the bulk (length).
@@ -88,7 +91,8 @@ def mesh_plate(
         raise ValueError(
             f"need 0 < h_tip <= h_boundary, got h_tip={h_tip}, h_boundary={h_boundary}"
         )
-    for tip in (crack.tip_plus, crack.tip_minus):
+    cracks = [crack] if isinstance(crack, Crack) else list(crack)
+    for tip in (t for c in cracks for t in (c.tip_plus, c.tip_minus)):
         if not (abs(tip.real) < W and abs(tip.imag) < H):
             raise ValueError(f"crack tip {tip} is not strictly inside the plate")
     owner = not gmsh.isInitialized()
@@ -98,7 +102,7 @@ def mesh_plate(
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.NumThreads", 1)
         gmsh.model.add("holocrack")
-        tips, extra = _geometry(crack, W, H, sensors if h_sensor is not None else None)
+        tips, extra = _geometry(cracks, W, H, sensors if h_sensor is not None else None)
         _sizes(tips, extra, h_tip, h_boundary, grading, h_sensor)
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
@@ -117,23 +121,25 @@ def mesh_plate(
     return _triangulation(tags, xyz, types, nodes, W, H)
 
 
-def _geometry(crack: Crack, W: float, H: float, sensors: np.ndarray | None) -> tuple[list[int], list[int]]:
-    """The plate, the crack embedded as a physical line and the ``sensors`` as embedded points
-    in the current gmsh model; returns the point tags of the tips and of the sensors."""
+def _geometry(cracks: Sequence[Crack], W: float, H: float,
+              sensors: np.ndarray | None) -> tuple[list[int], list[int]]:  # fmt: skip
+    """The plate, the cracks embedded as one physical group of lines and the ``sensors`` as
+    embedded points in the current gmsh model; returns the point tags of the tips and of the
+    sensors."""
     geo = gmsh.model.geo
     corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W, -H), (W, -H), (W, H), (-W, H))]
     edges = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
     surface = geo.addPlaneSurface([geo.addCurveLoop(edges)])
-    tips = [geo.addPoint(z.real, z.imag, 0.0) for z in (crack.tip_plus, crack.tip_minus)]
-    line = geo.addLine(tips[0], tips[1])
+    tips = [geo.addPoint(z.real, z.imag, 0.0) for c in cracks for z in (c.tip_plus, c.tip_minus)]
+    lines = [geo.addLine(tips[2 * k], tips[2 * k + 1]) for k in range(len(cracks))]
     extra = []
     if sensors is not None:
         extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
     geo.synchronize()
-    gmsh.model.mesh.embed(1, [line], 2, surface)
+    gmsh.model.mesh.embed(1, lines, 2, surface)
     if extra:
         gmsh.model.mesh.embed(0, extra, 2, surface)
-    gmsh.model.addPhysicalGroup(1, [line], _CRACK_GROUP)
+    gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
     gmsh.model.addPhysicalGroup(2, [surface], 1)
     return tips, extra
 

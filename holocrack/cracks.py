@@ -1,0 +1,64 @@
+"""Several cracks in one plate: the geometric rules of a configuration (issue 23).
+
+A configuration is a sequence of :class:`~holocrack.problem.Crack`. It is admissible when
+every crack lies inside the plate as a single crack must (:meth:`Problem.check_crack
+<holocrack.problem.Problem.check_crack>`: each tip at least ``MIN_GAP L`` from the
+boundary), no two cracks cross, and no two come closer than :data:`MIN_GAP` ``L`` (the
+ligament between them must be resolved by the models, as the ligament to the boundary is).
+:func:`check_cracks` raises a ``ValueError`` naming the cracks by their index.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .problem import MIN_GAP, Crack, Problem
+
+__all__ = ["MIN_GAP", "check_cracks", "segment_distance"]
+
+
+def _cross(a: complex, b: complex) -> float:
+    return a.real * b.imag - a.imag * b.real
+
+
+def _intersect(p: Crack, q: Crack) -> bool:
+    """Whether the closed segments ``p`` and ``q`` share a point (crossing or touching)."""
+    a, b, c, d = p.tip_plus, p.tip_minus, q.tip_plus, q.tip_minus
+    d1, d2 = _cross(b - a, c - a), _cross(b - a, d - a)
+    d3, d4 = _cross(d - c, a - c), _cross(d - c, b - c)
+    return d1 * d2 < 0 and d3 * d4 < 0
+
+
+def segment_distance(p: Crack, q: Crack) -> float:
+    """The Euclidean distance (length) between the segments of cracks ``p`` and ``q``: zero
+    where they cross, else the least distance of a tip of one to the other segment."""
+    if _intersect(p, q):
+        return 0.0
+    d_p = p.distance(np.array([q.tip_plus, q.tip_minus]))
+    d_q = q.distance(np.array([p.tip_plus, p.tip_minus]))
+    return float(min(d_p.min(), d_q.min()))
+
+
+def check_cracks(problem: Problem, cracks: Sequence[Crack], name: str = "cracks") -> None:
+    """Raise ``ValueError`` unless ``cracks`` is an admissible configuration in ``problem``'s
+    plate (module notes): at least one crack, each a :class:`Crack` inside the plate, no two
+    crossing or closer than ``MIN_GAP L``."""
+    cracks = list(cracks)
+    if not cracks:
+        raise ValueError(f"{name}: a configuration needs at least one crack")
+    for i, c in enumerate(cracks):
+        if not isinstance(c, Crack):
+            raise ValueError(f"{name}[{i}] must be a Crack, got {type(c).__name__}")
+        problem.check_crack(c, f"{name}[{i}]")
+    gap = MIN_GAP * problem.plate.L
+    for i in range(len(cracks)):
+        for j in range(i + 1, len(cracks)):
+            d = segment_distance(cracks[i], cracks[j])
+            if d == 0.0:
+                raise ValueError(f"{name}[{i}] and {name}[{j}] cross: cracks of a configuration "
+                                 f"must be apart (a branched crack is not modelled)")
+            if d < gap:
+                raise ValueError(f"{name}[{i}] and {name}[{j}] are {d:.3g} apart, less than "
+                                 f"{MIN_GAP:g} L: no model resolves so thin a ligament")

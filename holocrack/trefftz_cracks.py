@@ -1,0 +1,285 @@
+"""The Trefftz model of a plate with several cracks (issue 23).
+
+Each crack ``j`` of a configuration carries Rice's term of the paper's eq. (6) in its own
+frame ``z_hat_j = rot_j (z - z_c,j)`` (:func:`holocrack.potentials.crack_frames`)::
+
+    phi_hat += chi_j R_j,      omega_hat += (chi_chk_j + theta_j) R_j,
+
+``chi_j`` paired as in eq. (6), so that crack ``j``'s own term leaves its faces traction
+free, and ``theta_j`` unpaired: the other cracks' fields load crack ``j``'s faces, and only a
+term that itself loads them (a crack under a face load) can cancel that. The regular parts,
+``phi_hat += gamma``, ``omega_hat += -gamma_chk + eta``, are carried once, in the first
+crack's frame (in any other frame they would span the same functions). All are polynomials
+of degree ``K`` in the Vandermonde-with-Arnoldi basis of their frame
+(:mod:`holocrack.trefftz_basis`), and the stresses are R-linear in the real and imaginary
+parts of their coefficients (:func:`holocrack.potentials.stresses_from_potentials`).
+
+The coefficients solve one weighted linear least-squares problem: the traction misfit on
+the outer boundary (Gauss nodes, :func:`holocrack.boundary.boundary_nodes`, as the single
+crack's model) and the traction on both faces of every crack, collocated at Gauss nodes in
+``x = a cos(t)`` (clustered at the tips), just above and just below the crack line (the
+side picked by an imaginary part of ``+-1e-300`` in the crack's frame, which selects the
+branch of ``R_j``). With one crack the unpaired terms are left out and the model is the
+single crack's (:class:`holocrack.trefftz.TrefftzModel`) with a plain solver.
+
+Accuracy: the strains at the points at degree ``K`` against ``K - 4``, as eq. (13)'s fitness
+(``change``, converged when at most ``tol``). SIFs: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)``
+at crack ``j``'s tips, as the single crack's model reads them (near crack ``j``'s tips only
+``chi_j R_j`` is singular in ``phi``, and the fit drives ``theta_j(+-a)`` to zero with the
+face tractions). Only strains and SIFs are given: displacements (the rigid motion of several
+cracks' faces) are refused by name.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .boundary import boundary_nodes, gauss_legendre
+from .cracks import check_cracks
+from .potentials import crack_frames, rice, stresses_from_potentials
+from .problem import Crack, Problem, strain_from_stress
+from .responses import Responses, check_outputs
+from .trefftz_basis import arnoldi, basis_at, derivative_matrix
+
+__all__ = ["DEGREE", "SIDE", "CracksFit", "CracksTrefftz"]
+
+#: Default polynomial degree of every term.
+DEGREE = 28
+#: Tolerance on the change of the strains from degree ``K - 4`` to ``K`` (eq. (13)).
+TOL = 1e-6
+#: The imaginary part (crack frame) that puts a face node on the upper or lower side.
+SIDE = 1e-300
+#: The terms of a configuration (module notes), and whether each is singular on its crack.
+TERMS = {"chi": True, "theta": True, "gamma": False, "eta": False}
+
+
+@dataclass
+class _Frame:
+    """A crack's frame and the Arnoldi basis of its polynomials (degree ``K``)."""
+
+    crack: Crack
+    rot: np.complex128
+    zc: np.complex128
+    a: float
+    H: np.ndarray
+    D: np.ndarray
+    q0: float
+
+    def local(self, z: np.ndarray) -> np.ndarray:
+        return self.rot * (z - self.zc)
+
+
+def _frames(cracks: Sequence[Crack], zb: np.ndarray, w: np.ndarray, K: int) -> list[_Frame]:
+    rot, zc, a = crack_frames(cracks)
+    out = []
+    for k, c in enumerate(cracks):
+        _, H, q0 = arnoldi(rot[k] * (zb[None, :] - zc[k]), w, K)
+        out.append(_Frame(c, rot[k, 0], zc[k, 0], float(a[k, 0]), H, derivative_matrix(H), q0))
+    return out
+
+
+def _terms(n: int) -> list[tuple[str, int]]:
+    """``(term, crack)`` of a configuration of ``n`` cracks, in column order (module notes)."""
+    singular = [("chi", j) for j in range(n)] + ([("theta", j) for j in range(n)] if n > 1 else [])
+    return singular + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
+
+
+#: Columns (index in a term's ``2 (K + 1)``: ``2k`` real, ``2k + 1`` imaginary part of the
+#: degree-``k`` coefficient) that only add a rigid motion (zero stress).
+NULL = {"gamma": (0, 1, 3), "eta": (0, 1)}
+
+
+def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray, K: int) -> np.ndarray:
+    """Stresses ``(sxx, syy, sxy)`` (3, 2 (K + 1), P) at global points ``z`` (P,) (frame
+    points ``zh``) of each real unknown of ``term`` in frame ``f``: the real then imaginary
+    part of the coefficient of each basis polynomial, degree by degree."""
+    q, dq, ddq = (b[0] for b in basis_at(zh[None, :], f.H, f.D, f.q0, 2))
+    qc, dqc = (b[0] for b in basis_at(zh[None, :], f.H.conj(), f.D.conj(), f.q0, 1))
+    if TERMS[term]:  # singular on its crack: the polynomial times R
+        R, dR, ddR = rice(zh, f.a, np)
+        d1, d2, c1 = dq * R + q * dR, ddq * R + 2.0 * dq * dR + q * ddR, dqc * R + qc * dR
+    else:
+        d1, d2, c1 = dq, ddq, dqc
+    zero = np.zeros_like(d1)
+    if term == "chi":  # phi_hat = c f R, omega_hat = conj(c) f_chk R
+        variants = ((d1, d2, c1), (1j * d1, 1j * d2, -1j * c1))
+    elif term == "gamma":  # phi_hat = d g, omega_hat = -conj(d) g_chk
+        variants = ((d1, d2, -c1), (1j * d1, 1j * d2, 1j * c1))
+    else:  # theta, eta: omega_hat = t f (R)
+        variants = ((zero, zero, d1), (zero, zero, 1j * d1))
+    cols = [np.stack(stresses_from_potentials(z, zh, f.rot, f.zc, *v)) for v in variants]
+    return np.stack(cols, axis=-2).reshape(3, 2 * (K + 1), z.size)
+
+
+def _columns(frames: list[_Frame], z: np.ndarray, K: int, own: dict[int, np.ndarray] | None = None):
+    """Stresses (3, n_unknowns, P) at global points ``z`` of every kept unknown
+    (:func:`_terms`, less :data:`NULL`); ``own[j]``: crack ``j``'s frame points of ``z``
+    (its face nodes, with their side) instead of ``rot_j (z - z_c,j)``."""
+    blocks = []
+    for term, j in _terms(len(frames)):
+        f = frames[j]
+        zh = own[j] if own and j in own else f.local(z)
+        S = _stress_columns(term, f, z, zh, K)
+        keep = [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]
+        blocks.append(S[:, keep])
+    return np.concatenate(blocks, axis=1)
+
+
+def _traction_rows(S: np.ndarray, nx, ny, sw) -> np.ndarray:
+    """Rows ``t_x`` then ``t_y`` (2P, n) of stress columns ``S`` (3, n, P) on normals ``nx,
+    ny``, times ``sqrt(w)``."""
+    sxx, syy, sxy = S
+    tx = (sxx * nx + sxy * ny) * sw
+    ty = (sxy * nx + syy * ny) * sw
+    return np.concatenate([tx.T, ty.T], axis=0)
+
+
+def _face_nodes(f: _Frame, n: int):
+    """Crack ``f``'s face nodes: frame points on both sides (2n,), their global points,
+    the faces' normal and ``sqrt`` of the arc-length weights."""
+    t, wt = gauss_legendre(n)
+    t = (t + 1.0) * np.pi / 2.0
+    x = f.a * np.cos(t)
+    w = wt * np.pi / 2.0 * f.a * np.sin(t)
+    zh = np.concatenate([x + 1j * SIDE, x - 1j * SIDE])
+    z = f.zc + np.concatenate([x, x]) / f.rot
+    normal = 1j / f.rot  # i exp(i alpha): the same line for both faces (a zero target)
+    return zh, z, normal, np.sqrt(np.concatenate([w, w]))
+
+
+@dataclass
+class CracksFit:
+    """A configuration's fitted coefficients at degree ``K``: ``x`` the real unknowns (the
+    columns of :func:`_columns`), ``residual`` the relative misfit of the boundary and face
+    tractions (``sqrt`` of the weighted squared misfit over the boundary's and faces'
+    length, over ``|T|``), ``face_residual`` the faces' part alone: dominated by the nodes
+    nearest the tips, where what is left of ``theta_j(+-a)`` meets ``1 / sqrt(a - x)``
+    (measured: 1e-3 on the overlapping pair ``near_pair`` at degrees 28 and 36, whose
+    strains match the FE to F = 2e-10)."""
+
+    cracks: tuple[Crack, ...]
+    frames: list[_Frame]
+    K: int
+    x: np.ndarray
+    residual: float
+    face_residual: float
+    change: float = math.inf
+    converged: bool = False
+
+    def stresses(self, z: np.ndarray) -> np.ndarray:
+        """``(sxx, syy, sxy)`` (3, P) at global points ``z`` (P,), off every crack."""
+        return np.einsum("snp,n->sp", _columns(self.frames, z, self.K), self.x)
+
+    def strains(self, z: np.ndarray, problem: Problem) -> np.ndarray:
+        """Strains (P, 3) ``eps_xx, eps_yy, gamma_xy`` at global points ``z``."""
+        return np.stack(strain_from_stress(problem.plate, *self.stresses(z)), axis=-1)
+
+    def coefficients(self, term: str, j: int) -> np.ndarray:
+        """The complex coefficients (K + 1,) of ``term`` (:data:`TERMS`) of crack ``j``."""
+        start = 0
+        for t, k in _terms(len(self.frames)):
+            null = NULL.get(t, ())
+            size = 2 * (self.K + 1) - len(null)
+            if (t, k) == (term, j):
+                full = np.zeros(2 * (self.K + 1))
+                full[[i for i in range(full.size) if i not in null]] = self.x[start:start + size]
+                return full[0::2] + 1j * full[1::2]
+            start += size
+        raise ValueError(f"no term {term!r} of crack {j} in a configuration of {len(self.frames)}")
+
+    def sif(self) -> np.ndarray:
+        """``(K_I, K_II)`` (n, 2, 2) at each crack's ``tip_plus`` and ``tip_minus``, each in
+        its tip's frame: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)`` (as the single crack's
+        model: near crack ``j``'s tips only its ``chi_j R_j`` is singular in ``phi``)."""
+        out = np.zeros((len(self.cracks), 2, 2))
+        for j, f in enumerate(self.frames):
+            q = basis_at(np.array([[f.a, -f.a]], dtype=complex), f.H, f.D, f.q0, 0)[0][0]
+            k = 2.0 * math.sqrt(math.pi * f.a) * (self.coefficients("chi", j) @ q)
+            out[j] = np.stack([k.real, -k.imag], axis=-1)
+        return out
+
+
+class CracksTrefftz:
+    """The Trefftz model of a :class:`~holocrack.problem.Problem`'s plate with several cracks
+    (module notes).
+
+    Parameters
+    ----------
+    problem : plate and sensors (the evaluation points by default); the paper's loads
+        (traction on the top and bottom edges).
+    degree : polynomial degree ``K`` of every term (at least 6, default :data:`DEGREE`),
+        checked against ``K - 4``.
+    tol : tolerance of that check (default 1e-6).
+    """
+
+    def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL) -> None:
+        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 6 <= degree <= 64:
+            raise ValueError(f"degree must be an integer in [6, 64], got {degree!r}")
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
+            raise ValueError(f"tol must be a positive number, got {tol!r}")
+        self.problem, self.degree, self.tol = problem, int(degree), float(tol)
+
+    def fit_at(self, cracks: Sequence[Crack], K: int) -> CracksFit:
+        """The least-squares fit (module notes) of configuration ``cracks`` at degree ``K``."""
+        plate = self.problem.plate
+        zb, nx, ny, w, tx, ty = boundary_nodes(plate.L, K + 16, plate.traction)
+        frames = _frames(cracks, zb, w, K)
+        sw = np.sqrt(w)
+        rows = [_traction_rows(_columns(frames, zb, K), nx, ny, sw)]
+        rhs = [np.concatenate([tx * sw, ty * sw])]
+        for j, f in enumerate(frames):
+            zh, z, normal, fw = _face_nodes(f, 2 * K)
+            rows.append(_traction_rows(_columns(frames, z, K, own={j: zh}), normal.real, normal.imag, fw))
+            rhs.append(np.zeros(2 * z.size))
+        A, b = np.concatenate(rows), np.concatenate(rhs)
+        scale = np.linalg.norm(A, axis=0)
+        scale[scale == 0.0] = 1.0
+        y, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-14)
+        x = y / scale
+        r = A @ x - b
+        n_b, faces = rhs[0].size, sum(4.0 * f.a for f in frames)  # both faces of each crack
+        rel = math.sqrt(float(r @ r) / (float(np.sum(w)) + faces)) / abs(plate.traction)
+        face = math.sqrt(float(r[n_b:] @ r[n_b:]) / faces) / abs(plate.traction)
+        return CracksFit(tuple(cracks), frames, K, x, rel, face)
+
+    def fit(self, cracks: Sequence[Crack], points: np.ndarray) -> tuple[CracksFit, np.ndarray]:
+        """The fit of ``cracks`` at the model's degree, its change from ``K - 4`` at
+        ``points`` (and whether it converged), and the strains there (P, 3)."""
+        check_cracks(self.problem, cracks)
+        for k, c in enumerate(cracks):
+            self.problem.check_off_crack(c, points, f"cracks[{k}]")
+        low = self.fit_at(cracks, self.degree - 4)
+        fit = self.fit_at(cracks, self.degree)
+        eps, eps_low = fit.strains(points, self.problem), low.strains(points, self.problem)
+        fit.change = float(np.sum((eps - eps_low) ** 2) / max(np.sum(eps**2), np.finfo(float).tiny))
+        fit.converged = fit.change <= self.tol
+        return fit, eps
+
+    def evaluate(self, configurations: Sequence[Sequence[Crack]], *, points: np.ndarray | None = None,
+                 outputs: Collection[str] | None = None) -> Responses:  # fmt: skip
+        """Strains (N, P, 3) at ``points`` (default the sensors) and SIFs (N, n, 2, 2) of
+        ``N`` configurations of ``n`` cracks each; ``loss`` the squared relative traction
+        misfit times ``T^2``, ``converged`` the degree check, ``states`` the fits.
+        ``outputs`` (default both): asking for displacements is an error (module notes)."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        asked = check_outputs(("strains", "sif") if outputs is None else outputs)
+        if "displacements" in asked:
+            raise ValueError("the Trefftz model of several cracks gives strains and SIFs, not "
+                             "displacements: ask for outputs=('strains', 'sif')")
+        configurations = [list(c) for c in configurations]
+        if not configurations or len({len(c) for c in configurations}) != 1:
+            raise ValueError("evaluate needs at least one configuration, all of the same number of cracks")
+        z = self.problem.sensors.z if points is None else np.atleast_1d(np.asarray(points, complex))
+        fits, strains = zip(*(self.fit(c, z) for c in configurations))
+        return Responses(
+            strains=np.stack(strains) if "strains" in asked else None, displacements=None,
+            sif=np.stack([f.sif() for f in fits]) if "sif" in asked else None,
+            loss=np.array([(f.residual * self.problem.plate.traction) ** 2 for f in fits]),
+            states=list(fits), wall_seconds=time.perf_counter() - t0,
+            cpu_seconds=time.process_time() - c0, converged=np.array([f.converged for f in fits]),
+        )  # fmt: skip

@@ -1,0 +1,132 @@
+"""Several cracks (issue 23): the configuration's rules, the reference FE with several
+cracks and its shipped data, and the Trefftz model of several cracks against them."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from holocrack import Crack, experiment
+from holocrack.cracks import check_cracks, segment_distance
+from holocrack.fem import solve
+from holocrack.multi_cases import CONFIGURATIONS, load, make_multi_data, problem
+from holocrack.objective import fitness
+from holocrack.trefftz import TrefftzModel
+from holocrack.trefftz_cracks import CracksTrefftz
+
+PAIR = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
+
+
+@pytest.mark.parametrize(("p", "q", "expected"), [
+    (Crack(-0.3 + 0.06j, 0.1 + 0.06j), Crack(-0.1 - 0.06j, 0.3 - 0.06j), 0.12),  # parallel
+    (Crack(-0.62 + 0j, -0.1 + 0j), Crack(0.1 + 0j, 0.62 + 0j), 0.2),  # collinear
+    (Crack(-0.5 + 0j, 0.5 + 0j), Crack(0 - 0.5j, 0 + 0.5j), 0.0),  # crossing
+    (Crack(-0.5 + 0j, 0.5 + 0j), Crack(0.2 + 0.1j, 0.2 + 0.5j), 0.1),  # a tip above a crack
+    (Crack(0j, 0.3 + 0.4j), Crack(0.6 + 0.8j, 0.6 + 1.8j), 0.5),  # tip to tip
+])  # fmt: skip
+def test_segment_distance_closed_forms(p, q, expected):
+    assert segment_distance(p, q) == pytest.approx(expected, abs=1e-15)
+    assert segment_distance(q, p) == pytest.approx(expected, abs=1e-15)
+
+
+@pytest.mark.parametrize(("cracks", "message"), [
+    ((), "cracks: a configuration needs at least one crack"),
+    ((PAIR[0], "crack"), "cracks[1] must be a Crack, got str"),
+    ((PAIR[0], Crack(0.5 + 0j, 0.995 + 0j)), "cracks[1] tip (0.995+0j) is 0.005 from the plate's boundary"),
+    ((Crack(-0.5 + 0j, 0.5 + 0j), Crack(0 - 0.5j, 0 + 0.5j)), "cracks[0] and cracks[1] cross"),
+    ((Crack(-0.5 + 0j, 0.5 + 0j), Crack(-0.5 + 0.01j, 0.5 + 0.01j)),
+     "cracks[0] and cracks[1] are 0.01 apart"),
+])  # fmt: skip
+def test_inadmissible_configurations_are_refused_by_name(cracks, message):
+    with pytest.raises(ValueError) as e:
+        check_cracks(experiment(1, load_data=False).problem, cracks)
+    assert str(e.value).startswith(message)
+
+
+def test_the_fe_of_one_crack_in_a_list_is_the_fe_of_that_crack():
+    e = experiment(1, load_data=False)
+    mesh = {"h_boundary": 0.05, "h_tip": 2e-3}
+    one, listed = solve(e.problem.plate, e.crack, **mesh), solve(e.problem.plate, [e.crack], **mesh)
+    assert listed.sif.shape == (1, 2, 2) and np.array_equal(listed.sif[0], one.sif)
+    assert np.array_equal(listed.at(e.problem.sensors.z)[0], one.at(e.problem.sensors.z)[0])
+
+
+def test_the_fe_refuses_cracks_it_cannot_part():
+    plate = experiment(1, load_data=False).problem.plate
+    with pytest.raises(ValueError, match=r"cracks 0 and 1 are 0\.0001 apart, less than 2 h_tip"):
+        solve(plate, [Crack(-0.5 + 0j, 0.5 + 0j), Crack(-0.5 + 1e-4j, 0.5 + 1e-4j)], h_tip=1e-3)
+    sol = solve(plate, PAIR, h_boundary=0.05, h_tip=2e-3)
+    with pytest.raises(ValueError, match="lies on a crack"):
+        sol.at(np.array([PAIR[1].z_c]))
+
+
+def test_the_shipped_data_are_what_make_reference_writes(tmp_path):
+    make_multi_data(tmp_path, names=("stacked",))
+    shipped = load("stacked")
+    again = load("stacked", tmp_path)
+    assert again[0] == shipped[0]
+    for lay in shipped[1]:
+        assert np.allclose(again[1][lay], shipped[1][lay], rtol=0, atol=1e-12)
+    assert np.allclose(again[2], shipped[2], rtol=0, atol=1e-12)
+    assert json.loads((tmp_path / "stacked.json").read_text())["name"] == "stacked"
+
+
+@pytest.mark.parametrize("name", list(CONFIGURATIONS))
+@pytest.mark.parametrize("layout", ["I", "grid"])
+def test_the_trefftz_model_of_several_cracks_matches_the_fe(name, layout):
+    """Issue 23's bar: F at most 1e-6 against the reference FE (measured 2e-10 to 2.6e-7);
+    the SIFs within 1e-4 of the FE's (measured 6e-6 to 1.3e-4, the FE's own error)."""
+    cracks, strains, sif = load(name)
+    r = CracksTrefftz(problem(layout)).evaluate([cracks])
+    assert fitness(r.strains[0], strains[layout]) <= 1e-6
+    assert r.converged[0]
+    assert np.abs(r.sif[0] - sif).max() <= 2e-4 * np.abs(sif).max()
+
+
+def test_one_crack_is_the_single_crack_model():
+    e = experiment(1)
+    r = CracksTrefftz(e.problem).evaluate([[e.crack]])
+    s = TrefftzModel(e.problem, degree=28).evaluate([e.crack])
+    assert fitness(r.strains[0], s.strains[0]) <= 1e-9
+    assert np.allclose(r.sif[0, 0], s.sif[0], rtol=0, atol=1e-6)
+    assert fitness(r.strains[0], e.problem.sensors.strains) <= 1e-8
+
+
+def test_mirror_symmetric_cracks_have_mirrored_sifs():
+    """The stacked pair is its own mirror image in y = 0: K_I equal, K_II opposite (the
+    mirror turns each tip's frame over)."""
+    cracks, _, _ = load("stacked")
+    k = CracksTrefftz(problem("grid")).evaluate([cracks]).sif[0]
+    assert np.allclose(k[0, :, 0], k[1, :, 0], rtol=1e-6)
+    assert np.allclose(k[0, :, 1], -k[1, :, 1], atol=1e-6)
+    # and left-right: both tips of each crack alike
+    assert np.allclose(k[:, 0, 0], k[:, 1, 0], rtol=1e-6)
+
+
+def test_far_apart_small_cracks_do_not_interact():
+    """Two short cracks far apart: each has the SIF of its own crack alone, within the
+    interaction's order (a / d)^2 = 1e-2 of it (measured: K_I within 5e-4 of it, K_II
+    within 4e-4 K_I)."""
+    p = problem("I")
+    pair = (Crack(-0.55 + 0.4j, -0.45 + 0.4j), Crack(0.45 - 0.4j, 0.55 - 0.4j))
+    both = CracksTrefftz(p).evaluate([pair]).sif[0]
+    alone = TrefftzModel(p, degree=28).evaluate(list(pair)).sif
+    assert np.allclose(both[..., 0], alone[..., 0], rtol=1e-2)
+    assert np.allclose(both[..., 1], alone[..., 1], rtol=0, atol=1e-2 * alone[0, 0, 0])
+    assert both[0, 0, 0] == pytest.approx(math.sqrt(math.pi * 0.05), rel=0.05)  # T sqrt(pi a)
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda m: m.evaluate([PAIR], outputs=("strains", "displacements")),
+     "gives strains and SIFs, not displacements"),
+    (lambda m: m.evaluate([PAIR, PAIR[:1]]), "all of the same number of cracks"),
+    (lambda m: m.evaluate([PAIR], points=np.array([PAIR[0].z_c])), "lies on the cracks[0]"),
+    (lambda m: CracksTrefftz(m.problem, degree=4), "degree must be an integer in [6, 64]"),
+])  # fmt: skip
+def test_bad_requests_are_refused_by_name(call, message):
+    with pytest.raises(ValueError) as e:
+        call(CracksTrefftz(problem("I")))
+    assert message in str(e.value)
