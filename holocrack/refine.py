@@ -42,6 +42,9 @@ COND_LIMIT = 1e8
 STEP = 1e-3
 #: Bound on the least-squares iterations (function evaluations).
 MAX_NFEV = 200
+#: Each weighted residual of a crack through a sensor (module notes of :func:`refine`):
+#: far above any misfit of a crack off the sensors.
+BLOCKED = 1e3
 #: Tolerances of ``least_squares`` (cost, step and gradient): tight, since a solver that
 #: stops early keeps the tips near their start and understates the scatter.
 TOL = 1e-12
@@ -111,9 +114,12 @@ class Residuals:
     def weigh(self, strains: np.ndarray) -> np.ndarray:
         return ((strains - self.measured) / self.rms).reshape(strains.shape[0], -1)
 
+    def steps(self, p: np.ndarray) -> list[np.ndarray]:
+        """The cracks of one call of :meth:`both`: ``p`` and its central-difference steps."""
+        return [p] + [p + s * self.h * e for e in np.eye(4) for s in (1.0, -1.0)]
+
     def both(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        steps = [p] + [p + s * self.h * e for e in np.eye(4) for s in (1.0, -1.0)]
-        w = self.weigh(self._strains(steps))
+        w = self.weigh(self._strains(self.steps(p)))
         jac = (w[1::2] - w[2::2]).T / (2.0 * self.h)
         return w[0], jac
 
@@ -133,7 +139,9 @@ def refine(
     ``measured`` (n_s, 3) strains at ``problem.sensors``; ``noise`` the level ``m`` of eq.
     (19) when known (the uncertainty then uses it, else estimates it). A refined
     crack shorter than the minimum length, or one whose misfit is not below the start's, is
-    not taken: the start is kept and ``status`` says why.
+    not taken: the start is kept and ``status`` says why. A crack that passes through a
+    sensor, or within the Jacobian's step of one (no model has a strain there), is outside
+    the problem: the solver sees a residual of :data:`BLOCKED` there and steps back.
     """
     s = problem.search
     lo = np.array([s.x_min, s.y_min, s.x_min, s.y_min])
@@ -141,11 +149,16 @@ def refine(
     res = Residuals(model.frozen(start), measured, problem.plate.L)
     cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
+    def blocked(p) -> bool:
+        return any(np.any(problem.on_crack(Crack.from_array(q))) for q in res.steps(p))
+
     def both(p):
         key = np.asarray(p, dtype=float).tobytes()
         if key not in cache:
             cache.clear()
-            cache[key] = res.both(np.asarray(p, dtype=float))
+            p = np.asarray(p, dtype=float)
+            n = res.measured.size
+            cache[key] = (np.full(n, BLOCKED), np.zeros((n, 4))) if blocked(p) else res.both(p)
         return cache[key]
 
     p0 = np.clip(start.as_array(), lo, hi)
@@ -162,6 +175,10 @@ def refine(
         status = f"stopped at the bound of {MAX_NFEV} evaluations: {status}"
     r, J = both(crack.as_array())
     unc = uncertainty(r, J, problem, noise, crack.as_array())
+    if blocked(crack.as_array()):  # the start, kept: its residuals without the Jacobian's steps
+        r = res.weigh(res._strains([crack.as_array()]))[0]
+        unc.identifiable, unc.reason = False, (f"the crack passes within the Jacobian's step "
+                                               f"({STEP:g} L) of a sensor: no linearised uncertainty")
     return Refinement(start, crack, _fitness(r, res), int(sol.nfev), status, unc,
                       {"evaluations": res.evaluations})  # fmt: skip
 

@@ -231,3 +231,18 @@ def test_the_command_line_on_data_without_a_target(tmp_path, capsys):
                    "ga-trefftz", "--json"])
     doc = __import__("json").loads(capsys.readouterr().out)
     assert doc["target"] is None and len(doc["refined"]["uncertainty"]["cov"]) == 4
+
+
+def test_a_refinement_that_steps_through_a_sensor_steps_back():
+    """Found on the collinear pair's grid data: the GA's least-squares polish stepped the crack
+    exactly through the sensor at (0.48, 0.16), where no model has a strain, and the
+    detection ended in a ValueError. Such a step is now outside the problem (a residual of
+    BLOCKED): the solver steps back and the detection completes."""
+    from holocrack.multi_cases import load, problem
+
+    _, strains, _ = load("collinear")
+    p = problem("grid", strains["grid"])
+    run = detect(strains["grid"], p, "ga-trefftz", 0, refine=True, stops=StopRules(noise=0.01))
+    best = Crack.from_array(np.array([run.outcome["refined"][g] for g in GENES]))
+    assert not np.any(p.on_crack(best))
+    assert run.outcome["refined"]["fitness"] <= run.outcome["best_fitness"]

@@ -1,0 +1,253 @@
+"""How many internal cracks: none, one or two, decided from the data (issue 23, part 3).
+
+Each hypothesis gets its best fit to the measured strains (n_s, 3) and, from it, Schwarz's
+approximation of its log evidence (:func:`holocrack.hypotheses.bic_log_evidence`; the
+nested sampler of :mod:`holocrack.posterior` is too costly in eight dimensions), with the
+chi-square of the residuals weighted by the noise of eq. (19) at the given level
+(:func:`holocrack.noise.weighted_residuals`); :func:`holocrack.hypotheses.decide` decides.
+
+* **No crack**: the uncracked plate's uniform strain, no unknown.
+* **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
+  (:func:`holocrack.detection.detect`), 4 unknowns.
+* **Two cracks**, 8 unknowns, in two steps:
+
+  1. a differential evolution (:func:`scipy.optimize.differential_evolution`, seeded) over
+     both cracks' tips on a surrogate: the superposition ``eps(c_1) + eps(c_2) - eps_0`` of
+     the single crack's Trefftz model at degree :data:`SURROGATE_DEGREE` (a population at
+     once), exact where the cracks do not interact. Its first population holds, beside
+     random pairs, pairs of the one-crack fit and a random crack;
+  2. seeds refined jointly by least squares (:func:`scipy.optimize.least_squares`, bounded
+     by the search box) with the Trefftz model of several cracks
+     (:mod:`holocrack.trefftz_cracks`), which includes the interaction: the one-crack fit
+     with the crack that explains what it leaves (:func:`_explaining`); the pairs that one
+     crack may stand for (:func:`_split`: parallel copies to either side, two halves); the
+     :data:`CANDIDATES` best distinct pairs of the evolution's last population;
+  3. up to :data:`ROUNDS` rounds that search each crack of the best pair again in what the
+     other leaves unexplained, while the chi-square falls.
+
+An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
+search space's minimum length or through a sensor) costs :data:`PENALTY` in the surrogate and
+a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
+each refinement by :data:`MAX_NFEV` evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from .cracks import check_cracks
+from .detection import detect
+from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
+from .noise import check_level, weighted_residuals
+from .problem import Crack, Problem, strain_from_stress
+from .run import GENES
+from .stops import StopRules
+from .trefftz import TrefftzModel
+from .trefftz_cracks import CracksTrefftz
+
+__all__ = ["CANDIDATES", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount", "count_cracks",
+           "uncracked_strains"]
+
+#: Degree of the single-crack Trefftz model in the two-crack surrogate.
+SURROGATE_DEGREE = 16
+#: Degree of the several-crack model in the refinement (its final fit: the model's default).
+REFINE_DEGREE = 24
+#: Distinct pairs of the evolution's last population refined exactly.
+CANDIDATES = 3
+#: Offsets (times L) of the parallel pairs seeded from the one-crack fit.
+OFFSETS = (0.06, 0.15)
+#: Rounds of the two-crack fit that search each crack again with the other fixed.
+ROUNDS = 2
+#: Bound on each refinement's model evaluations.
+MAX_NFEV = 200
+#: Relative step of the refinement's finite-difference Jacobian (the fit's least squares is
+#: smooth in the tips only to about 1e-10).
+DIFF_STEP = 1e-4
+#: The surrogate's chi-square of an inadmissible pair.
+PENALTY = 1e12
+
+
+@dataclass
+class CrackCount:
+    """The decision (:class:`holocrack.hypotheses.Decision`), and per hypothesis (0, 1, 2
+    cracks) its best ``fits[n]`` (a tuple of cracks), ``chi2[n]`` and ``cpu_seconds[n]``."""
+
+    decision: Decision
+    fits: dict[int, tuple[Crack, ...]]
+    chi2: dict[int, float]
+    cpu_seconds: dict[int, float] = field(default_factory=dict)
+
+    @property
+    def cracks(self) -> tuple[Crack, ...]:
+        """The cracks of the most probable hypothesis."""
+        return self.fits[len(self.decision.best.kinds)]
+
+
+def uncracked_strains(problem: Problem) -> np.ndarray:
+    """The uncracked plate's strains (n_s, 3) at the sensors: the uniaxial stress ``T``."""
+    plate = problem.plate
+    eps = np.array(strain_from_stress(plate, 0.0, plate.traction, 0.0), dtype=float)
+    return np.broadcast_to(eps, (problem.sensors.n, 3)).copy()
+
+
+def _admissible(problem: Problem, cracks: tuple[Crack, ...]) -> bool:
+    try:
+        check_cracks(problem, cracks)
+    except ValueError:
+        return False
+    return all(problem.search.admits(c) and not np.any(problem.on_crack(c)) for c in cracks)
+
+
+def _surrogate(problem: Problem, measured: np.ndarray, noise: float):
+    """The evolution's objective: chi-square (S,) of pairs ``x`` (8, S) (module notes)."""
+    model = TrefftzModel(problem, degree=SURROGATE_DEGREE)
+    eps0 = uncracked_strains(problem)
+
+    def chi2(x: np.ndarray) -> np.ndarray:
+        pairs = [(Crack.from_array(p[:4]), Crack.from_array(p[4:])) for p in x.T]
+        ok = [i for i, pair in enumerate(pairs) if _admissible(problem, pair)]
+        out = np.full(len(pairs), PENALTY)
+        if ok:
+            eps = model.evaluate([c for i in ok for c in pairs[i]], outputs=("strains",)).strains
+            both = eps[0::2] + eps[1::2] - eps0
+            out[ok] = np.sum(weighted_residuals(both, measured, noise) ** 2, axis=1)
+        return out
+
+    return chi2
+
+
+def _flip(c: np.ndarray) -> np.ndarray:
+    """A crack's genes (4,) in the other tip order."""
+    return np.r_[c[2:], c[:2]]
+
+
+def _forms(p: np.ndarray) -> list[np.ndarray]:
+    """The eight gene vectors (8,) of the pair ``p``: either crack first, either tip order."""
+    return [np.r_[u, v] for x, y in ((p[:4], p[4:]), (p[4:], p[:4]))
+            for u in (x, _flip(x)) for v in (y, _flip(y))]  # fmt: skip
+
+
+def _distinct(population: np.ndarray, energies: np.ndarray, n: int, L: float) -> list[np.ndarray]:
+    """The ``n`` best pairs of ``population`` (S, 8) that differ, under the order of the
+    cracks and of their tips, by more than ``0.05 L`` in some tip coordinate."""
+    chosen: list[np.ndarray] = []
+    for i in np.argsort(energies):
+        if all(min(np.max(np.abs(f - q)) for f in _forms(population[i])) > 0.05 * L for q in chosen):
+            chosen.append(population[i])
+        if len(chosen) == n:
+            break
+    return chosen
+
+
+def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: np.ndarray):
+    """The least-squares refinement (module notes) of the pair ``start`` (8,): its genes
+    and chi-square with the several-crack model at :data:`REFINE_DEGREE`."""
+    s = problem.search
+    lo = np.tile([s.x_min, s.y_min], 4)
+    hi = np.tile([s.x_max, s.y_max], 4)
+    model = CracksTrefftz(problem, degree=REFINE_DEGREE)
+    flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
+
+    def residuals(p: np.ndarray) -> np.ndarray:
+        pair = (Crack.from_array(p[:4]), Crack.from_array(p[4:]))
+        if not _admissible(problem, pair):
+            return np.full(3 * problem.sensors.n, flat)
+        eps = model.fit_at(pair, REFINE_DEGREE).strains(problem.sensors.z, problem)
+        return weighted_residuals(eps, measured, noise)
+
+    sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
+                        x_scale=0.1 * problem.plate.L, diff_step=DIFF_STEP, max_nfev=MAX_NFEV)  # fmt: skip
+    return sol.x, float(np.sum(sol.fun**2))
+
+
+def _chi2(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple[Crack, ...]) -> float:
+    """The chi-square of ``cracks`` with the several-crack model at its default degree."""
+    eps = CracksTrefftz(problem).fit(cracks, problem.sensors.z)[1]
+    return float(np.sum(weighted_residuals(eps, measured, noise) ** 2))
+
+
+def _explaining(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack, seed: int) -> Crack:
+    """The single crack that the target-free GA-Trefftz detection finds in what ``fixed``
+    leaves unexplained: ``measured - eps(fixed) + eps_0`` (exact where the cracks do not
+    interact)."""
+    rest = measured - TrefftzModel(problem).evaluate([fixed], outputs=("strains",)).strains[0] \
+        + uncracked_strains(problem)
+    out = detect(rest, problem, "ga-trefftz", seed, refine=False, stops=StopRules(noise=noise)).outcome
+    return Crack.from_array(np.array([out[g] for g in GENES]))
+
+
+def _split(c: Crack, L: float) -> list[np.ndarray]:
+    """Pairs (8,) made of the one-crack fit ``c``, where one crack may stand for two: parallel
+    copies :data:`OFFSETS` ``L`` to either side of it, level (as long as it) or staggered by
+    a third of its length (two thirds as long: together they span it), and its two halves
+    with a gap."""
+    e = (c.tip_plus - c.tip_minus) / (2.0 * c.a)
+    n = 1j * e
+    out = []
+    for d in OFFSETS:
+        for s, half in ((0.0, c.a), (c.a / 3, 2 * c.a / 3), (-c.a / 3, 2 * c.a / 3)):
+            centres = (c.z_c + d * L * n + s * e, c.z_c - d * L * n - s * e)
+            out.append(np.concatenate([Crack(z + half * e, z - half * e).as_array() for z in centres]))
+    gap = 0.1 * c.a * e
+    out.append(np.r_[Crack(c.tip_plus, c.z_c + gap).as_array(), Crack(c.z_c - gap, c.tip_minus).as_array()])
+    return out
+
+
+def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack, seed: int,
+                generations: int, popsize: int) -> tuple[Crack, Crack]:  # fmt: skip
+    """The two-crack fit (module notes): the refined best of the successive seed (``one``
+    and the crack explaining its residual) and of the evolution's best distinct pairs, then
+    up to :data:`ROUNDS` rounds that search each crack again with the other fixed, while
+    the chi-square falls."""
+    s, rng = problem.search, np.random.default_rng(seed)
+    bounds = [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 4
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(8 * popsize, 8))
+    init[: 2 * popsize, :4] = one.as_array()  # seeded from the one-crack fit
+    de = differential_evolution(_surrogate(problem, measured, noise), bounds, init=init,
+                                maxiter=generations, seed=rng, polish=False, vectorized=True,
+                                updating="deferred", tol=0)  # fmt: skip
+    seeds = [np.r_[one.as_array(), _explaining(problem, measured, noise, one, seed).as_array()]]
+    seeds += _split(one, problem.plate.L)
+    seeds += _distinct(de.population, de.population_energies, CANDIDATES, problem.plate.L)
+    best = min((_refined_pair(problem, measured, noise, x) for x in seeds), key=lambda r: r[1])
+    for _ in range(ROUNDS):
+        pair = (Crack.from_array(best[0][:4]), Crack.from_array(best[0][4:]))
+        tries = [np.r_[_explaining(problem, measured, noise, pair[1 - k], seed).as_array(),
+                       pair[1 - k].as_array()] for k in (0, 1)]  # fmt: skip
+        new = min((_refined_pair(problem, measured, noise, x) for x in tries), key=lambda r: r[1])
+        if new[1] >= best[1] * (1 - 1e-3):
+            break
+        best = new
+    return Crack.from_array(best[0][:4]), Crack.from_array(best[0][4:])
+
+
+def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
+                 generations: int = 40, popsize: int = 10) -> CrackCount:  # fmt: skip
+    """Decide between no crack, one and two internal cracks on ``measured`` strains (n_s, 3)
+    at ``problem.sensors``, with the noise level ``noise`` of eq. (19) (module notes);
+    ``seed`` fixes the searches, ``generations`` and ``popsize`` (times 8, the population)
+    bound the evolution."""
+    check_level(noise)
+    if not noise > 0:
+        raise ValueError(f"count_cracks needs a positive noise level (the chi-square's scale), got {noise!r}")
+    measured = np.asarray(measured, dtype=float)
+    fits, chi2, cpu = {0: ()}, {}, {}
+    c0 = time.process_time()
+    chi2[0] = float(np.sum(weighted_residuals(uncracked_strains(problem), measured, noise) ** 2))
+    cpu[0] = time.process_time() - c0
+    c0 = time.process_time()
+    refined = detect(measured, problem, "ga-trefftz", seed, refine=True,
+                     stops=StopRules(noise=noise)).outcome["refined"]
+    fits[1] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
+    chi2[1], cpu[1] = _chi2(problem, measured, noise, fits[1]), time.process_time() - c0
+    c0 = time.process_time()
+    fits[2] = _two_cracks(problem, measured, noise, fits[1][0], seed, generations, popsize)
+    chi2[2], cpu[2] = _chi2(problem, measured, noise, fits[2]), time.process_time() - c0
+    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], measured.size, 4 * n), method="bic")
+            for n in (0, 1, 2)]  # fmt: skip
+    return CrackCount(decide(hyps), fits, chi2, cpu)

@@ -1,0 +1,67 @@
+"""How many internal cracks (issue 23, part 3): the parts of the count, and the count on one
+crack's and on two cracks' reference FE data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from holocrack import Crack, experiment
+from holocrack.multi_cases import load, problem
+from holocrack.objective import detection_error
+from holocrack.several import _distinct, _forms, _split, count_cracks, uncracked_strains
+
+
+def test_the_uncracked_strains_are_the_uniaxial_closed_form():
+    p = experiment(1).problem
+    plate = p.plate
+    eps = uncracked_strains(p)
+    assert eps.shape == (10, 3)
+    assert np.allclose(eps, [-plate.nu * plate.traction / plate.E, plate.traction / plate.E, 0.0],
+                       rtol=1e-14, atol=0)  # plane stress  # fmt: skip
+
+
+def test_a_pair_has_eight_forms_and_equal_forms_count_once():
+    a, b = np.array([0.1, 0.2, 0.3, 0.4]), np.array([-0.5, -0.6, -0.7, -0.8])
+    p = np.r_[a, b]
+    forms = _forms(p)
+    assert len({f.tobytes() for f in forms}) == 8
+    assert any(np.array_equal(f, np.r_[b[2:], b[:2], a]) for f in forms)
+    population = np.stack([p, np.r_[b, a[2:], a[:2]], p + 0.2])
+    chosen = _distinct(population, np.array([1.0, 0.5, 2.0]), 3, 1.0)
+    assert len(chosen) == 2 and np.array_equal(chosen[0], population[1])
+
+
+def test_the_split_seeds_of_one_crack():
+    c = Crack(-0.3 + 0j, 0.3 + 0j)
+    seeds = _split(c, 1.0)
+    level = seeds[0]  # the first offset, level: copies 0.06 L above and below, as long
+    assert np.allclose(level, [-0.3, -0.06, 0.3, -0.06, -0.3, 0.06, 0.3, 0.06], atol=1e-15)
+    halves = seeds[-1]
+    assert np.allclose(halves, [-0.3, 0.0, -0.03, 0.0, 0.03, 0.0, 0.3, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("noise", [0.0, -0.01, 1.5])
+def test_a_noise_level_is_needed(noise):
+    p = experiment(1).problem
+    with pytest.raises(ValueError, match="noise"):
+        count_cracks(p, p.sensors.strains, noise)
+
+
+def test_one_crack_is_not_reported_as_two():
+    """Experiment I's reference data (noise free), counted at an assumed 1 % noise."""
+    e = experiment(1)
+    r = count_cracks(e.problem, e.problem.sensors.strains, 0.01)
+    assert r.decision.decided and r.decision.best.kinds == ("internal",)
+    assert detection_error(r.cracks[0], e.crack) <= 1e-3
+
+
+def test_two_far_apart_cracks_are_counted_and_found():
+    """The far pair's reference data on the 6 x 6 grid: two cracks decided, each within
+    0.01 L of a true one (measured: 1.8e-4 and 3.6e-4 L)."""
+    cracks, strains, _ = load("far_pair")
+    p = problem("grid", strains["grid"])
+    r = count_cracks(p, strains["grid"], 0.01)
+    assert r.decision.decided and len(r.decision.best.kinds) == 2
+    for c in r.cracks:
+        assert min(detection_error(c, t) for t in cracks) <= 0.01
