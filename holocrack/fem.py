@@ -85,7 +85,8 @@ class FESolution:
 
     Attributes
     ----------
-    plate, crack : what was solved: a crack, or a tuple of several (:attr:`cracks`).
+    plate, crack : what was solved: a crack (an :class:`~holocrack.edge.EdgeCrack` for
+        :mod:`holocrack.edge_fem`), or a tuple of several (:attr:`cracks`).
     mesh : the gmsh triangulation.
     basis : the scikit-fem vector P2 basis on it.
     u : (n_dofs,) displacement coefficients, rigid motion removed (see module docstring).
@@ -96,7 +97,7 @@ class FESolution:
     """
 
     plate: Plate
-    crack: Crack | tuple[Crack, ...]
+    crack: Crack | tuple[Crack, ...] | Any
     mesh: CrackMesh
     basis: skfem.CellBasis
     u: np.ndarray
@@ -105,9 +106,9 @@ class FESolution:
     seconds: float
 
     @property
-    def cracks(self) -> tuple[Crack, ...]:
-        """The cracks solved, as a tuple (of one for a single crack)."""
-        return (self.crack,) if isinstance(self.crack, Crack) else tuple(self.crack)
+    def cracks(self) -> tuple:
+        """The cracks solved, as a tuple (of one for a single crack, internal or edge)."""
+        return self.crack if isinstance(self.crack, tuple) else (self.crack,)
 
     def distance(self, z: np.ndarray) -> np.ndarray:
         """Distance (length) of points ``z`` to the nearest crack."""
