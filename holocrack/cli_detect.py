@@ -23,6 +23,9 @@ plate (:func:`holocrack.checks.check_scale`: their RMS more than
 under the problem's load and material; per cent, per mille or microstrain data), named by
 their file (:func:`holocrack.detection.detect` refuses both too).
 
+``--count``: how many internal cracks, none, one or two (:mod:`holocrack.cli_count`), in
+place of the single crack's search.
+
 ``--records`` writes the whole run (:meth:`holocrack.run.Run.save`, strict JSON: a
 non-finite number, the NaN of an uncertainty the sensors cannot determine or an infinite
 condition number, as ``null``).
@@ -41,6 +44,7 @@ from tqdm import tqdm
 from .adequacy import ASSUMED_NOISE
 from .assessment import Assessment, assess
 from .checks import check_count, check_integer, check_noise, check_scale, check_seed
+from .cli_count import NOT_WITH_COUNT, run_count
 from .cli_report import print_outcome
 from .detection import detect
 from .experiments import experiment
@@ -98,6 +102,9 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--score-only", action="store_true",
                         help="the problem JSON's target only scores the answer (its error E is "
                              "printed): the search stops as on data without a target")
+    parser.add_argument("--count", action="store_true",
+                        help="how many internal cracks: none, one or two, decided by their "
+                             "evidence at the noise level in use (holocrack.cli_count)")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     parser.add_argument("--plot", metavar="FILE.png",
                         help="draw the detected crack (with --posterior also the samples, and a "
@@ -199,6 +206,11 @@ def run_detect(args: argparse.Namespace) -> int:
             if target is None or args.problem is None:
                 raise ValueError("--score-only needs a problem JSON (--data, --problem) with a target")
             scoring, target = target, None
+        if args.count:
+            bad = [f"--{o.replace('_', '-')}" for o in NOT_WITH_COUNT if getattr(args, o)]
+            if bad:
+                raise ValueError(f"--count does not go with {', '.join(bad)}")
+            return run_count(args, problem, measured, noise, source)
     except ValueError as e:
         return _fail(str(e))
     if s.model == "hnn":

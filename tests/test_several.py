@@ -65,3 +65,33 @@ def test_two_far_apart_cracks_are_counted_and_found():
     assert r.decision.decided and len(r.decision.best.kinds) == 2
     for c in r.cracks:
         assert min(detection_error(c, t) for t in cracks) <= 0.01
+
+
+def test_the_count_on_the_command_line_refuses_what_it_does_not_take(capsys):
+    from holocrack import cli
+
+    assert cli.main(["detect", "--experiment", "1", "--count", "--posterior", "--plot", "c.png"]) == 2
+    assert "--count does not go with --posterior, --plot" in capsys.readouterr().err
+
+
+def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
+    import json
+
+    from holocrack.cli_count import _print_text, count_outcome
+    from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
+    from holocrack.several import CrackCount
+
+    pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
+    chi2 = {0: 5000.0, 1: 800.0, 2: 30.0}
+    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], 108, 4 * n), method="bic")
+            for n in (0, 1, 2)]  # fmt: skip
+    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0})
+    out = json.loads(json.dumps(count_outcome(r, 0.01, "given"), allow_nan=False))
+    assert out["decision"]["decided"] and out["decision"]["best"] == "two cracks (internal, internal)"
+    assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 2]
+    assert out["cracks"][1] == {"kind": "internal", "endpoints": [[0.2, -0.4], [0.55, -0.3]]}
+    _print_text(out)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("decision      The data decide: two cracks")
+    assert lines[1] == "noise         0.01 (given by the problem JSON)"
+    assert lines[-1] == "crack 2       internal: z+ = (0.2000, -0.4000), z- = (0.5500, -0.3000)"

@@ -1,0 +1,77 @@
+"""``python -m holocrack detect --count``: how many internal cracks the data hold (none, one
+or two; :func:`holocrack.several.count_cracks`), decided by Schwarz's evidence at the noise
+level in use: the problem JSON's (``given``), else ``--noise`` (``added``), else
+``--assumed-noise`` (``assumed``: the data's own level unknown, the decision is only as good
+as that assumption, and the output says so).
+
+The text prints the decision first, then the noise level and where it comes from, each
+hypothesis with its chi-square, log evidence, probability and CPU seconds, and the cracks
+of the decided hypothesis. ``--json``: ``{"decision": {"message", "decided", "best"},
+"noise": {"level", "source"}, "hypotheses": [{"cracks", "kinds", "chi2", "log_evidence",
+"probability", "fit", "cpu_seconds"}], "cracks": [{"kind", "endpoints"}]}``, an internal
+crack's endpoints ``[[x+, y+], [x-, y-]]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from .problem import Crack, Problem
+from .several import CrackCount, count_cracks
+
+__all__ = ["count_outcome", "run_count"]
+
+#: Options of ``detect`` that the count does not take.
+NOT_WITH_COUNT = ("posterior", "plot", "records", "score_only")
+
+
+def _endpoints(c: Crack) -> list[list[float]]:
+    return [[float(c.tip_plus.real), float(c.tip_plus.imag)],
+            [float(c.tip_minus.real), float(c.tip_minus.imag)]]  # fmt: skip
+
+
+def count_outcome(r: CrackCount, noise: float, source: str) -> dict:
+    """The JSON-ready outcome of a count (module notes)."""
+    d = r.decision
+    hyps = [{"cracks": len(h.kinds), "kinds": list(h.kinds), "chi2": r.chi2[len(h.kinds)],
+             "log_evidence": h.log_evidence, "probability": float(p),
+             "fit": [_endpoints(c) for c in r.fits[len(h.kinds)]],
+             "cpu_seconds": r.cpu_seconds[len(h.kinds)]}
+            for h, p in zip(d.hypotheses, d.probabilities, strict=True)]  # fmt: skip
+    return {"decision": {"message": d.message, "decided": d.decided, "best": d.best.name},
+            "noise": {"level": noise, "source": source}, "hypotheses": hyps,
+            "cracks": [{"kind": "internal", "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
+
+
+def _print_text(out: dict) -> None:
+    print(f"decision      {out['decision']['message']}")
+    n = out["noise"]
+    why = {"given": "given by the problem JSON", "added": "added by --noise",
+           "assumed": "assumed (--assumed-noise): the data's own level is not known, and the "
+                      "decision holds only as far as the assumption does"}[n["source"]]  # fmt: skip
+    print(f"noise         {n['level']:g} ({why})")
+    for h in out["hypotheses"]:
+        name = "no crack" if h["cracks"] == 0 else f"{h['cracks']} internal crack(s)"
+        print(f"hypothesis    {name:22s} chi2 {h['chi2']:.4g}  log evidence {h['log_evidence']:.4g}  "
+              f"probability {h['probability']:.3f}  CPU {h['cpu_seconds']:.1f} s")
+    for k, c in enumerate(out["cracks"], 1):
+        (xp, yp), (xm, ym) = c["endpoints"]
+        print(f"crack {k}       {c['kind']}: z+ = ({xp:.4f}, {yp:.4f}), z- = ({xm:.4f}, {ym:.4f})")
+
+
+def run_count(args: argparse.Namespace, problem: Problem, measured: np.ndarray,
+              noise: float | None, source: str) -> int:  # fmt: skip
+    """The count on ``measured`` (n_s, 3) at ``problem.sensors`` with the noise level in use
+    (``noise`` from ``source``, else ``--assumed-noise``); result on stdout."""
+    if noise is None:
+        noise, source = args.assumed_noise, "assumed"
+    r = count_cracks(problem, measured, noise, seed=args.seed)
+    out = count_outcome(r, noise, source)
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        _print_text(out)
+    return 0
