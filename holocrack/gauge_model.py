@@ -44,6 +44,11 @@ class GaugeAveraged:
     def __getattr__(self, name: str) -> Any:
         return getattr(self.model, name)
 
+    def frozen(self, crack: Crack) -> GaugeAveraged:
+        """The wrapped model frozen at ``crack`` (its least-squares refinement), still read
+        by the rosettes."""
+        return GaugeAveraged(self.model.frozen(crack), self.problem, self.rosettes)
+
     def evaluate(self, cracks: Sequence[Crack], *, outputs: Collection[str] | None = None,
                  **options: Any) -> Responses:  # fmt: skip
         """The rosettes' strain tensors (N, n_s, 3) of ``cracks`` at the sensors; ``options``

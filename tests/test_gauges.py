@@ -93,3 +93,21 @@ def test_gauges_that_reach_outside_the_plate_are_refused_by_sensor():
     with pytest.raises(ValueError, match="no displacements or SIFs"):
         GaugeAveraged(TrefftzModel(p), p, Rosettes((0, 45, 90), 0.1)).evaluate(
             [experiment(1).crack], outputs=("strains", "sif"))
+
+
+def test_rosette_data_are_fitted_as_gauges_not_as_points():
+    """Data of 0.2 L rosettes at experiment I's crack (the Trefftz model read by them), the
+    crack refined from a start 0.03 L off: with the gauges E 1e-4 L (the model's degree
+    floor), read as point strains 0.036 L (measured; 0.009 L at 0.1 L, 0.0023 L at 0.05 L)."""
+    from holocrack.objective import detection_error
+    from holocrack.problem import Crack
+    from holocrack.refine import refine
+
+    e = experiment(1)
+    ros = Rosettes((0, 45, 90), 0.2)
+    data = GaugeAveraged(TrefftzModel(e.problem), e.problem, ros).evaluate([e.crack]).strains[0]
+    start = Crack(e.crack.tip_plus + 0.03 + 0.02j, e.crack.tip_minus - 0.02 + 0.01j)
+    gauges = refine(e.problem, data, start, GaugeAveraged(TrefftzModel(e.problem), e.problem, ros))
+    points = refine(e.problem, data, start, TrefftzModel(e.problem))
+    assert detection_error(gauges.crack, e.crack) <= 1e-3
+    assert detection_error(points.crack, e.crack) >= 0.02
