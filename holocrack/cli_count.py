@@ -4,12 +4,14 @@ level in use: the problem JSON's (``given``), else ``--noise`` (``added``), else
 ``--assumed-noise`` (``assumed``: the data's own level unknown, the decision is only as good
 as that assumption, and the output says so).
 
-The text prints the decision first, then the noise level and where it comes from, each
-hypothesis with its chi-square, log evidence, probability and CPU seconds, and the cracks
-of the decided hypothesis. ``--json``: ``{"decision": {"message", "decided", "best"},
-"noise": {"level", "source"}, "hypotheses": [{"cracks", "kinds", "chi2", "log_evidence",
-"probability", "fit", "cpu_seconds"}], "cracks": [{"kind", "endpoints"}]}``, an internal
-crack's endpoints ``[[x+, y+], [x-, y-]]``.
+The text prints first, where it is so, that the decided cracks do not explain the data (the
+chi-square test of their fit, :attr:`holocrack.several.CrackCount.adequate`), then the
+decision, the noise level and where it comes from, each hypothesis with its chi-square, log
+evidence, probability and CPU seconds, and the cracks of the decided hypothesis.
+``--json``: ``{"decision": {"message", "decided", "best"}, "adequacy": {"adequate",
+"p_value", "message"}, "noise": {"level", "source"}, "hypotheses": [{"cracks", "kinds",
+"chi2", "log_evidence", "probability", "fit", "cpu_seconds"}], "cracks": [{"kind",
+"endpoints"}]}``, an internal crack's endpoints ``[[x+, y+], [x-, y-]]``.
 """
 
 from __future__ import annotations
@@ -42,11 +44,22 @@ def count_outcome(r: CrackCount, noise: float, source: str) -> dict:
              "cpu_seconds": r.cpu_seconds[len(h.kinds)]}
             for h, p in zip(d.hypotheses, d.probabilities, strict=True)]  # fmt: skip
     return {"decision": {"message": d.message, "decided": d.decided, "best": d.best.name},
+            "adequacy": {"adequate": r.adequate, "p_value": r.p_value,
+                         "message": "" if r.adequate else _NOT_EXPLAINED.format(p=r.p_value)},
             "noise": {"level": noise, "source": source}, "hypotheses": hyps,
             "cracks": [{"kind": "internal", "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
 
 
+#: What the count says first when its decided fit does not explain the data.
+_NOT_EXPLAINED = ("WARNING: The decided cracks do not explain the data (chi-square test, p = {p:.2g}): "
+                  "the search may have missed the best fit, the noise level may be wrong, or the "
+                  "data hold what no hypothesis here models (an edge crack, more cracks, other "
+                  "loads, a faulty sensor); do not trust these cracks")
+
+
 def _print_text(out: dict) -> None:
+    if not out["adequacy"]["adequate"]:
+        print(out["adequacy"]["message"])
     print(f"decision      {out['decision']['message']}")
     n = out["noise"]
     why = {"given": "given by the problem JSON", "added": "added by --noise",

@@ -38,8 +38,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 from scipy.optimize import differential_evolution, least_squares
 
+from .adequacy import ALPHA
 from .cracks import check_cracks
 from .detection import detect
 from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
@@ -75,17 +77,35 @@ PENALTY = 1e12
 @dataclass
 class CrackCount:
     """The decision (:class:`holocrack.hypotheses.Decision`), and per hypothesis (0, 1, 2
-    cracks) its best ``fits[n]`` (a tuple of cracks), ``chi2[n]`` and ``cpu_seconds[n]``."""
+    cracks) its best ``fits[n]`` (a tuple of cracks), ``chi2[n]`` and ``cpu_seconds[n]``;
+    ``n_data`` the measured values."""
 
     decision: Decision
     fits: dict[int, tuple[Crack, ...]]
     chi2: dict[int, float]
     cpu_seconds: dict[int, float] = field(default_factory=dict)
+    n_data: int = 0
 
     @property
     def cracks(self) -> tuple[Crack, ...]:
         """The cracks of the most probable hypothesis."""
         return self.fits[len(self.decision.best.kinds)]
+
+    @property
+    def p_value(self) -> float:
+        """The decided fit's chi-square test: ``chi2.sf(chi2, n_data - 4 n)`` (scipy), the
+        probability of a misfit this large if the fit were the cracks and the noise level
+        right."""
+        n = len(self.decision.best.kinds)
+        return float(stats.chi2.sf(self.chi2[n], max(self.n_data - 4 * n, 1)))
+
+    @property
+    def adequate(self) -> bool:
+        """Whether the decided fit explains the data at the adequacy check's level
+        (:data:`holocrack.adequacy.ALPHA`): where it does not, its cracks are not to be
+        trusted, whatever the decision says (the search may have missed the best pair, or the
+        data hold what no hypothesis here models)."""
+        return self.p_value >= ALPHA
 
 
 def uncracked_strains(problem: Problem) -> np.ndarray:
@@ -250,4 +270,4 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
     chi2[2], cpu[2] = _chi2(problem, measured, noise, fits[2]), time.process_time() - c0
     hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], measured.size, 4 * n), method="bic")
             for n in (0, 1, 2)]  # fmt: skip
-    return CrackCount(decide(hyps), fits, chi2, cpu)
+    return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

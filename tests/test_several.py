@@ -52,7 +52,7 @@ def test_one_crack_is_not_reported_as_two():
     """Experiment I's reference data (noise free), counted at an assumed 1 % noise."""
     e = experiment(1)
     r = count_cracks(e.problem, e.problem.sensors.strains, 0.01)
-    assert r.decision.decided and r.decision.best.kinds == ("internal",)
+    assert r.decision.decided and r.decision.best.kinds == ("internal",) and r.adequate
     assert detection_error(r.cracks[0], e.crack) <= 1e-3
 
 
@@ -62,7 +62,7 @@ def test_two_far_apart_cracks_are_counted_and_found():
     cracks, strains, _ = load("far_pair")
     p = problem("grid", strains["grid"])
     r = count_cracks(p, strains["grid"], 0.01)
-    assert r.decision.decided and len(r.decision.best.kinds) == 2
+    assert r.decision.decided and len(r.decision.best.kinds) == 2 and r.adequate
     for c in r.cracks:
         assert min(detection_error(c, t) for t in cracks) <= 0.01
 
@@ -85,8 +85,9 @@ def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
     chi2 = {0: 5000.0, 1: 800.0, 2: 30.0}
     hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], 108, 4 * n), method="bic")
             for n in (0, 1, 2)]  # fmt: skip
-    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0})
+    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0}, 108)
     out = json.loads(json.dumps(count_outcome(r, 0.01, "given"), allow_nan=False))
+    assert out["adequacy"]["adequate"] and out["adequacy"]["p_value"] > 0.99  # chi2 30, 100 dof
     assert out["decision"]["decided"] and out["decision"]["best"] == "two cracks (internal, internal)"
     assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 2]
     assert out["cracks"][1] == {"kind": "internal", "endpoints": [[0.2, -0.4], [0.55, -0.3]]}
@@ -95,3 +96,21 @@ def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
     assert lines[0].startswith("decision      The data decide: two cracks")
     assert lines[1] == "noise         0.01 (given by the problem JSON)"
     assert lines[-1] == "crack 2       internal: z+ = (0.2000, -0.4000), z- = (0.5500, -0.3000)"
+
+
+def test_a_decided_fit_that_does_not_explain_the_data_is_said_first(capsys):
+    """As the near pair at 5 % noise came out (two cracks decided, at chi-square 848 for
+    108 values: the search missed the pair): the count says first not to trust the cracks."""
+    from holocrack.cli_count import _print_text, count_outcome
+    from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
+    from holocrack.several import CrackCount
+
+    pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
+    chi2 = {0: 16849.0, 1: 5128.0, 2: 848.0}
+    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], 108, 4 * n), method="bic")
+            for n in (0, 1, 2)]  # fmt: skip
+    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0}, 108)
+    assert r.decision.decided and not r.adequate and r.p_value < 1e-100
+    _print_text(count_outcome(r, 0.05, "given"))
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("WARNING: The decided cracks do not explain the data (chi-square test, p = ")
