@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from .experiments import experiment
-from .fem import reference_record, solve
+from .fem import solve
+from .fem_reference import reference_record
 from .io import atomic_write_text, write_sensors
 from .problem import Crack, Problem, Sensors
 from .problem_io import load_case, write_problem

@@ -190,7 +190,7 @@ def _print_forward(out: dict, crack: Crack) -> None:
 
 def _reference(args: argparse.Namespace) -> int:
     from .cases import make_case_data  # gmsh and the FE: only this command needs them
-    from .fem import make_reference
+    from .fem_reference import make_reference
     from .multi_cases import make_multi_data
 
     make_reference(args.out)

@@ -28,14 +28,9 @@ integral for the SIFs stays away from the tip.
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import tempfile
 import time
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,13 +41,10 @@ from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
 from .cracks import segment_distance
-from .experiments import experiment
 from .fracture import interaction_density, sif_from_interaction
-from .io import atomic_write_text, write_sensors
 from .mesh import CrackMesh, mesh_plate
-from .problem import ON_CRACK_TOL, Crack, Plate, Problem, Sensors
+from .problem import ON_CRACK_TOL, Crack, Plate, Problem
 from .responses import Responses, check_outputs
-from .version import __version__
 
 __all__ = [
     "GRADING",
@@ -60,9 +52,6 @@ __all__ = [
     "H_TIP",
     "FEModel",
     "FESolution",
-    "field_grid",
-    "make_reference",
-    "reference_record",
     "solve",
 ]
 
@@ -75,8 +64,6 @@ H_BOUNDARY = 0.01
 H_TIP = 5e-5
 #: Default size growth per unit distance from the tips (dimensionless).
 GRADING = 0.1
-#: Fine field grid of the shipped reference data: points per side.
-GRID_POINTS = 161
 
 
 @dataclass
@@ -436,93 +423,3 @@ class FEModel:
             strains, disp, sif, np.full(n, np.nan), [None] * n,
             time.perf_counter() - t0, time.process_time() - c0,
         ).keep(asked)
-
-
-def _atomic_write_npz(path: Path, **arrays: np.ndarray) -> None:
-    """``np.savez_compressed`` through a temporary file and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def field_grid(sol: FESolution, n: int = GRID_POINTS) -> dict[str, np.ndarray]:
-    """Strains and displacements on an ``n x n`` grid over the plate (float32, NaN on the crack).
-
-    Returns ``x, y`` (n,) and ``strains`` (3, n, n), ``displacements`` (2, n, n), indexed
-    ``[component, iy, ix]``.
-    """
-    L = sol.plate.L
-    x = np.linspace(-L, L, n)
-    z = (x[None, :] + 1j * x[:, None]).ravel()
-    keep = sol.crack.distance(z) > ON_CRACK_TOL * L
-    strains = np.full((z.size, 3), np.nan)
-    disp = np.full((z.size, 2), np.nan)
-    strains[keep], disp[keep] = sol.at(z[keep])
-    return {
-        "x": x,
-        "y": x.copy(),
-        "strains": strains.T.reshape(3, n, n).astype(np.float32),
-        "displacements": disp.T.reshape(2, n, n).astype(np.float32),
-    }
-
-
-def reference_record(sol: FESolution, number: int) -> dict:
-    """The JSON record of what produced experiment ``number``'s shipped data."""
-    plate, crack = sol.plate, sol.crack
-    L = plate.L
-    tips = {"tip_plus": crack.tip_plus, "tip_minus": crack.tip_minus}
-    return {
-        "experiment": number,
-        "holocrack_version": __version__,
-        "model": "reference FE: gmsh crack-conforming mesh (Crack plugin), scikit-fem P2 "
-        "triangles, SuperLU direct solve, interaction-integral SIFs",
-        "plate": {"x": [-L, L], "y": [-L, L], "L": L},
-        "material": {"lam": plate.lam, "mu": plate.mu, "E": plate.E, "nu": plate.nu,
-                     "lam_tilde": plate.lam_tilde, "kappa": plate.kappa},
-        "plane": plate.plane,
-        "load": {"traction": plate.traction,
-                 "edges": "(0, +T) on y = +L, (0, -T) on y = -L; sides and crack faces free"},
-        "rigid_motion": "removed: zero mean displacement and zero mean rotation over the plate",
-        "crack": {k: [z.real, z.imag] for k, z in tips.items()} | {"a": crack.a},
-        "mesh": {
-            "h_boundary": H_BOUNDARY * L, "h_tip": H_TIP * L, "grading": GRADING,
-            "element": "P2 triangle (6 nodes), no quarter-point elements",
-            "n_vertices": int(sol.basis.mesh.p.shape[1]), "n_nodes": sol.n_nodes,
-            "n_elements": sol.n_elements, "n_dofs": sol.n_dofs,
-        },
-        "sif": {
-            k: {"K_I": float(sol.sif[i, 0]), "K_II": float(sol.sif[i, 1]),
-                "F_I": float(sol.sif[i, 0] / (plate.traction * math.sqrt(math.pi * crack.a)))}
-            for i, k in enumerate(tips)
-        },
-        "sif_convention": "K = (K_I, K_II) in each tip's frame: x_1 ahead of the tip, x_2 a "
-        "quarter turn anticlockwise; F_I = K_I / (T sqrt(pi a))",
-        "support_reaction": sol.reaction,
-    }
-
-
-def make_reference(out_dir: str | os.PathLike | None = None) -> None:
-    """Regenerate the shipped data of experiments I-III (section "Numerical experiments").
-
-    Writes, per experiment ``n``, ``experiment{n}.csv`` (the sensors: id, x, y, eps_xx,
-    eps_yy, gamma_xy, u_x, u_y), ``experiment{n}.json`` (:func:`reference_record`) and
-    ``experiment{n}_field.npz`` (:func:`field_grid`) into ``out_dir`` (default: the package's
-    data folder), atomically. Default plate (plane stress, ``lam = mu = 1``, traction 1).
-    """
-    out = Path(out_dir) if out_dir is not None else Path(__file__).parent / "data"
-    out.mkdir(parents=True, exist_ok=True)
-    for n in (1, 2, 3):
-        exp = experiment(n, load_data=False)
-        sol = solve(exp.problem.plate, exp.crack)
-        z = exp.problem.sensors.z
-        strains, disp = sol.at(z)
-        write_sensors(out / f"experiment{n}.csv", Sensors(z, strains, disp))
-        text = json.dumps(reference_record(sol, n), indent=2)
-        atomic_write_text(out / f"experiment{n}.json", text + "\n")
-        _atomic_write_npz(out / f"experiment{n}_field.npz", **field_grid(sol))
-

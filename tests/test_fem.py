@@ -10,7 +10,8 @@ import pytest
 
 from holocrack.companion.validation import ABAQUS_EXP1  # the authors' published strains
 from holocrack.experiments import data_path, experiment, sensor_positions, true_crack
-from holocrack.fem import FEModel, field_grid, solve
+from holocrack.fem import FEModel, solve
+from holocrack.fem_reference import field_grid
 from holocrack.io import read_sensors
 from holocrack.objective import fitness
 from holocrack.problem import Crack, Plate, Problem, Sensors, strain_from_stress
