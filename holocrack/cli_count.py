@@ -26,8 +26,10 @@ from .several import CrackCount, count_cracks
 
 __all__ = ["count_outcome", "run_count"]
 
-#: Options of ``detect`` that the count does not take.
-NOT_WITH_COUNT = ("posterior", "plot", "records", "score_only")
+#: Options of ``detect`` that the count does not take, with their defaults: one given
+#: (another value) is refused, never silently ignored.
+NOT_WITH_COUNT = {"strategy": None, "max_generations": None, "refine": None, "posterior": False,
+                  "plot": None, "records": None, "score_only": False}
 
 
 def _endpoints(c: Crack) -> list[list[float]]:

@@ -207,7 +207,8 @@ def run_detect(args: argparse.Namespace) -> int:
                 raise ValueError("--score-only needs a problem JSON (--data, --problem) with a target")
             scoring, target = target, None
         if args.count:
-            bad = [f"--{o.replace('_', '-')}" for o in NOT_WITH_COUNT if getattr(args, o)]
+            bad = [f"--{o.replace('_', '-')}" for o, default in NOT_WITH_COUNT.items()
+                   if getattr(args, o) != default]
             if bad:
                 raise ValueError(f"--count does not go with {', '.join(bad)}")
             return run_count(args, problem, measured, noise, source)

@@ -72,6 +72,9 @@ def test_the_count_on_the_command_line_refuses_what_it_does_not_take(capsys):
 
     assert cli.main(["detect", "--experiment", "1", "--count", "--posterior", "--plot", "c.png"]) == 2
     assert "--count does not go with --posterior, --plot" in capsys.readouterr().err
+    for given in (["--strategy", "ga-xfem"], ["--max-generations", "5"], ["--no-refine"]):
+        assert cli.main(["detect", "--experiment", "1", "--count", *given]) == 2
+        assert f"--count does not go with {given[0].replace('no-', '')}" in capsys.readouterr().err
 
 
 def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
