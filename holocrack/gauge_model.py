@@ -18,7 +18,7 @@ import numpy as np
 
 from .problem import Crack, Problem
 from .responses import Model, Responses, check_outputs
-from .rosettes import Rosettes, arm_ends, gauge_readings, to_tensor
+from .rosettes import Rosettes, arm_ends, check_tensor_rosette, gauge_readings, to_tensor
 
 __all__ = ["GaugeAveraged"]
 
@@ -28,7 +28,7 @@ class GaugeAveraged:
     (module notes); the wrapped model's other attributes pass through."""
 
     def __init__(self, model: Model, problem: Problem, rosettes: Rosettes) -> None:
-        to_tensor(np.zeros(len(rosettes.angles)), rosettes.angles)  # the angles give a tensor
+        check_tensor_rosette(rosettes.angles)
         self.model, self.problem, self.rosettes = model, problem, rosettes
         start, end = arm_ends(problem.sensors.z, rosettes)
         L = problem.plate.L

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Rosettes", "arm_ends", "gauge_readings", "rosette_matrix", "to_tensor"]
+__all__ = ["Rosettes", "arm_ends", "check_tensor_rosette", "gauge_readings", "rosette_matrix",
+           "to_tensor"]
 
 
 def rosette_matrix(angles_deg: Sequence[float]) -> np.ndarray:
@@ -32,15 +33,21 @@ def rosette_matrix(angles_deg: Sequence[float]) -> np.ndarray:
     return np.stack([np.cos(th) ** 2, np.sin(th) ** 2, np.sin(th) * np.cos(th)], axis=1)
 
 
-def to_tensor(readings: np.ndarray, angles_deg: Sequence[float]) -> np.ndarray:
-    """The strain tensors (..., 3) ``eps_xx, eps_yy, gamma_xy`` that rosettes of
-    ``angles_deg`` with gauge ``readings`` (..., k) imply, by least squares; a rosette whose
-    angles do not determine the tensor (fewer than three independent) is an error."""
+def check_tensor_rosette(angles_deg: Sequence[float]) -> np.ndarray:
+    """:func:`rosette_matrix` of ``angles_deg``; raises ``ValueError`` where the angles do not
+    determine the strain tensor (fewer than three independent directions)."""
     M = rosette_matrix(angles_deg)
     if np.linalg.matrix_rank(M) < 3:
         raise ValueError(f"rosette angles {list(angles_deg)} do not determine the strain tensor: "
                          f"they need three directions, no two equal modulo 180 degrees")
-    return np.asarray(readings, dtype=float) @ np.linalg.pinv(M).T
+    return M
+
+
+def to_tensor(readings: np.ndarray, angles_deg: Sequence[float]) -> np.ndarray:
+    """The strain tensors (..., 3) ``eps_xx, eps_yy, gamma_xy`` that rosettes of
+    ``angles_deg`` with gauge ``readings`` (..., k) imply, by least squares
+    (:func:`check_tensor_rosette` refuses angles that do not determine it)."""
+    return np.asarray(readings, dtype=float) @ np.linalg.pinv(check_tensor_rosette(angles_deg)).T
 
 
 @dataclass(frozen=True)
