@@ -25,12 +25,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .adequacy import ASSUMED_NOISE, Adequacy, fit_adequacy
+from .models import make_model
 from .noise import MODEL_ERROR
 from .posterior import MAX_EVALUATIONS, Posterior, posterior
 from .problem import Crack, Problem, Sensors
 from .refine import refine
 from .run import GENES, Run
-from .trefftz import TrefftzModel
 
 __all__ = ["MAX_LEFT_OUT", "NOISE_SOURCES", "Assessment", "assess", "reported_crack"]
 
@@ -99,7 +99,7 @@ def _refit(problem: Problem, measured: np.ndarray, crack: Crack, keep: np.ndarra
     """The crack refined on the sensors ``keep`` (least squares from ``crack``), its misfit
     and adequacy there."""
     sub = replace(problem, sensors=Sensors(problem.sensors.z[keep], measured[keep]))
-    model = TrefftzModel(sub)
+    model = make_model("trefftz", sub)
     ref = refine(sub, measured[keep], crack, model, noise=noise)
     return ref.crack, ref.fitness, fit_adequacy(sub, model, ref.crack, measured[keep], noise,
                                                 assumed=assumed, model_error=model_error)  # fmt: skip
@@ -143,7 +143,7 @@ def assess(run: Run, problem: Problem, measured: np.ndarray, noise: float | None
     measured = np.asarray(measured, dtype=float)
     noise = None if not noise else float(noise)
     crack = reported_crack(run)
-    fit = fit_adequacy(problem, TrefftzModel(problem), crack, measured, noise, assumed=assumed,
+    fit = fit_adequacy(problem, make_model("trefftz", problem), crack, measured, noise, assumed=assumed,
                        model_error=model_error)
     out = Assessment(crack, noise, noise_source if noise else "unknown", fit)
     if fit.outliers:

@@ -21,7 +21,7 @@ from .hnn_c import KernelUnavailable
 from .models import MODELS, make_model
 from .objective import fitness
 from .problem import Crack, Problem
-from .problem_io import load_case
+from .problem_io import Units, load_case, read_units
 from .responses import Responses
 
 __all__ = ["FORWARD_OPTIONS", "INTERRUPTED", "main"]
@@ -161,6 +161,12 @@ def _forward_record(args: argparse.Namespace, problem: Problem, crack: Crack, r:
     }
     if problem.sensors.strains is not None:
         out["fitness_vs_reference"] = float(fitness(r.strains[0], problem.sensors.strains))
+    units = read_units(args.problem) if args.problem else Units()
+    out["units"] = {"length": units.length, "stress": units.stress, "K": units.sif}
+    jaws = getattr(r.states[0], "jaws", ())
+    if jaws:  # the Trefftz model's jaws of given force, in the problem's order
+        gripped = [e for e, g in problem.plate.edge_loads.grips.items() if g.force is not None]
+        out["jaw_displacements"] = dict(zip(gripped, jaws))
     return out
 
 
@@ -176,8 +182,11 @@ def _print_forward(out: dict, crack: Crack) -> None:
         if measured:
             row += "".join(f" {s[f'measured_{c}']:12.6f}" for c in ("eps_xx", "eps_yy", "gamma_xy"))
         print(row)
-    print(f"K_I  (tip+, tip-): {out['K_I'][0]:.5f} {out['K_I'][1]:.5f}")
-    print(f"K_II (tip+, tip-): {out['K_II'][0]:.5f} {out['K_II'][1]:.5f}")
+    k = out["units"]["K"]
+    print(f"K_I  (tip+, tip-): {out['K_I'][0]:.6g} {out['K_I'][1]:.6g} ({k})")
+    print(f"K_II (tip+, tip-): {out['K_II'][0]:.6g} {out['K_II'][1]:.6g} ({k})")
+    for edge, v in out.get("jaw_displacements", {}).items():
+        print(f"jaw {edge}: normal displacement {v:.6g} ({out['units']['length'] or 'length'})")
     if out["loss"] is not None:
         print(f"loss (boundary traction misfit, eq. (9)): {out['loss']:.3e}")
     if not out["converged"]:

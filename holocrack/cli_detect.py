@@ -56,7 +56,7 @@ from .objective import add_noise
 from .plot import plot_detection, plot_posterior, plot_types
 from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
-from .problem_io import load_case, read_noise_level
+from .problem_io import load_case, read_noise_level, read_units
 from .run import Run
 from .stops import PAPER_STOPS, StopRules
 from .strategies import STRATEGIES, Strategy
@@ -231,7 +231,8 @@ def run_detect(args: argparse.Namespace) -> int:
         return _fail(str(e))
     finally:
         bar.close()
-    print_outcome(run, report, args.json, scoring)
+    print_outcome(run, report, args.json, scoring,
+                  read_units(args.problem) if args.problem else None)
     return _write_outputs(args, run, report, problem, target or scoring)
 
 

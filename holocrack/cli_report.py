@@ -16,6 +16,7 @@ from .nested import fold
 from .objective import detection_error
 from .posterior import TIP_SWAP, Posterior
 from .problem import Crack
+from .problem_io import Units
 from .run import GENES, Run
 
 __all__ = ["print_outcome"]
@@ -126,17 +127,23 @@ def score(run: Run, target: Crack) -> dict:
             detection_error(Crack.from_array([ref[g] for g in GENES]), target)}
 
 
-def print_outcome(run: Run, report: Assessment, as_json: bool, scoring: Crack | None = None) -> None:
+def print_outcome(run: Run, report: Assessment, as_json: bool, scoring: Crack | None = None,
+                  units: Units | None = None) -> None:
     """The outcome of a detection and its assessment on stdout: JSON, or the text of
     ``detect`` with its warnings first; with ``scoring`` (a target for scoring only) its
-    error E (:func:`score`)."""
+    error E (:func:`score`); ``units``, the problem JSON's (named after the warnings)."""
     scored = None if scoring is None else score(run, scoring)
     if as_json:
         doc = _as_json(run, report) | ({} if scored is None else {"score": scored})
+        if units is not None:
+            doc["units"] = {"length": units.length, "stress": units.stress, "K": units.sif}
         print(json.dumps(json_ready(doc), indent=2, default=_plain))
         return
     for w in report.warnings():
         print(f"WARNING: {w}")
+    if units is not None and units.length is not None:
+        print(f"units         lengths in {units.length}"
+              + ("" if units.stress is None else f", stresses in {units.stress}"))
     _print_search(run)
     ref = run.outcome.get("refined")
     if ref is not None:

@@ -21,6 +21,7 @@ triangulation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -37,8 +38,8 @@ from .fem import (
     FESolution,
     _remove_rigid_motion,
     _solve_supported,
-    _traction_load,
 )
+from .fem_loads import load_vector
 from .fracture import interaction_density, sif_from_interaction
 from .mesh import _CRACK_GROUP, CrackMesh, _sizes, _triangulation
 from .problem import Plate
@@ -173,6 +174,7 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     at least ``2 h_tip`` inside the plate. ``FESolution.sif`` is (1, 2): ``(K_I, K_II)`` at
     the tip, ``FESolution.crack`` the edge crack (``at`` refuses points on it).
     """
+    plate.check_paper("the edge-crack reference FE")
     t0 = time.perf_counter()
     W = plate.L
     H = W if half_height is None else float(half_height)
@@ -184,7 +186,8 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
     basis = skfem.Basis(m, skfem.ElementVector(skfem.ElementTriP2()), intorder=2)
     K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
-    u, reaction = _solve_supported(basis, K, _traction_load(basis, plate, H), W, H)
+    strip = dataclasses.replace(plate, H=H)  # the paper's tension on a plate of height 2H
+    u, reaction = _solve_supported(basis, K, load_vector(basis, strip), W, H)
     u = _remove_rigid_motion(basis, u)
     gap = min(W - abs(crack.tip.real), H - abs(crack.tip.imag))
     sif = tip_sif(basis, u, plate, crack.tip, crack.alpha, 0.8 * min(crack.a / 2.0, gap))

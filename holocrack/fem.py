@@ -3,9 +3,11 @@
 A crack-conforming, graded gmsh mesh (:mod:`holocrack.mesh`, the crack faces duplicated) carries
 second-order Lagrange triangles (scikit-fem ``ElementTriP2``) for the plane elasticity of eq.
 (1): plane stress or plane strain through ``lam_tilde``, traction ``(0, +T)`` on
-the top edge and ``(0, -T)`` on the bottom edge, free sides and free crack faces (eq. (2)).
+the top edge and ``(0, -T)`` on the bottom edge, free sides and free crack faces (eq. (2));
+beyond the paper, a rectangle with any uniform traction on each edge or grips
+(:mod:`holocrack.fem_loads`).
 
-Rigid-body motion. The load is self-equilibrated, so the three statically determinate
+Rigid-body motion. Tractions alone are self-equilibrated, so the three statically determinate
 supports used for the solve (``u_x = u_y = 0`` at the bottom-left corner, ``u_y = 0`` at the
 bottom-right corner) carry zero reactions (three reactions, three equilibrium equations with
 zero resultant and moment; :attr:`FESolution.reaction` reports them, at round-off). The rigid
@@ -30,7 +32,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -41,6 +43,7 @@ from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
 from .cracks import segment_distance
+from .fem_loads import load_vector, solve_gripped
 from .fracture import interaction_density, sif_from_interaction
 from .mesh import CrackMesh, mesh_plate
 from .problem import ON_CRACK_TOL, Crack, Plate, Problem
@@ -49,6 +52,7 @@ from .responses import Responses, check_outputs
 __all__ = [
     "GRADING",
     "H_BOUNDARY",
+    "H_CORNER",
     "H_TIP",
     "FEModel",
     "FESolution",
@@ -64,6 +68,9 @@ H_BOUNDARY = 0.01
 H_TIP = 5e-5
 #: Default size growth per unit distance from the tips (dimensionless).
 GRADING = 0.1
+#: Default element size at the plate's corners of a plate in grips, relative to ``L``: a
+#: jaw's edge meeting a free edge makes the stresses singular there.
+H_CORNER = 1e-4
 
 
 @dataclass
@@ -76,11 +83,15 @@ class FESolution:
         :mod:`holocrack.edge_fem`), or a tuple of several (:attr:`cracks`).
     mesh : the gmsh triangulation.
     basis : the scikit-fem vector P2 basis on it.
-    u : (n_dofs,) displacement coefficients, rigid motion removed (see module docstring).
-    reaction : largest absolute reaction at the three supports (force), round-off.
+    u : (n_dofs,) displacement coefficients, rigid motion removed (see module docstring;
+        in grips, none is: the grips hold it).
+    reaction : largest absolute reaction at the three supports (force), round-off; 0 in
+        grips.
     sif : (2, 2) ``sif[t] = (K_I, K_II)`` at tip ``t`` (0: ``tip_plus``, 1: ``tip_minus``),
         stress x sqrt(length); (n, 2, 2), one per crack, for a tuple of ``n`` cracks.
     seconds : wall time of mesh, assembly, solve and SIFs.
+    jaws : each grip's :class:`~holocrack.fem_loads.JawResult` (displacement and force), by
+        edge; empty without grips.
     """
 
     plate: Plate
@@ -91,6 +102,7 @@ class FESolution:
     reaction: float
     sif: np.ndarray
     seconds: float
+    jaws: dict = field(default_factory=dict)
 
     @property
     def cracks(self) -> tuple:
@@ -249,47 +261,53 @@ def solve(
     plate: Plate,
     crack: Crack | Sequence[Crack],
     *,
-    half_height: float | None = None,
     h_boundary: float | None = None,
     h_tip: float | None = None,
     grading: float = GRADING,
     sensors: np.ndarray | None = None,
     h_sensor: float | None = None,
+    h_corner: float | None = None,
 ) -> FESolution:
     """Solve the cracked plate (eqs. (1), (2)) with P2 finite elements.
 
     Parameters
     ----------
-    plate : material, plane, load, half side ``L`` (the width is ``2L``).
+    plate : material, plane, the loads on its edges (tractions, grips:
+        :mod:`holocrack.fem_loads`), half sides ``L`` and ``H``.
     crack : the crack, or a sequence of several (their faces all traction free; the SIFs
         then one (2, 2) per crack); every tip inside the plate at least ``2 h_tip`` from its
         boundary, and the cracks at least ``2 h_tip`` apart.
-    half_height : plate half height (length), default ``L`` (the paper's square); the
-        K_I strip check uses a tall plate.
     h_boundary, h_tip : element sizes (length), default ``H_BOUNDARY L`` and ``H_TIP L``.
     grading, sensors, h_sensor : see :func:`holocrack.mesh.mesh_plate`.
+    h_corner : element size at the plate's corners (length), default ``H_CORNER L`` in grips
+        (else none: the corners of a plate under tractions are not singular).
     """
     t0 = time.perf_counter()
-    W = plate.L
-    H = W if half_height is None else float(half_height)
+    W, H = plate.L, plate.H
     h_boundary = H_BOUNDARY * W if h_boundary is None else float(h_boundary)
     h_tip = H_TIP * W if h_tip is None else float(h_tip)
+    if h_corner is None and plate.edge_loads.grips:
+        h_corner = H_CORNER * W
     cracks = [crack] if isinstance(crack, Crack) else list(crack)
     gaps = [_gap(k, cracks, W, H, h_tip) for k in range(len(cracks))]
     cm = mesh_plate(
         cracks, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading, sensors=sensors,
-        h_sensor=h_sensor,
+        h_sensor=h_sensor, h_corner=h_corner,
     )
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
     # intorder 2: exact for the P2 stiffness on straight triangles
     basis = skfem.Basis(m, skfem.ElementVector(skfem.ElementTriP2()), intorder=2)
     K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
-    u, reaction = _solve_supported(basis, K, _traction_load(basis, plate, H), W, H)
-    u = _remove_rigid_motion(basis, u)
+    f = load_vector(basis, plate)
+    if plate.edge_loads.grips:
+        (u, jaws), reaction = solve_gripped(basis, K, f, plate), 0.0
+    else:
+        (u, reaction), jaws = _solve_supported(basis, K, f, W, H), {}
+        u = _remove_rigid_motion(basis, u)
     sif = np.stack([_sif(basis, u, plate, c, g) for c, g in zip(cracks, gaps)])
     solved = crack if isinstance(crack, Crack) else tuple(cracks)
     return FESolution(plate, solved, cm, basis, u, reaction,
-                      sif[0] if isinstance(crack, Crack) else sif, time.perf_counter() - t0)
+                      sif[0] if isinstance(crack, Crack) else sif, time.perf_counter() - t0, jaws)
 
 
 def _gap(k: int, cracks: Sequence[Crack], W: float, H: float, h_tip: float) -> float:
@@ -311,21 +329,6 @@ def _gap(k: int, cracks: Sequence[Crack], W: float, H: float, h_tip: float) -> f
                                  f"than 2 h_tip = {2 * h_tip:.3g}: the mesh cannot part them")
             gap = min(gap, d)
     return gap
-
-
-def _traction_load(basis: skfem.CellBasis, plate: Plate, H: float) -> np.ndarray:
-    """Consistent load vector (n_dofs,) of the traction ``(0, +-T)`` on the edges ``y = +-H``."""
-    m = basis.mesh
-    mid = m.p[:, m.facets].mean(axis=1)
-    loaded = m.boundary_facets()
-    loaded = loaded[np.abs(np.abs(mid[1, loaded]) - H) < 1e-9 * H]
-    fb = skfem.FacetBasis(m, basis.elem, facets=loaded, intorder=2)
-
-    @skfem.LinearForm
-    def traction(v, w):
-        return plate.traction * np.sign(w.x[1]) * v[1]
-
-    return skfem.asm(traction, fb)
 
 
 def _solve_supported(
@@ -378,7 +381,7 @@ class FEModel:
     supports_least_squares = False
 
     def __init__(self, problem: Problem, **options: Any) -> None:
-        allowed = {"h_boundary", "h_tip", "grading", "h_sensor"}
+        allowed = {"h_boundary", "h_tip", "grading", "h_sensor", "h_corner"}
         bad = set(options) - allowed
         if bad:
             raise ValueError(f"FEModel: unknown option(s) {sorted(bad)}; allowed {sorted(allowed)}")

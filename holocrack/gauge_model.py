@@ -12,6 +12,7 @@ A gauge that reaches outside the plate, or whose ends lie on a crack, is refused
 from __future__ import annotations
 
 from collections.abc import Collection, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -29,16 +30,10 @@ class GaugeAveraged:
 
     def __init__(self, model: Model, problem: Problem, rosettes: Rosettes) -> None:
         check_tensor_rosette(rosettes.angles)
+        if problem.rosettes != rosettes:  # the problem checks that the gauges are on the plate
+            problem = replace(problem, rosettes=rosettes)
         self.model, self.problem, self.rosettes = model, problem, rosettes
         start, end = arm_ends(problem.sensors.z, rosettes)
-        L = problem.plate.L
-        outside = (np.abs(start.real) > L) | (np.abs(start.imag) > L) | (np.abs(end.real) > L) \
-            | (np.abs(end.imag) > L)  # fmt: skip
-        if np.any(outside):
-            i = int(np.argwhere(outside)[0, 0])
-            raise ValueError(f"the gauges of sensor {i} at ({problem.sensors.z[i].real:g}, "
-                             f"{problem.sensors.z[i].imag:g}), {rosettes.length:g} long, reach "
-                             f"outside the plate [-{L:g}, {L:g}]^2")  # fmt: skip
         self._ends = np.concatenate([start.ravel(), end.ravel()])
 
     def __getattr__(self, name: str) -> Any:

@@ -181,6 +181,7 @@ class HNNModel:
             raise ValueError(
                 f"transfer_epochs must be a non-negative integer, got {transfer_epochs!r}"
             )
+        problem.plate.check_paper("the HNN")
         self.problem = problem
         self.units = [1] + [int(width)] * int(depth) + [1]
         self.epochs = int(epochs)

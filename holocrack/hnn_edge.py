@@ -60,6 +60,7 @@ class EdgeHNN:
     def __init__(self, problem: Problem, *, width: int = 10, depth: int = 3, epochs: int = 200,
                  lr: float = 1e-2, n_boundary: int = 300, beta: float = 0.5,
                  m_e: int = 3) -> None:  # fmt: skip
+        problem.plate.check_paper("the edge-crack HNN")
         for name, v in (("width", width), ("depth", depth), ("epochs", epochs),
                         ("n_boundary", n_boundary)):  # fmt: skip
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:

@@ -66,6 +66,7 @@ def mesh_plate(
     grading: float = 0.1,
     sensors: np.ndarray | None = None,
     h_sensor: float | None = None,
+    h_corner: float | None = None,
 ) -> CrackMesh:
     """Mesh the plate with the straight crack ``crack`` (or each crack of a sequence) as a
     duplicated internal line.
@@ -82,6 +83,8 @@ def mesh_plate(
         the size reaches ``h_boundary`` at distance ``(h_boundary - h_tip) / grading``.
     sensors : complex points around which the size is ``h_sensor`` (optional).
     h_sensor : element size at the sensors (length); ``None`` leaves them at ``h_boundary``.
+    h_corner : element size at the plate's four corners (length), graded as at the tips:
+        where a grip's edge meets a free one the stresses are singular; ``None``: ``h_boundary``.
 
     Deterministic: gmsh runs single-threaded with fixed options.
     """
@@ -102,8 +105,9 @@ def mesh_plate(
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.NumThreads", 1)
         gmsh.model.add("holocrack")
-        tips, extra = _geometry(cracks, W, H, sensors if h_sensor is not None else None)
-        _sizes(tips, extra, h_tip, h_boundary, grading, h_sensor)
+        tips, extra, corners = _geometry(cracks, W, H, sensors if h_sensor is not None else None)
+        refined = [(extra, h_sensor), (corners if h_corner is not None else [], h_corner)]
+        _sizes(tips, h_tip, h_boundary, grading, [(p, h) for p, h in refined if p])
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.mesh.generate(2)
@@ -122,10 +126,10 @@ def mesh_plate(
 
 
 def _geometry(cracks: Sequence[Crack], W: float, H: float,
-              sensors: np.ndarray | None) -> tuple[list[int], list[int]]:  # fmt: skip
+              sensors: np.ndarray | None) -> tuple[list[int], list[int], list[int]]:  # fmt: skip
     """The plate, the cracks embedded as one physical group of lines and the ``sensors`` as
-    embedded points in the current gmsh model; returns the point tags of the tips and of the
-    sensors."""
+    embedded points in the current gmsh model; returns the point tags of the tips, of the
+    sensors and of the plate's corners."""
     geo = gmsh.model.geo
     corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W, -H), (W, -H), (W, H), (-W, H))]
     edges = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
@@ -141,18 +145,19 @@ def _geometry(cracks: Sequence[Crack], W: float, H: float,
         gmsh.model.mesh.embed(0, extra, 2, surface)
     gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
     gmsh.model.addPhysicalGroup(2, [surface], 1)
-    return tips, extra
+    return tips, extra, corners
 
 
-def _sizes(tips: list[int], extra: list[int], h_tip: float, h_boundary: float, grading: float,
-           h_sensor: float | None) -> None:
-    """The element size of the current gmsh model: graded from the tips (and the sensors
-    ``extra``), at most ``h_boundary``, from nothing else (see :func:`mesh_plate`)."""
+def _sizes(tips: list[int], h_tip: float, h_boundary: float, grading: float,
+           refined: list[tuple[list[int], float]]) -> None:
+    """The element size of the current gmsh model: graded from the tips (and from each of
+    ``refined``'s points, at its size: the sensors, the corners), at most ``h_boundary``,
+    from nothing else (see :func:`mesh_plate`)."""
     field = gmsh.model.mesh.field
     fields = [_threshold(field, tips, h_tip, h_boundary, (h_boundary - h_tip) / grading)]
-    if extra:
-        r = max(h_boundary - h_sensor, 0.0) / grading + h_sensor
-        fields.append(_threshold(field, extra, h_sensor, h_boundary, r))
+    for points, h in refined:
+        r = max(h_boundary - h, 0.0) / grading + h
+        fields.append(_threshold(field, points, h, h_boundary, r))
     fmin = field.add("Min")
     field.setNumbers(fmin, "FieldsList", fields)
     field.setAsBackgroundMesh(fmin)

@@ -53,7 +53,9 @@ def make_model(name: str, problem: Problem, **options) -> Model:
 
     ``options`` go to the model's constructor (e.g. ``epochs`` for the HNN, ``mesh_size``
     for XFEM, ``degree`` for the Trefftz model); one it does not take is a ``ValueError``
-    that names it and the options the model has.
+    that names it and the options the model has. Where the problem's sensors are rosettes
+    of finite length (``problem.rosettes``), the model reports what they read
+    (:class:`holocrack.gauge_model.GaugeAveraged`).
     """
     cls = model_class(name)
     params = inspect.signature(cls.__init__).parameters
@@ -67,6 +69,12 @@ def make_model(name: str, problem: Problem, **options) -> Model:
     model = cls(problem, **options)
     for seen in _BUILT:
         seen.add(cls.__module__)
+    if problem.rosettes is not None and problem.rosettes.length > 0:
+        from .gauge_model import GaugeAveraged
+
+        model = GaugeAveraged(model, problem, problem.rosettes)
+        for seen in _BUILT:
+            seen.add(GaugeAveraged.__module__)
     return model
 
 

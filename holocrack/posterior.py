@@ -71,6 +71,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import special, stats
 
+from .models import make_model
 from .nested import (
     DLOGZ,
     MAX_EVALUATIONS,
@@ -94,7 +95,6 @@ from .noise import (
 )
 from .problem import Crack, Problem
 from .responses import Model
-from .trefftz import TrefftzModel
 
 __all__ = [
     "CrackLikelihood", "CrackMode", "ESCALATE", "EXPLORE_DEGREE", "IDENTIFIABLE", "IS_SAMPLES", "MIN_ESS",
@@ -208,7 +208,7 @@ def crack_loglike(problem: Problem, measured: np.ndarray, model: Model | None = 
     """The batched log-likelihood of the tips (:class:`CrackLikelihood`), by default with
     the Trefftz model at its automatic degree."""
     check_level(noise)
-    return CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise,
+    return CrackLikelihood(problem, measured, model or make_model("trefftz", problem), noise,
                            model_error=model_error)  # fmt: skip
 
 
@@ -431,13 +431,13 @@ def posterior(
     measured = problem.sensors.strains if measured is None else measured
     if measured is None:
         raise ValueError("posterior needs measured strains: pass measured or sensors with strains")
-    accurate = CrackLikelihood(problem, measured, model or TrefftzModel(problem), noise, True,
+    accurate = CrackLikelihood(problem, measured, model or make_model("trefftz", problem), noise, True,
                                model_error)  # fmt: skip
     rng = np.random.default_rng(seed)
     evaluations = 0
     for degree in _degrees(explore):  # a cheap model too far from the data: explore closer
         cheap = accurate if degree is None else CrackLikelihood(
-            problem, measured, TrefftzModel(problem, degree=degree), noise,
+            problem, measured, make_model("trefftz", problem, degree=degree), noise,
             model_error=model_error, estimate=False)
         explored = nested_sample(cheap, ordered_transform(*_box(problem)), 4, nlive=nlive,
                                  dlogz=dlogz, max_evaluations=max_evaluations, seed=seed)

@@ -31,6 +31,7 @@ from .problem import Crack
 
 __all__ = [
     "crack_frames",
+    "displacement_columns",
     "displacements_from_potentials",
     "rice",
     "rice_potentials",
@@ -138,4 +139,36 @@ def traction_columns(chi_basis, gamma_basis, zb, zh, a, rot, zc, nx, ny, sw):
 
     chi_cols = columns(((2.0 * P1.real, X + Y), (-2.0 * P1.imag, 1j * (X - Y))))
     gamma_cols = columns(((2.0 * dg.real, Xg - Yg), (-2.0 * dg.imag, 1j * (Xg + Yg))))
+    return chi_cols, gamma_cols
+
+
+def displacement_columns(chi_basis, gamma_basis, plate, zb, zh, a, rot, zc, sw):
+    """Displacements (times ``sqrt(w)``) of every real unknown of Rice's representation.
+
+    As :func:`traction_columns` (the same bases, nodes and unknowns), the displacement
+    ``2 mu u = kappa phi - z conj(phi') - conj(psi)`` (eq. (3), :func:`displacements_from_potentials`)
+    of each unit coefficient: ``Re c_j`` gives ``phi_hat = f_j R, omega_hat = f_chk_j R``, ``Im
+    c_j`` the same times ``i`` and ``-i``, ``Re d_j`` gives ``phi_hat = g_j, omega_hat =
+    -g_chk_j`` and ``Im d_j`` those times ``i`` and ``-i``. Returns the columns of ``Re c_j,
+    Im c_j`` and of ``Re d_j, Im d_j``, each (N, 2M, J, 2): rows ``u_x`` at the M nodes, then
+    ``u_y`` (length). ``Re d_0, Im d_0, Im d_1`` are the rigid motions.
+    """
+    f, df, _, fc, _ = chi_basis
+    g, dg, _, gc, _ = gamma_basis
+    R, dR, _ = (t[:, None, :] for t in rice(zh, a, np))
+    z, zhb = zb[:, None, :], zh[:, None, :]
+    rot3, zc3 = rot[:, :, None], zc[:, :, None]
+
+    def u(phi, dphi, omega):
+        psi = rot3 * omega - (rot3 * zhb + zc3.conj()) * dphi
+        return (plate.kappa * phi / rot3 - z * dphi.conj() - psi.conj()) / (2.0 * plate.mu)
+
+    def columns(variants):
+        us = np.stack([u(*v) for v in variants], axis=-1)  # (N, J, M, 2)
+        sw4 = sw[:, None]
+        return np.swapaxes(np.concatenate([us.real * sw4, us.imag * sw4], axis=2), 1, 2)
+
+    phi_c, dphi_c, omega_c = f * R, df * R + f * dR, fc * R
+    chi_cols = columns(((phi_c, dphi_c, omega_c), (1j * phi_c, 1j * dphi_c, -1j * omega_c)))
+    gamma_cols = columns(((g, dg, -gc), (1j * g, 1j * dg, 1j * gc)))
     return chi_cols, gamma_cols

@@ -21,6 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .loads import Loads
+from .rosettes import Rosettes, arm_ends
+
 __all__ = [
     "Crack",
     "Plate",
@@ -134,15 +137,20 @@ class Crack:
 
 @dataclass(frozen=True)
 class Plate:
-    """Square plate ``[-L, L]^2`` of isotropic linear elastic material, tension on top/bottom.
+    """Rectangular plate ``[-L, L] x [-H, H]`` of isotropic linear elastic material; the
+    paper's is the square (``H = L``) under tension on its top and bottom edges.
 
     Parameters
     ----------
-    L : plate half side (length).
+    L : plate half width (length); the paper's half side.
     lam, mu : Lame parameters (stress).
     plane : ``"stress"`` (default, as the authors' published data and code) or ``"strain"``.
     traction : magnitude of the uniform traction on the top and bottom edges (stress);
-        ``None`` means ``lam``, as the paper's "Numerical experiments".
+        ``None`` means ``lam``, as the paper's "Numerical experiments"; with ``loads``
+        given, ``None`` (the loads say it all) and set to :attr:`stress_scale`.
+    H : plate half height (length), default ``L`` (beyond the paper, issue 21).
+    loads : the load on every edge (:class:`holocrack.loads.Loads`: tractions, grips),
+        default ``None``: the paper's tension ``traction`` on top and bottom.
     """
 
     L: float = 1.0
@@ -150,9 +158,14 @@ class Plate:
     mu: float = 1.0
     plane: str = "stress"
     traction: float | None = None
+    H: float | None = None
+    loads: Loads | None = None
 
     def __post_init__(self) -> None:
         _positive("Plate.L", self.L)
+        if self.H is None:
+            object.__setattr__(self, "H", float(self.L))
+        _positive("Plate.H", self.H)
         _finite("Plate.lam", self.lam)
         _positive("Plate.mu", self.mu)
         if self.plane not in PLANES:
@@ -161,6 +174,14 @@ class Plate:
             raise ValueError(f"Plate.lam={self.lam} with mu={self.mu} is not an elastic material: "
                              f"its bulk modulus lam + 2 mu / 3 is not positive (Poisson's ratio "
                              f"outside (-1, 0.5)); expected lam > -2 mu / 3")
+        if self.loads is not None:
+            if not isinstance(self.loads, Loads):
+                raise ValueError(f"Plate.loads must be a holocrack.loads.Loads, got {self.loads!r}")
+            if self.traction is not None:
+                raise ValueError("Plate: give either traction (the paper's tension on top and "
+                                 "bottom) or loads (every edge), not both")
+            self.loads.check(self.L, self.H)
+            object.__setattr__(self, "traction", self.loads.stress_scale(self.L, self.H, self.E))
         if self.traction is None:
             object.__setattr__(self, "traction", float(self.lam))
         _finite("Plate.traction", self.traction)
@@ -195,20 +216,55 @@ class Plate:
         """Effective modulus for K-J relations: ``E`` (stress) or ``E/(1-nu^2)`` (strain)."""
         return self.E if self.plane == "stress" else self.E / (1.0 - self.nu**2)
 
+    @property
+    def is_paper(self) -> bool:
+        """Whether this is the paper's plate: a square under tension on top and bottom."""
+        return self.H == self.L and self.loads is None
+
+    @property
+    def edge_loads(self) -> Loads:
+        """The load on every edge (the paper's tension when :attr:`loads` is not given)."""
+        return Loads.tension(self.traction) if self.loads is None else self.loads
+
+    @property
+    def stress_scale(self) -> float:
+        """A positive stress the plate's stresses are of the order of: ``|traction|`` for the
+        paper's load (:meth:`holocrack.loads.Loads.stress_scale` otherwise)."""
+        return abs(self.traction)
+
+    def check_paper(self, what: str) -> None:
+        """Refuse, naming ``what``, a plate other than the paper's square under tension."""
+        if not self.is_paper:
+            raise ValueError(
+                f"{what} models the paper's plate only (a square under tension on top and "
+                f"bottom); this plate is {2 * self.L:g} x {2 * self.H:g} with loads "
+                f"{self.edge_loads.to_dict()}: use the Trefftz model (model='trefftz'), the XFEM "
+                f"or the reference FE")
+
     def contains(self, z: np.ndarray, tol: float = 1e-12) -> np.ndarray:
         """True for points inside or on the plate."""
         z = np.asarray(z)
-        lim = self.L * (1.0 + tol)
-        return (np.abs(z.real) <= lim) & (np.abs(z.imag) <= lim)
+        return (np.abs(z.real) <= self.L * (1.0 + tol)) & (np.abs(z.imag) <= self.H * (1.0 + tol))
 
     def to_dict(self) -> dict:
-        return {
-            "L": self.L,
-            "lam": self.lam,
-            "mu": self.mu,
-            "plane": self.plane,
-            "traction": self.traction,
-        }
+        """The plate's fields; ``H`` and ``loads`` only where they are not the paper's (so the
+        paper's plate keeps its stored keys)."""
+        out = {"L": self.L, "lam": self.lam, "mu": self.mu, "plane": self.plane,
+               "traction": self.traction}
+        if self.H != self.L:
+            out["H"] = self.H
+        if self.loads is not None:
+            out["traction"] = None
+            out["loads"] = self.loads.to_dict()
+        return out
+
+    @classmethod
+    def from_dict(cls, body: dict) -> Plate:
+        """The inverse of :meth:`to_dict`."""
+        body = dict(body)
+        if body.get("loads") is not None:
+            body["loads"] = Loads.from_dict(body["loads"])
+        return cls(**body)
 
 
 def strain_from_stress(plate: Plate, sxx: np.ndarray, syy: np.ndarray, sxy: np.ndarray):
@@ -252,10 +308,14 @@ class SearchSpace:
         return cls(-half, half, -half, half, min_length)
 
     @classmethod
-    def default(cls, L: float) -> SearchSpace:
+    def default(cls, L: float, H: float | None = None) -> SearchSpace:
         """The paper's search space for a plate of half side ``L`` (``SEARCH_HALF``,
-        ``SEARCH_MIN_LENGTH``)."""
-        return cls.square(SEARCH_HALF * L, SEARCH_MIN_LENGTH * L)
+        ``SEARCH_MIN_LENGTH``); for a rectangle of half height ``H``, the box
+        ``[-0.8L, 0.8L] x [-0.8H, 0.8H]``."""
+        if H is None or H == L:
+            return cls.square(SEARCH_HALF * L, SEARCH_MIN_LENGTH * L)
+        x, y = SEARCH_HALF * L, SEARCH_HALF * H
+        return cls(-x, x, -y, y, SEARCH_MIN_LENGTH * L)
 
     def contains_point(self, z: np.ndarray) -> np.ndarray:
         z = np.asarray(z)
@@ -325,31 +385,49 @@ class Sensors:
 
 @dataclass(frozen=True)
 class Problem:
-    """A crack detection problem: plate, sensors and search space."""
+    """A crack detection problem: plate, sensors and search space; ``rosettes``, when the
+    sensors are strain-gauge rosettes of finite length (:class:`holocrack.rosettes.Rosettes`:
+    every model then reports what they read, :mod:`holocrack.gauge_model`)."""
 
     plate: Plate = field(default_factory=Plate)
     sensors: Sensors = field(default_factory=lambda: Sensors(np.array([0.0j])))
     search: SearchSpace | None = None
+    rosettes: Rosettes | None = None
 
     def __post_init__(self) -> None:
         inside = self.plate.contains(self.sensors.z)
         if not np.all(inside):
             i = int(np.where(~inside)[0][0])
             raise ValueError(
-                f"sensor {i} at {self.sensors.z[i]} lies outside the plate [-{self.plate.L}, "
-                f"{self.plate.L}]^2"
+                f"sensor {i} at {self.sensors.z[i]} lies outside the plate {self.plate_box}"
             )
+        if self.rosettes is not None:
+            start, end = arm_ends(self.sensors.z, self.rosettes)
+            outside = ~(self.plate.contains(start) & self.plate.contains(end))
+            if np.any(outside):
+                i = int(np.argwhere(outside)[0, 0])
+                raise ValueError(
+                    f"the gauges of sensor {i} at ({self.sensors.z[i].real:g}, "
+                    f"{self.sensors.z[i].imag:g}), {self.rosettes.length:g} long, reach outside "
+                    f"the plate {self.plate_box}")
         if self.search is None:
-            object.__setattr__(self, "search", SearchSpace.default(self.plate.L))
+            object.__setattr__(self, "search", SearchSpace.default(self.plate.L, self.plate.H))
+
+    @property
+    def plate_box(self) -> str:
+        """The plate's extent in words: ``[-L, L]^2`` or ``[-L, L] x [-H, H]``."""
+        L, H = self.plate.L, self.plate.H
+        return f"[-{L}, {L}]^2" if H == L else f"[-{L}, {L}] x [-{H}, {H}]"
 
     def check_crack(self, crack: Crack, name: str = "crack") -> None:
         """Raise ``ValueError`` unless the crack lies inside the plate, each tip at least
         :data:`MIN_GAP` ``L`` from its boundary."""
-        L = self.plate.L
+        L, H = self.plate.L, self.plate.H
         for tip in (crack.tip_plus, crack.tip_minus):
-            if not (abs(tip.real) < L and abs(tip.imag) < L):
-                raise ValueError(f"{name} tip {tip} is not strictly inside the plate [-{L}, {L}]^2")
-            gap = L - max(abs(tip.real), abs(tip.imag))
+            if not (abs(tip.real) < L and abs(tip.imag) < H):
+                raise ValueError(f"{name} tip {tip} is not strictly inside the plate "
+                                 f"{self.plate_box}")
+            gap = min(L - abs(tip.real), H - abs(tip.imag))
             if gap < MIN_GAP * L:
                 raise ValueError(
                     f"{name} tip {tip} is {gap:.3g} from the plate's boundary, less than "

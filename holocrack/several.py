@@ -252,6 +252,7 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
     at ``problem.sensors``, with the noise level ``noise`` of eq. (19) (module notes);
     ``seed`` fixes the searches, ``generations`` and ``popsize`` (times 8, the population)
     bound the evolution."""
+    problem.plate.check_paper("counting the cracks")
     check_level(noise)
     if not noise > 0:
         raise ValueError(f"count_cracks needs a positive noise level (the chi-square's scale), got {noise!r}")

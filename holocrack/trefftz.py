@@ -48,10 +48,11 @@ from typing import Any
 
 import numpy as np
 
-from .boundary import boundary_nodes, gauss_legendre
+from .boundary import BoundaryRows, boundary_nodes, gauss_legendre, plate_rows
 from .checks import check_memory
 from .potentials import (
     crack_frames,
+    displacement_columns,
     displacements_from_potentials,
     rice,
     rice_potentials,
@@ -63,6 +64,7 @@ from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix, point_basis, stacked
 
 __all__ = [
+    "GRIP_STAGES",
     "MAX_DEGREE",
     "STAGES",
     "TOL",
@@ -75,7 +77,12 @@ __all__ = [
 #: The degrees ``degree="auto"`` tries, in stages: one factorisation per stage, at its
 #: largest degree, for the cracks that the earlier stages left unconverged.
 STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
-#: The largest degree a model accepts (the automatic stages end at 48).
+#: The stages of a plate in grips: a jaw's edge meets a free edge in a singular corner, and
+#: the polynomials converge there slowly (measured against the reference FE at 6 x 6 sensors
+#: reaching 0.9 of the plate: F 1.8e-6 at degree 48, 3.5e-7 at 64; the first stage stopped at
+#: degree 20, where 28 was needed).
+GRIP_STAGES = ((24, 28, 32), (40, 48), (56, 64))
+#: The largest degree a model accepts (the automatic stages end at 48, 64 in grips).
 MAX_DEGREE = 96
 #: Default tolerance on the change of the responses between the last two degrees.
 TOL = 1e-6
@@ -99,7 +106,8 @@ class TrefftzState:
     chosen; ``residual`` the relative boundary residual ``sqrt(loss) / traction``;
     ``change`` the fitness between the strains at the evaluation points of this degree and
     the one before, ``converged`` whether it met the tolerance; ``rigid`` the removed rigid
-    motion ``(c_x + i c_y, theta)``.
+    motion ``(c_x + i c_y, theta)``; ``jaws`` the uniform normal displacements (length) of
+    the grips of given force (:class:`holocrack.boundary.Jaw`), in their order.
     """
 
     crack: Crack
@@ -113,6 +121,7 @@ class TrefftzState:
     change: float = math.inf
     converged: bool = False
     rigid: tuple[complex, float] = (0j, 0.0)
+    jaws: tuple[float, ...] = ()
 
 
 def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
@@ -123,28 +132,61 @@ def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
             z * zb * psi]
 
 
-def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw):
+def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw, plate=None):
     """The Trefftz least-squares matrix (N, 2M, 4(K+1)), columns ordered by degree: ``4k + j``
     for ``j = 0..3`` the unknowns ``Re c_k, Im c_k, Re d_k, Im d_k`` (:func:`traction_columns`
-    with the Arnoldi basis for both ``chi`` and ``gamma``)."""
+    with the Arnoldi basis for both ``chi`` and ``gamma``); with ``plate``, also the same
+    columns of the displacements (:func:`displacement_columns`), else ``None``."""
     basis = (*basis_at(zh, H, D, q0, 2, q=Q), *basis_at(zh, H.conj(), D.conj(), q0, 1))
     chi_cols, gamma_cols = traction_columns(basis, basis, zb, zh, a, rot, zc, nx, ny, sw)
     N, M2, K1, _ = chi_cols.shape
-    return np.concatenate([chi_cols, gamma_cols], axis=3).reshape(N, M2, 4 * K1)
+    A = np.concatenate([chi_cols, gamma_cols], axis=3).reshape(N, M2, 4 * K1)
+    if plate is None:
+        return A, None
+    chi_u, gamma_u = displacement_columns(basis, basis, plate, zb, zh, a, rot, zc, sw)
+    return A, np.concatenate([chi_u, gamma_u], axis=3).reshape(N, M2, 4 * K1)
+
+
+def _gripped_system(A: np.ndarray, U: np.ndarray, rows: BoundaryRows, sw: np.ndarray,
+                    scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares system (N, 2M + J, J + n) and right-hand side of a plate in grips.
+
+    Displacement rows (scaled by ``scale = mu / L`` to stresses) replace the traction rows
+    where :class:`~holocrack.boundary.BoundaryRows` prescribes a displacement; each of the
+    ``J`` jaws of given force adds a leading column, its uniform displacement ``V`` (``u_n -
+    V = 0`` on its rows), and a row, its force ``int t_n ds = F`` over ``sqrt(length)``.
+    """
+    sw2 = np.concatenate([sw, sw])
+    mixed = np.where(rows.displacement[None, :, None], U * scale, A)
+    b = rows.target * sw2 * np.where(rows.displacement, scale, 1.0)
+    lead = np.zeros((A.shape[0], A.shape[1], len(rows.jaws)))
+    force_rows = np.zeros((A.shape[0], len(rows.jaws), A.shape[2] + len(rows.jaws)))
+    force_b = np.zeros(len(rows.jaws))
+    for j, jaw in enumerate(rows.jaws):
+        lead[:, jaw.rows, j] = -(jaw.sign * sw2 * scale)[jaw.rows]
+        weight = (jaw.sign * sw2)[jaw.rows] / math.sqrt(jaw.length)
+        force_rows[:, j, len(rows.jaws):] = np.einsum("r,nrc->nc", weight, A[:, jaw.rows])
+        force_b[j] = jaw.force / math.sqrt(jaw.length)
+    top = np.concatenate([lead, mixed], axis=2)
+    full = np.concatenate([top, force_rows], axis=1)
+    rhs = np.broadcast_to(np.concatenate([b, force_b]), full.shape[:2])
+    return full, rhs
 
 
 #: Columns that only add a rigid motion (zero stress): ``Re d_0, Im d_0, Im d_1``.
 _NULL = (2, 3, 7)
 
 
-def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int]):
+def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int], lead: int = 0,
+                    null: Sequence[int] = _NULL):
     """Residual norms of the nested problems of ``degrees`` and a solver for each.
 
-    ``A`` (N, m, 4(K+1)) ordered by degree, ``b`` (N, m). Returns the kept column indices,
-    the residual norms (N, len(degrees)) and ``R`` (the triangular factor of the scaled
-    ``[A | b]``) with the column scales.
+    ``A`` (N, m, lead + 4(K+1)): ``lead`` columns kept at every degree, then the columns
+    ordered by degree, those of ``null`` (counted after ``lead``) left out; ``b`` (N, m).
+    Returns the kept column indices, the residual norms (N, len(degrees)) and ``R`` (the
+    triangular factor of the scaled ``[A | b]``) with the column scales.
     """
-    keep = np.array([j for j in range(A.shape[2]) if j not in _NULL])
+    keep = np.array([j for j in range(A.shape[2]) if j - lead not in null])
     A = A[:, :, keep]
     scale = np.linalg.norm(A, axis=1)
     scale[scale == 0.0] = 1.0
@@ -154,21 +196,21 @@ def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int]):
     tail = R[:, :, n] ** 2
     res = []
     for K in degrees:
-        p = int(np.searchsorted(keep, 4 * (K + 1)))
+        p = int(np.searchsorted(keep, lead + 4 * (K + 1)))
         res.append(np.sqrt(np.sum(tail[:, p : n + 1], axis=1)))
     return keep, np.stack(res, axis=1), R, scale
 
 
-def _coefficients(keep, R, scale, K: int, n_total: int) -> tuple[np.ndarray, np.ndarray]:
-    """The coefficients ``c, d`` (N, n_total / 4) of every crack at degree ``K`` from the
-    QR factor, zero above ``K``."""
-    p = int(np.searchsorted(keep, 4 * (K + 1)))
+def _coefficients(keep, R, scale, K: int, n_total: int, lead: int = 0):
+    """The coefficients ``c, d`` (N, (n_total - lead) / 4) of every crack at degree ``K``
+    from the QR factor, zero above ``K``, and the ``lead`` unknowns (N, lead)."""
+    p = int(np.searchsorted(keep, lead + 4 * (K + 1)))
     n = R.shape[2] - 1
     x = np.linalg.solve(R[:, :p, :p], R[:, :p, n, None])[:, :, 0] / scale[:, :p]
     full = np.zeros((R.shape[0], n_total))
     full[:, keep[:p]] = x
-    full = full.reshape(R.shape[0], -1, 4)
-    return full[:, :, 0] + 1j * full[:, :, 1], full[:, :, 2] + 1j * full[:, :, 3]
+    first, full = full[:, :lead], full[:, lead:].reshape(R.shape[0], -1, 4)
+    return full[:, :, 0] + 1j * full[:, :, 1], full[:, :, 2] + 1j * full[:, :, 3], first
 
 
 def _change(new: np.ndarray, old: np.ndarray) -> float:
@@ -183,8 +225,9 @@ class TrefftzModel:
     ----------
     problem : plate, sensors (evaluation points by default) and search space.
     degree : polynomial degree ``K`` of ``chi`` and ``gamma`` (at least 2), or ``"auto"``
-        (default): the degrees of :data:`STAGES`, raised until the strains at the evaluation
-        points change by at most ``tol`` from one degree to the next (the change measured as
+        (default): the degrees of :data:`STAGES` (:data:`GRIP_STAGES` in grips), raised
+        until the strains at the evaluation points change by at most ``tol`` from one degree
+        to the next (the change measured as
         eq. (13)'s fitness between the two fits), or the boundary residual stops
         falling, or the last degree is reached; the last two are reported as not converged.
         A fixed degree ``K`` is checked against ``K - 4`` (``K - 1`` below 5) the same way.
@@ -209,7 +252,7 @@ class TrefftzModel:
         basis: str = "arnoldi",
     ) -> None:
         if degree == "auto":
-            self.stages = STAGES
+            self.stages = GRIP_STAGES if problem.plate.edge_loads.grips else STAGES
         elif (isinstance(degree, (int, np.integer)) and not isinstance(degree, bool)
               and 2 <= degree <= MAX_DEGREE):
             K = int(degree)
@@ -239,11 +282,8 @@ class TrefftzModel:
         self.tol = float(tol)
         self.n_boundary = n_boundary
         plate = problem.plate
-        self._nodes = {
-            st[-1]: boundary_nodes(plate.L, (n_boundary or 4 * _n_edge(st[-1])) // 4,
-                                   plate.traction)
-            for st in self.stages
-        }  # fmt: skip
+        self._nodes = {st[-1]: plate_rows(plate, (n_boundary or 4 * _n_edge(st[-1])) // 4)
+                       for st in self.stages}  # fmt: skip
 
     def frozen(self, crack: Crack) -> TrefftzModel:
         """The model to refine ``crack`` with: its automatic degree fixed at the one it picks
@@ -261,20 +301,26 @@ class TrefftzModel:
         """
         plate = self.problem.plate
         K = degrees[-1]
-        zb, nx, ny, w, tx, ty = self._nodes[K]
+        rows = self._nodes[K]
         rot, zc, a = crack_frames(cracks)
-        zh = rot * (zb[None, :] - zc)
-        Q, H, q0 = arnoldi(zh, w, K)
+        zh = rot * (rows.z[None, :] - zc)
+        Q, H, q0 = arnoldi(zh, rows.w, K)
         D = derivative_matrix(H)
-        sw = np.sqrt(w)
-        A = _columns(Q, zb[None, :], zh, a, rot, zc, H, D, q0, nx, ny, sw)
-        b = np.broadcast_to(np.concatenate([tx * sw, ty * sw]), A.shape[:2])
-        keep, res, R, scale = _solve_prefixes(A, b, degrees)
-        rel = res / math.sqrt(float(np.sum(w))) / abs(plate.traction)
+        sw = np.sqrt(rows.w)
+        A, U = _columns(Q, rows.z[None, :], zh, a, rot, zc, H, D, q0, rows.nx, rows.ny, sw,
+                        plate if rows.gripped else None)  # fmt: skip
+        lead, null = len(rows.jaws), () if rows.gripped else _NULL
+        if rows.gripped:
+            A, b = _gripped_system(A, U, rows, sw, plate.mu / plate.L)
+        else:
+            b = np.broadcast_to(rows.target * np.concatenate([sw, sw]), A.shape[:2])
+        keep, res, R, scale = _solve_prefixes(A, b, degrees, lead, null)
+        rel = res / math.sqrt(float(np.sum(rows.w))) / plate.stress_scale
         fits = []
         for j, Kj in enumerate(degrees):
-            c, d = _coefficients(keep, R, scale, Kj, A.shape[2])
-            fits.append([TrefftzState(crack, H[k], D[k], q0, c[k], d[k], Kj, float(rel[k, j]))
+            c, d, v = _coefficients(keep, R, scale, Kj, A.shape[2], lead)
+            fits.append([TrefftzState(crack, H[k], D[k], q0, c[k], d[k], Kj, float(rel[k, j]),
+                                      jaws=tuple(float(x) for x in v[k]))
                          for k, crack in enumerate(cracks)])  # fmt: skip
         return fits
 
@@ -343,6 +389,8 @@ class TrefftzModel:
         zg = np.broadcast_to(z[None, :], (len(states), z.size))
         zh, rot, zc, (phi, dphi, _, omega, _) = self._state_potentials(states, zg, order=1)
         u = displacements_from_potentials(self.problem.plate, zg, zh, rot, zc, phi, dphi, omega)
+        if self._nodes[max(self._nodes)].gripped:  # the grips hold the rigid motion
+            return np.stack([u.real, u.imag], axis=-1)
         for k, (s, rigid) in enumerate(zip(states, self._rigid_motion(states))):
             s.rigid = rigid
             u[k] -= rigid[0] + 1j * rigid[1] * z
@@ -360,7 +408,8 @@ class TrefftzModel:
         """
         plate = self.problem.plate
         K = max(s.degree for s in states)
-        zb, nx, ny, w, _, _ = boundary_nodes(plate.L, _n_edge(K), plate.traction)
+        rows = plate_rows(plate, _n_edge(K))
+        zb, nx, ny, w = rows.z, rows.nx, rows.ny, rows.w
         zg = np.broadcast_to(zb[None, :], (len(states), zb.size))
         zh, rot, zc, (phi_h, dphi, _, omega, _) = self._state_potentials(states, zg, order=1)
         psi = rot * omega - (rot * zh + zc.conj()) * dphi
@@ -386,8 +435,9 @@ class TrefftzModel:
         kappa, mu = plate.kappa, plate.mu
         mean_u = (kappa * integrals[0] - integrals[1].conj() - integrals[2].conj()) / (2 * mu)
         mean_zu = (kappa * integrals[3] - integrals[4].conj() - integrals[5].conj()) / (2 * mu)
-        t = mean_u / (4.0 * plate.L**2)
-        theta = mean_zu.imag / (8.0 * plate.L**4 / 3.0)
+        area = 4.0 * plate.L * plate.H
+        t = mean_u / area
+        theta = mean_zu.imag / (area * (plate.L**2 + plate.H**2) / 3.0)
         return [(complex(tk), float(thk)) for tk, thk in zip(t, theta)]
 
     def evaluate(
@@ -431,7 +481,7 @@ class TrefftzModel:
             strains=strains if "strains" in asked else None,
             displacements=self._displacements(states, z) if "displacements" in asked else None,
             sif=_sif(states) if "sif" in asked else None,
-            loss=(residual * plate.traction) ** 2,
+            loss=(residual * plate.stress_scale) ** 2,
             states=list(states),
             wall_seconds=time.perf_counter() - t0,
             cpu_seconds=time.process_time() - c0,

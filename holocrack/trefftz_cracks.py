@@ -218,6 +218,7 @@ class CracksTrefftz:
     """
 
     def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL) -> None:
+        problem.plate.check_paper("the several-crack Trefftz model")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 6 <= degree <= 64:
             raise ValueError(f"degree must be an integer in [6, 64], got {degree!r}")
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):

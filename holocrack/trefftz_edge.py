@@ -211,6 +211,7 @@ class EdgeTrefftzModel:
     def __init__(self, problem: Problem, *, stages: Sequence[Sequence[int]] = STAGES,
                  tol: float = 1e-6, n_segment: int | None = None,
                  n_poles: int = N_POLES) -> None:  # fmt: skip
+        problem.plate.check_paper("the edge-crack Trefftz model")
         stages = tuple(tuple(int(k) for k in st) for st in stages)
         flat = [k for st in stages for k in st]
         if not all(stages) or sorted(set(flat)) != flat or flat[0] < 2:

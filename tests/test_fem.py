@@ -88,7 +88,7 @@ def test_strip_sif_matches_tada():
     """Central crack a/b = 0.5 in a strip (total height / width = 3): F = 1.1862 (Tada)."""
     lam = 0.5
     f_tada = (1 - 0.025 * lam**2 + 0.06 * lam**4) * math.sqrt(1 / math.cos(math.pi * lam / 2))
-    sol = solve(Plate(), Crack(0.5, -0.5), half_height=3.0, h_boundary=0.05, h_tip=2e-4)
+    sol = solve(Plate(H=3.0), Crack(0.5, -0.5), h_boundary=0.05, h_tip=2e-4)
     F = sol.sif[:, 0] / math.sqrt(math.pi * 0.5)
     np.testing.assert_allclose(F, f_tada, rtol=5e-3)
     assert np.all(np.abs(sol.sif[:, 1]) < 1e-3)

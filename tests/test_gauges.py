@@ -111,3 +111,39 @@ def test_rosette_data_are_fitted_as_gauges_not_as_points():
     points = refine(e.problem, data, start, TrefftzModel(e.problem))
     assert detection_error(gauges.crack, e.crack) <= 1e-3
     assert detection_error(points.crack, e.crack) >= 0.02
+
+
+def test_a_problem_json_with_gauges_makes_every_model_read_them(tmp_path):
+    """``"gauges"`` in the problem JSON (issue 21): the case's sensors are rosettes, every
+    model built for it reads them (the Trefftz model's fit to rosette data is exact at the
+    true crack), and gauges that reach outside the plate are refused with the CSV's line."""
+    import json
+
+    from holocrack.io import write_sensors
+    from holocrack.models import make_model
+    from holocrack.problem import Sensors
+    from holocrack.problem_io import load_case, write_problem
+
+    e = experiment(1)
+    ros = Rosettes((0, 45, 90), 0.2)
+    data = GaugeAveraged(TrefftzModel(e.problem), e.problem, ros).evaluate([e.crack]).strains[0]
+    csv, prob = tmp_path / "d.csv", tmp_path / "p.json"
+    write_sensors(csv, Sensors(e.problem.sensors.z, data))
+    write_problem(prob, e.problem.plate, e.problem.search, e.crack)
+    doc = json.loads(prob.read_text())
+    doc["gauges"] = {"angles": [0, 45, 90], "length": 0.2}
+    prob.write_text(json.dumps(doc))
+    case, target = load_case(csv, prob)
+    assert case.rosettes == ros
+    model = make_model("trefftz", case)
+    assert isinstance(model, GaugeAveraged)
+    assert fitness(model.evaluate([target]).strains[0], data) < 1e-20
+    assert fitness(make_model("trefftz", e.problem).evaluate([target]).strains[0], data) > 1e-5
+    doc["gauges"]["length"] = 0.5
+    prob.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"d\.csv, line 2: this sensor's gauges, 0\.5 long"):
+        load_case(csv, prob)
+    doc["gauges"] = {"angles": [0, 90, 180], "length": 0.1}
+    prob.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"p\.json, field gauges: rosette angles \[0.0, 90.0, 180.0\]"):
+        load_case(csv, prob)
