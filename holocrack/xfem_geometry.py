@@ -98,16 +98,17 @@ class _Window(NamedTuple):
 
 def _window(model: XFEMModel, crack: Crack) -> tuple[np.ndarray, _Window]:
     """Elements (E,) of the crack's box plus the enrichment and J-domain margins."""
-    n, h, L = model.n, model.h, model.plate.L
+    nx, ny, h, L, H = model.nx, model.ny, model.h, model.plate.L, model.plate.H
     margin = 2 + math.ceil(max(model.tip_radius, model.j_radius * h) / h)
     xs = (crack.tip_plus.real, crack.tip_minus.real)
     ys = (crack.tip_plus.imag, crack.tip_minus.imag)
     i0 = max(0, math.floor((min(xs) + L) / h) - margin)
-    i1 = min(n - 1, math.floor((max(xs) + L) / h) + margin)
-    j0 = max(0, math.floor((min(ys) + L) / h) - margin)
-    j1 = min(n - 1, math.floor((max(ys) + L) / h) + margin)
+    i1 = min(nx - 1, math.floor((max(xs) + L) / h) + margin)
+    j0 = max(0, math.floor((min(ys) + H) / h) - margin)
+    j1 = min(ny - 1, math.floor((max(ys) + H) / h) + margin)
     jj, ii = np.meshgrid(np.arange(j0, j1 + 1), np.arange(i0, i1 + 1), indexing="ij")
-    return (jj * n + ii).ravel(), _Window(i0, i1, j0, j1, -L + ii.ravel() * h, -L + jj.ravel() * h)
+    return (jj * nx + ii).ravel(), _Window(i0, i1, j0, j1, -L + ii.ravel() * h,
+                                           -H + jj.ravel() * h)
 
 
 def _crossings(crack: Crack, win: _Window, h: float, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -204,19 +205,19 @@ class CrackGeometry:
     def _heaviside_nodes(self, win: _Window, touched: np.ndarray, all_tip: set[int]) -> np.ndarray:
         """Nodes with a split support, no tip enrichment, and both sides above ``area_tol``."""
         m = self.model
-        n, h = m.n, m.h
+        nx, ny, h = m.nx, m.ny, m.h
         area_plus = np.where(self.local(win.ex0 + h / 2, win.ey0 + h / 2)[1] >= 0.0, h * h, 0.0)
         for k in np.nonzero(self.special)[0]:
             area_plus[k] = sum(_area(p) for p, side, _ in self.pieces[int(self.elems[k])]
                                if side > 0)
         cand = np.setdiff1d(np.unique(m.conn[self.elems[touched]]), np.fromiter(all_tip, int))
-        ci, cj = cand % (n + 1), cand // (n + 1)
+        ci, cj = cand % (nx + 1), cand // (nx + 1)
         plus, total = np.zeros(cand.size), np.zeros(cand.size)
         ni = win.i1 - win.i0 + 1
         for di in (-1, 0):
             for dj in (-1, 0):
                 ei, ej = ci + di, cj + dj
-                ok = (ei >= 0) & (ei < n) & (ej >= 0) & (ej < n)
+                ok = (ei >= 0) & (ei < nx) & (ej >= 0) & (ej < ny)
                 loc = (ej - win.j0) * ni + (ei - win.i0)
                 plus += np.where(ok, area_plus[np.where(ok, loc, 0)], 0.0)
                 total += np.where(ok, h * h, 0.0)

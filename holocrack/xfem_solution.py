@@ -1,12 +1,14 @@
 """The XFEM solution of one crack: displacements and recovered strains at points, SIFs.
 
 Paper, section "XFEM-based genetic optimization"; the model is :mod:`holocrack.xfem`.
-The rigid-body motion with zero mean nodal translation and rotation is removed from the
-displacements (strains do not depend on it). Stress intensity factors come from the domain
-interaction integral (Yau et al. 1980, :mod:`holocrack.fracture`) with Williams' auxiliary
-fields over a ring of elements ``j_radius * h`` around each tip, in the tip's frame (``x_1``
-ahead of the tip). They need the crack to be longer than about ``(j_radius + 2) h`` (the
-domain of one tip must not hold the other).
+Without grips the rigid-body motion (the L2 projection of the displacement on rigid motions
+over the plate, of area ``4 L H`` and polar moment ``4 L H (L^2 + H^2) / 3``) is removed
+from the displacements (strains do not depend on it); in grips none is: the grips hold it.
+Stress intensity factors come from the domain interaction integral (Yau et al. 1980,
+:mod:`holocrack.fracture`) with Williams' auxiliary fields over a ring of elements
+``j_radius * h`` around each tip, in the tip's frame (``x_1`` ahead of the tip). They need the
+crack to be longer than about ``(j_radius + 2) h`` (the domain of one tip must not hold the
+other).
 """
 
 from __future__ import annotations
@@ -30,20 +32,25 @@ class XFEMSolution:
 
     ``dofs`` (2 n_nodes + 2 n_pairs,): the standard ``(u_x, u_y)`` node by node, then the
     enriched pairs (natural numbering); ``moments`` (n_pairs, 3): ``int N, int x N, int y N``
-    of the enriched shape functions (:func:`holocrack.xfem_assembly.enriched_blocks`).
+    of the enriched shape functions (:func:`holocrack.xfem_assembly.enriched_blocks`);
+    ``jaws``: each jaw of given force's uniform outward normal displacement (length), by edge.
+    ``rigid``: the removed rigid motion, translation (2,) and rotation (rad); zero in grips.
     """
 
-    def __init__(self, geo: CrackGeometry, dofs: np.ndarray, moments: np.ndarray):
+    def __init__(self, geo: CrackGeometry, dofs: np.ndarray, moments: np.ndarray,
+                 jaws: dict[str, float]):
         self.geo, self.model = geo, geo.model
         m = self.model
-        self.dofs = dofs
-        # L2 projection of u on rigid motions c + th (-y, x): int u / |plate|, int x x u / J
-        V = dofs.reshape(-1, 2)
-        mom = np.concatenate([m.moments, moments])  # (pairs, 3): int N, int x N, int y N
-        Lp = m.plate.L
-        t = mom[:, 0] @ V / (4.0 * Lp * Lp)
-        th = (mom[:, 1] @ V[:, 1] - mom[:, 2] @ V[:, 0]) / (8.0 * Lp**4 / 3.0)
-        self.rigid = (t, float(th))
+        self.dofs, self.jaws = dofs, jaws
+        self.rigid = (np.zeros(2), 0.0)
+        if not m.constraints.gripped:
+            # L2 projection of u on rigid motions c + th (-y, x): int u / |plate|, int x x u / J
+            V = dofs.reshape(-1, 2)
+            mom = np.concatenate([m.moments, moments])  # (pairs, 3): int N, int x N, int y N
+            L, H = m.plate.L, m.plate.H
+            t = mom[:, 0] @ V / (4.0 * L * H)
+            th = (mom[:, 1] @ V[:, 1] - mom[:, 2] @ V[:, 0]) / (4.0 * L * H * (L * L + H * H) / 3.0)
+            self.rigid = (t, float(th))
 
     def _dof_values(self, pair: np.ndarray) -> np.ndarray:
         """Dof values (P, 32, 2) of the slots of :meth:`CrackGeometry.shape` (0 where unused)."""
@@ -67,25 +74,26 @@ class XFEMSolution:
     def fields(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Displacements (n, 2) and strains (n, 3) (engineering shear) at complex ``points``.
 
-        Displacements are the XFEM field at the point, rigid motion removed. Strains are
-        recovered: the bilinear interpolation of the strains at the centres (the Q4
+        Displacements are the XFEM field at the point, rigid motion removed (:attr:`rigid`).
+        Strains are recovered: the bilinear interpolation of the strains at the centres (the Q4
         superconvergent points) of the 2 x 2 elements around the point, one order more
         accurate away from the crack; where one of those elements is enriched, the XFEM
         strain at the point itself.
         """
         m = self.model
-        L, h, n = m.plate.L, m.h, m.n
+        L, H, h, nx = m.plate.L, m.plate.H, m.h, m.nx
         z = np.asarray(points, complex).ravel()
         zero = np.zeros(z.size, int)
         u, du = self.gradients(m.locate(z), z.real, z.imag, zero)
         t, w = self.rigid
         u = u - t - w * np.stack([-z.imag, z.real], -1)
         eps = _strain(du)
-        s, r = (z.real + L) / h - 0.5, (z.imag + L) / h - 0.5
-        i0 = np.clip(np.floor(s).astype(int), 0, n - 2)
-        j0 = np.clip(np.floor(r).astype(int), 0, n - 2)
+        s, r = (z.real + L) / h - 0.5, (z.imag + H) / h - 0.5
+        i0 = np.clip(np.floor(s).astype(int), 0, nx - 2)
+        j0 = np.clip(np.floor(r).astype(int), 0, m.ny - 2)
         fs, fr = s - i0, r - j0
-        near = np.stack([j0 * n + i0, j0 * n + i0 + 1, (j0 + 1) * n + i0, (j0 + 1) * n + i0 + 1])
+        near = np.stack([j0 * nx + i0, j0 * nx + i0 + 1, (j0 + 1) * nx + i0,
+                         (j0 + 1) * nx + i0 + 1])
         wts = np.stack([(1 - fs) * (1 - fr), fs * (1 - fr), (1 - fs) * fr, fs * fr])
         ok = ~(self.geo.table[m.conn[near]] >= 0).any(axis=(2, 3)).any(axis=0)
         if ok.any():
