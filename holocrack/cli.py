@@ -201,10 +201,12 @@ def _reference(args: argparse.Namespace) -> int:
     from .cases import make_case_data  # gmsh and the FE: only this command needs them
     from .fem_reference import make_reference
     from .multi_cases import make_multi_data
+    from .specimen_cases import make_specimen_data
 
     make_reference(args.out)
     make_case_data(None if args.out is None else f"{args.out}/cases")
     make_multi_data(None if args.out is None else f"{args.out}/multi")
+    make_specimen_data(None if args.out is None else f"{args.out}/specimens")
     return 0
 
 

@@ -146,6 +146,7 @@ class Loads:
         """Refuse loads no model can solve on the plate of half sides ``L, H``: tractions alone
         out of equilibrium, or grips that leave a translation free."""
         if self.grips:
+            self._check_corners()
             free = [axis for axis in ("x", "y") if not self._holds(axis)]
             if free:
                 raise ValueError(
@@ -160,6 +161,22 @@ class Loads:
                 f"Loads: the tractions are not in equilibrium (resultant force ({fx:.6g}, {fy:.6g}) "
                 f"and moment {m:.6g} per unit thickness): a free plate under them would "
                 f"accelerate; balance them, or hold an edge in a grip")
+
+    def _check_corners(self) -> None:
+        """Refuse a jaw that moves a corner along its normal where the adjacent edge's grip
+        holds that corner there (fixed, or clamped: the displacement along it is zero): the
+        displacement would jump at the corner."""
+        grips = self.grips
+        for edge, g in grips.items():
+            moves = g.force is not None or (g.displacement is not None and g.displacement != 0)
+            sides = ("left", "right") if edge in ("top", "bottom") else ("top", "bottom")
+            for side in sides:
+                h = grips.get(side)
+                if moves and h is not None and h.holds_along:
+                    raise ValueError(
+                        f"Loads: the {edge} jaw ({g.kind}) moves its corner with the {side} edge, "
+                        f"which the {side} grip ({h.kind}) holds: the displacement would jump at "
+                        f"the corner; make the {side} grip sliding, or free that edge")
 
     def _holds(self, axis: str) -> bool:
         """Whether the grips hold the translation along ``axis``."""

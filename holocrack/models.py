@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import ModuleType
 
+from .gauge_model import GaugeAveraged
 from .problem import Problem
 from .responses import Model
 
@@ -70,8 +71,6 @@ def make_model(name: str, problem: Problem, **options) -> Model:
     for seen in _BUILT:
         seen.add(cls.__module__)
     if problem.rosettes is not None and problem.rosettes.length > 0:
-        from .gauge_model import GaugeAveraged
-
         model = GaugeAveraged(model, problem, problem.rosettes)
         for seen in _BUILT:
             seen.add(GaugeAveraged.__module__)

@@ -80,8 +80,8 @@ def style() -> None:
 
 def draw_plate(ax, problem: Problem, *, sensors: bool = True, search: bool = True) -> None:
     """Plate outline, the search space (red dashed box) and the sensors (red crosses)."""
-    L, s = problem.plate.L, problem.search
-    ax.plot([-L, L, L, -L, -L], [-L, -L, L, L, -L], "k-", lw=1.2, zorder=1)
+    L, H, s = problem.plate.L, problem.plate.H, problem.search
+    ax.plot([-L, L, L, -L, -L], [-H, -H, H, H, -H], "k-", lw=1.2, zorder=1)
     if search:
         ax.plot([s.x_min, s.x_max, s.x_max, s.x_min, s.x_min],
                 [s.y_min, s.y_min, s.y_max, s.y_max, s.y_min], "--", color=COLORS["sensor"],
@@ -91,7 +91,7 @@ def draw_plate(ax, problem: Problem, *, sensors: bool = True, search: bool = Tru
         ax.plot(z.real, z.imag, "x", color=COLORS["sensor"], ms=6, mew=1.5, zorder=4)
     ax.set_aspect("equal")
     ax.set_xlim(-1.08 * L, 1.08 * L)
-    ax.set_ylim(-1.08 * L, 1.08 * L)
+    ax.set_ylim(-H - 0.08 * L, H + 0.08 * L)
     ax.grid(False)
     for spine in ax.spines.values():
         spine.set_visible(False)
@@ -148,7 +148,7 @@ def _draw_detection(ax, run, problem: Problem, target: Crack | None) -> None:
         ax.plot([], [], "o", mfc="none", mec="k", label="95 % region of each tip"
                 if unc["identifiable"] else "tips not identifiable (no ellipse)")
     ax.set_xlim(-1.08 * L, 1.08 * L)
-    ax.set_ylim(-1.08 * L, 1.08 * L)
+    ax.set_ylim(-problem.plate.H - 0.08 * L, problem.plate.H + 0.08 * L)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7)
     ax.set_title(f"{o['strategy']}, seed {o['seed']}, {o['generations']} generations "
                  f"({o['stop']})", fontsize=9)

@@ -31,6 +31,8 @@ COARSE = {"h_boundary": 0.05, "h_tip": 1e-3}
     (dict(top=Grip("clamped", force=1.0), bottom=Grip("clamped", force=1.0)), "free to move in y"),
     (dict(top=Grip("sliding", displacement=0.1), bottom=Grip("sliding", displacement=0.0)),
      "free to move in x"),
+    (dict(top=Grip("clamped", force=1.0), left=Grip("fixed")),
+     "the top jaw (clamped) moves its corner with the left edge"),
 ])  # fmt: skip
 def test_loads_no_model_can_solve_are_refused_by_name(loads, message):
     with pytest.raises(ValueError, match=re.escape(message)):
