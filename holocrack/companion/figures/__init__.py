@@ -24,6 +24,7 @@ from . import (
     noise,
     outlook,
     snapshots,
+    specimen,
     uncertainty,
     validation,
 )
@@ -34,7 +35,7 @@ __all__ = ["BOOK_FIGURES", "FIGURES", "NEEDS", "NOTEBOOKS", "PAPER", "QUICK", "S
 #: Every page, in the book's order.
 FIGURES: tuple[Figure, ...] = tuple(m.FIGURE for m in (
     experiments, validation, accuracy, epochs, fitness, snapshots, efficiency, noise,
-    accuracy_cost, beyond, uncertainty, calibration, outlook, differences))
+    accuracy_cost, beyond, uncertainty, calibration, outlook, specimen, differences))
 
 #: The notebooks (``notebooks/<name>.ipynb``), in the book's order.
 NOTEBOOKS: tuple[str, ...] = tuple(f.name for f in FIGURES)
