@@ -1,8 +1,8 @@
-"""``python -m holocrack detect --count``: how many internal cracks the data hold (none, one
-or two; :func:`holocrack.several.count_cracks`), decided by Schwarz's evidence at the noise
-level in use: the problem JSON's (``given``), else ``--noise`` (``added``), else
-``--assumed-noise`` (``assumed``: the data's own level unknown, the decision is only as good
-as that assumption, and the output says so).
+"""``python -m holocrack detect --count``: how many cracks the data hold and of which kind
+(none, one internal, one edge, two internal; :func:`holocrack.several.count_cracks`),
+decided by Schwarz's evidence at the noise level in use: the problem JSON's (``given``),
+else ``--noise`` (``added``), else ``--assumed-noise`` (``assumed``: the data's own level
+unknown, the decision is only as good as that assumption, and the output says so).
 
 The text prints first, where it is so, that the decided cracks do not explain the data (the
 chi-square test of their fit, :attr:`holocrack.several.CrackCount.adequate`), then the
@@ -11,7 +11,8 @@ evidence, probability and CPU seconds, and the cracks of the decided hypothesis.
 ``--json``: ``{"decision": {"message", "decided", "best"}, "adequacy": {"adequate",
 "p_value", "message"}, "noise": {"level", "source"}, "hypotheses": [{"cracks", "kinds",
 "chi2", "log_evidence", "probability", "fit", "cpu_seconds"}], "cracks": [{"kind",
-"endpoints"}]}``, an internal crack's endpoints ``[[x+, y+], [x-, y-]]``.
+"endpoints"}]}``, an internal crack's endpoints ``[[x+, y+], [x-, y-]]``, an edge crack's
+``[[x_mouth, y_mouth], [x_tip, y_tip]]`` (the mouth first).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import json
 
 import numpy as np
 
+from .edge import EdgeCrack
 from .problem import Crack, Problem
 from .several import CrackCount, count_cracks
 
@@ -32,31 +34,36 @@ NOT_WITH_COUNT = {"strategy": None, "max_generations": None, "refine": None, "po
                   "plot": None, "records": None, "score_only": False}
 
 
-def _endpoints(c: Crack) -> list[list[float]]:
-    return [[float(c.tip_plus.real), float(c.tip_plus.imag)],
-            [float(c.tip_minus.real), float(c.tip_minus.imag)]]  # fmt: skip
+def _endpoints(c: Crack | EdgeCrack) -> list[list[float]]:
+    """An internal crack's tips, an edge crack's mouth and tip."""
+    a, b = (c.tip_plus, c.tip_minus) if isinstance(c, Crack) else (c.mouth, c.tip)
+    return [[float(a.real), float(a.imag)], [float(b.real), float(b.imag)]]
+
+
+def _kind(c: Crack | EdgeCrack) -> str:
+    return "internal" if isinstance(c, Crack) else "edge"
 
 
 def count_outcome(r: CrackCount, noise: float, source: str) -> dict:
     """The JSON-ready outcome of a count (module notes)."""
     d = r.decision
-    hyps = [{"cracks": len(h.kinds), "kinds": list(h.kinds), "chi2": r.chi2[len(h.kinds)],
-             "log_evidence": h.log_evidence, "probability": float(p),
-             "fit": [_endpoints(c) for c in r.fits[len(h.kinds)]],
-             "cpu_seconds": r.cpu_seconds[len(h.kinds)]}
+    hyps = [{"cracks": len(h.kinds), "kinds": list(h.kinds), "name": h.name,
+             "chi2": r.chi2[h.kinds], "log_evidence": h.log_evidence, "probability": float(p),
+             "fit": [_endpoints(c) for c in r.fits[h.kinds]],
+             "cpu_seconds": r.cpu_seconds[h.kinds]}
             for h, p in zip(d.hypotheses, d.probabilities, strict=True)]  # fmt: skip
     return {"decision": {"message": d.message, "decided": d.decided, "best": d.best.name},
             "adequacy": {"adequate": r.adequate, "p_value": r.p_value,
                          "message": "" if r.adequate else _NOT_EXPLAINED.format(p=r.p_value)},
             "noise": {"level": noise, "source": source}, "hypotheses": hyps,
-            "cracks": [{"kind": "internal", "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
+            "cracks": [{"kind": _kind(c), "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
 
 
 #: What the count says first when its decided fit does not explain the data.
 _NOT_EXPLAINED = ("WARNING: The decided cracks do not explain the data (chi-square test, p = {p:.2g}): "
                   "the search may have missed the best fit, the noise level may be wrong, or the "
-                  "data hold what no hypothesis here models (an edge crack, more cracks, other "
-                  "loads, a faulty sensor); do not trust these cracks")
+                  "data hold what no hypothesis here models (more cracks, other loads, a faulty "
+                  "sensor); do not trust these cracks")
 
 
 def _print_text(out: dict) -> None:
@@ -69,12 +76,13 @@ def _print_text(out: dict) -> None:
                       "decision holds only as far as the assumption does"}[n["source"]]  # fmt: skip
     print(f"noise         {n['level']:g} ({why})")
     for h in out["hypotheses"]:
-        name = "no crack" if h["cracks"] == 0 else f"{h['cracks']} internal crack(s)"
-        print(f"hypothesis    {name:22s} chi2 {h['chi2']:.4g}  log evidence {h['log_evidence']:.4g}  "
+        print(f"hypothesis    {h['name']:28s} chi2 {h['chi2']:.4g}  log evidence {h['log_evidence']:.4g}  "
               f"probability {h['probability']:.3f}  CPU {h['cpu_seconds']:.1f} s")
     for k, c in enumerate(out["cracks"], 1):
         (xp, yp), (xm, ym) = c["endpoints"]
-        print(f"crack {k}       {c['kind']}: z+ = ({xp:.4f}, {yp:.4f}), z- = ({xm:.4f}, {ym:.4f})")
+        ends = ("z+", "z-") if c["kind"] == "internal" else ("mouth", "tip")
+        print(f"crack {k}       {c['kind']}: {ends[0]} = ({xp:.4f}, {yp:.4f}), {ends[1]} = "
+              f"({xm:.4f}, {ym:.4f})")
 
 
 def run_count(args: argparse.Namespace, problem: Problem, measured: np.ndarray,

@@ -22,10 +22,19 @@ import numpy as np
 
 from .responses import check_outputs
 
-__all__ = ["MOUTH_TOL", "EdgeCrack", "checked_evaluation"]
+__all__ = ["MOUTH_TOL", "EdgeCrack", "boundary_point", "checked_evaluation"]
 
 #: A mouth closer than this to the boundary (times the plate's half width) is on it.
 MOUTH_TOL = 1e-9
+
+
+def boundary_point(s: float, L: float) -> tuple[complex, complex]:
+    """The point at arc length ``s`` in [0, 8L) along the boundary of ``[-L, L]^2``
+    counter-clockwise from ``(-L, -L)``, and the inward normal there."""
+    side, t = divmod(s, 2.0 * L)
+    start = (complex(-L, -L), complex(L, -L), complex(L, L), complex(-L, L))[int(side)]
+    step = (1, 1j, -1, -1j)[int(side)]
+    return start + step * t, step * 1j
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ from .calibration import layout_problem, layout_sensors
 from .calibration_store import CalibrationError, Task, _sha256, stored_or_computed
 from .checks import check_seed
 from .detection import detect
-from .edge import EdgeCrack
+from .edge import EdgeCrack, boundary_point
 from .edge_fem import solve_edge, tada_sen
 from .objective import add_noise, fitness
 from .problem import Plate, Problem, Sensors
@@ -76,15 +76,6 @@ class EdgeStudyError(RuntimeError):
     """Some runs of the edge-crack study failed; every other one is saved."""
 
 
-def _point(s: float, L: float) -> tuple[complex, complex]:
-    """The point at arc length ``s`` in [0, 8L) along the boundary counter-clockwise from
-    ``(-L, -L)``, and the inward normal there."""
-    side, t = divmod(s, 2.0 * L)
-    start = (complex(-L, -L), complex(L, -L), complex(L, L), complex(-L, L))[int(side)]
-    step = (1, 1j, -1, -1j)[int(side)]
-    return start + step * t, step * 1j
-
-
 def random_edge_cracks(n: int, seed: int, layouts: Sequence[str] = ("I", "II", "grid"),
                        plate: Plate | None = None) -> list[EdgeCrack]:  # fmt: skip
     """``n`` random edge cracks drawn from ``seed``: the mouth uniform on the boundary (at
@@ -103,7 +94,7 @@ def random_edge_cracks(n: int, seed: int, layouts: Sequence[str] = ("I", "II", "
         return out
     for _ in range(1000 * n):
         side, t = rng.integers(4), rng.uniform(corner, 2.0 * L - corner)
-        mouth, normal = _point(2.0 * L * side + t, L)
+        mouth, normal = boundary_point(2.0 * L * side + t, L)
         angle = rng.uniform(-SPREAD, SPREAD)
         tip = mouth + rng.uniform(*DEPTHS) * L * normal * complex(math.cos(angle), math.sin(angle))
         crack = EdgeCrack(mouth, tip)

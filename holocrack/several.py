@@ -1,4 +1,5 @@
-"""How many internal cracks: none, one or two, decided from the data (issue 23, part 3).
+"""How many cracks, and of which kind: none, one internal, one edge or two internal cracks,
+decided from the data (issue 23, part 3).
 
 Each hypothesis gets its best fit to the measured strains (n_s, 3) and, from it, Schwarz's
 approximation of its log evidence (:func:`holocrack.hypotheses.bic_log_evidence`; the
@@ -9,6 +10,8 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
 * **No crack**: the uncracked plate's uniform strain, no unknown.
 * **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
   (:func:`holocrack.detection.detect`), 4 unknowns.
+* **One edge crack** (its mouth on the boundary): the scan and least squares of
+  :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, 3 unknowns.
 * **Two cracks**, 8 unknowns, in two steps:
 
   1. a differential evolution (:func:`scipy.optimize.differential_evolution`, seeded) over
@@ -28,7 +31,8 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
 An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
 search space's minimum length or through a sensor) costs :data:`PENALTY` in the surrogate and
 a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
-each refinement by :data:`MAX_NFEV` evaluations.
+each refinement by :data:`MAX_NFEV` evaluations. Two cracks of which one or both are edge
+cracks are not among the hypotheses yet.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from scipy.optimize import differential_evolution, least_squares
 from .adequacy import ALPHA
 from .cracks import check_cracks
 from .detection import detect
+from .edge_search import fit_edge_crack
 from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
 from .noise import check_level, weighted_residuals
 from .problem import Crack, Problem, strain_from_stress
@@ -76,28 +81,30 @@ PENALTY = 1e12
 
 @dataclass
 class CrackCount:
-    """The decision (:class:`holocrack.hypotheses.Decision`), and per hypothesis (0, 1, 2
-    cracks) its best ``fits[n]`` (a tuple of cracks), ``chi2[n]`` and ``cpu_seconds[n]``;
+    """The decision (:class:`holocrack.hypotheses.Decision`), and per hypothesis (by its
+    kinds: ``()``, ``("internal",)``, ``("edge",)``, ``("internal", "internal")``) its best
+    ``fits[kinds]`` (a tuple of cracks: :class:`~holocrack.problem.Crack` or
+    :class:`~holocrack.edge.EdgeCrack`), ``chi2[kinds]`` and ``cpu_seconds[kinds]``;
     ``n_data`` the measured values."""
 
     decision: Decision
-    fits: dict[int, tuple[Crack, ...]]
-    chi2: dict[int, float]
-    cpu_seconds: dict[int, float] = field(default_factory=dict)
+    fits: dict[tuple[str, ...], tuple]
+    chi2: dict[tuple[str, ...], float]
+    cpu_seconds: dict[tuple[str, ...], float] = field(default_factory=dict)
     n_data: int = 0
 
     @property
-    def cracks(self) -> tuple[Crack, ...]:
+    def cracks(self) -> tuple:
         """The cracks of the most probable hypothesis."""
-        return self.fits[len(self.decision.best.kinds)]
+        return self.fits[self.decision.best.kinds]
 
     @property
     def p_value(self) -> float:
-        """The decided fit's chi-square test: ``chi2.sf(chi2, n_data - 4 n)`` (scipy), the
-        probability of a misfit this large if the fit were the cracks and the noise level
-        right."""
-        n = len(self.decision.best.kinds)
-        return float(stats.chi2.sf(self.chi2[n], max(self.n_data - 4 * n, 1)))
+        """The decided fit's chi-square test: ``chi2.sf(chi2, n_data - k)`` (scipy, ``k`` its
+        unknowns), the probability of a misfit this large if the fit were the cracks and the
+        noise level right."""
+        best = self.decision.best
+        return float(stats.chi2.sf(self.chi2[best.kinds], max(self.n_data - best.parameters, 1)))
 
     @property
     def adequate(self) -> bool:
@@ -248,27 +255,31 @@ def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack
 
 def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
                  generations: int = 40, popsize: int = 10) -> CrackCount:  # fmt: skip
-    """Decide between no crack, one and two internal cracks on ``measured`` strains (n_s, 3)
-    at ``problem.sensors``, with the noise level ``noise`` of eq. (19) (module notes);
-    ``seed`` fixes the searches, ``generations`` and ``popsize`` (times 8, the population)
-    bound the evolution."""
+    """Decide between no crack, one internal, one edge and two internal cracks on
+    ``measured`` strains (n_s, 3) at ``problem.sensors``, with the noise level ``noise`` of
+    eq. (19) (module notes); ``seed`` fixes the searches, ``generations`` and ``popsize``
+    (times 8, the population) bound the evolution."""
     problem.plate.check_paper("counting the cracks")
     check_level(noise)
     if not noise > 0:
         raise ValueError(f"count_cracks needs a positive noise level (the chi-square's scale), got {noise!r}")
     measured = np.asarray(measured, dtype=float)
-    fits, chi2, cpu = {0: ()}, {}, {}
+    none, one, edge, two = (), ("internal",), ("edge",), ("internal", "internal")
+    fits, chi2, cpu = {none: ()}, {}, {}
     c0 = time.process_time()
-    chi2[0] = float(np.sum(weighted_residuals(uncracked_strains(problem), measured, noise) ** 2))
-    cpu[0] = time.process_time() - c0
+    chi2[none] = float(np.sum(weighted_residuals(uncracked_strains(problem), measured, noise) ** 2))
+    cpu[none] = time.process_time() - c0
     c0 = time.process_time()
     refined = detect(measured, problem, "ga-trefftz", seed, refine=True,
                      stops=StopRules(noise=noise)).outcome["refined"]
-    fits[1] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
-    chi2[1], cpu[1] = _chi2(problem, measured, noise, fits[1]), time.process_time() - c0
+    fits[one] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
+    chi2[one], cpu[one] = _chi2(problem, measured, noise, fits[one]), time.process_time() - c0
     c0 = time.process_time()
-    fits[2] = _two_cracks(problem, measured, noise, fits[1][0], seed, generations, popsize)
-    chi2[2], cpu[2] = _chi2(problem, measured, noise, fits[2]), time.process_time() - c0
-    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], measured.size, 4 * n), method="bic")
-            for n in (0, 1, 2)]  # fmt: skip
+    crack, chi2[edge] = fit_edge_crack(problem, measured, noise)
+    fits[edge], cpu[edge] = (crack,), time.process_time() - c0
+    c0 = time.process_time()
+    fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
+    chi2[two], cpu[two] = _chi2(problem, measured, noise, fits[two]), time.process_time() - c0
+    hyps = [Hypothesis(k, bic_log_evidence(chi2[k], measured.size, Hypothesis(k, 0.0).parameters),
+                       method="bic") for k in (none, one, edge, two)]  # fmt: skip
     return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

@@ -77,22 +77,32 @@ def test_the_count_on_the_command_line_refuses_what_it_does_not_take(capsys):
         assert f"--count does not go with {given[0].replace('no-', '')}" in capsys.readouterr().err
 
 
+def _count(pair, chi2s):
+    """A count on 108 values decided from constructed chi-squares of no crack, one internal,
+    one edge (mouth on the left edge) and two internal cracks."""
+    from holocrack.edge import EdgeCrack
+    from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
+    from holocrack.several import CrackCount
+
+    kinds = [(), ("internal",), ("edge",), ("internal", "internal")]
+    fits = dict(zip(kinds, [(), pair[:1], (EdgeCrack(-1.0 + 0.2j, -0.6 + 0.25j),), pair]))
+    chi2 = dict(zip(kinds, chi2s))
+    hyps = [Hypothesis(k, bic_log_evidence(chi2[k], 108, Hypothesis(k, 0.0).parameters),
+                       method="bic") for k in kinds]  # fmt: skip
+    return CrackCount(decide(hyps), fits, chi2, dict(zip(kinds, [0.0, 2.0, 20.0, 50.0])), 108)
+
+
 def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
     import json
 
     from holocrack.cli_count import _print_text, count_outcome
-    from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
-    from holocrack.several import CrackCount
-
     pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
-    chi2 = {0: 5000.0, 1: 800.0, 2: 30.0}
-    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], 108, 4 * n), method="bic")
-            for n in (0, 1, 2)]  # fmt: skip
-    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0}, 108)
+    r = _count(pair, [5000.0, 800.0, 900.0, 30.0])
     out = json.loads(json.dumps(count_outcome(r, 0.01, "given"), allow_nan=False))
     assert out["adequacy"]["adequate"] and out["adequacy"]["p_value"] > 0.99  # chi2 30, 100 dof
     assert out["decision"]["decided"] and out["decision"]["best"] == "two cracks (internal, internal)"
-    assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 2]
+    assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 1, 2]
+    assert out["hypotheses"][2]["fit"] == [[[-1.0, 0.2], [-0.6, 0.25]]]  # an edge crack: mouth first
     assert out["cracks"][1] == {"kind": "internal", "endpoints": [[0.2, -0.4], [0.55, -0.3]]}
     _print_text(out)
     lines = capsys.readouterr().out.splitlines()
@@ -105,15 +115,26 @@ def test_a_decided_fit_that_does_not_explain_the_data_is_said_first(capsys):
     """As the near pair at 5 % noise came out (two cracks decided, at chi-square 848 for
     108 values: the search missed the pair): the count says first not to trust the cracks."""
     from holocrack.cli_count import _print_text, count_outcome
-    from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
-    from holocrack.several import CrackCount
-
     pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
-    chi2 = {0: 16849.0, 1: 5128.0, 2: 848.0}
-    hyps = [Hypothesis(("internal",) * n, bic_log_evidence(chi2[n], 108, 4 * n), method="bic")
-            for n in (0, 1, 2)]  # fmt: skip
-    r = CrackCount(decide(hyps), {0: (), 1: pair[:1], 2: pair}, chi2, {0: 0.0, 1: 2.0, 2: 50.0}, 108)
+    r = _count(pair, [16849.0, 5128.0, 6000.0, 848.0])
     assert r.decision.decided and not r.adequate and r.p_value < 1e-100
     _print_text(count_outcome(r, 0.05, "given"))
     first = capsys.readouterr().out.splitlines()[0]
     assert first.startswith("WARNING: The decided cracks do not explain the data (chi-square test, p = ")
+
+
+def test_an_edge_crack_is_fitted_by_its_mouth_depth_and_angle():
+    """The count's edge hypothesis (:func:`holocrack.edge_search.fit_edge_crack`) on the
+    one-tip Trefftz model's own data of a random edge crack, noise free, on the 6 x 6 grid:
+    the crack back to 1e-3 L (the refinement's degree is frozen at its start, so the fit
+    stops short of round-off: measured 1e-4 L)."""
+    from holocrack.edge_search import fit_edge_crack
+    from holocrack.edge_study import random_edge_cracks
+    from holocrack.trefftz_edge import EdgeTrefftzModel
+
+    p = problem("grid")
+    truth = random_edge_cracks(1, 0)[0]
+    data = EdgeTrefftzModel(p).evaluate([truth], outputs=("strains",)).strains[0]
+    crack, chi2 = fit_edge_crack(p, data, 0.01)
+    assert np.max(np.abs(crack.as_array() - truth.as_array())) <= 1e-3
+    assert chi2 <= 10.0
