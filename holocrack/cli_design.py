@@ -64,7 +64,8 @@ def run_design(args: argparse.Namespace) -> int:
         return 2
     check = design.design_cracks(search, args.cracks, args.seed + 1)
     ours = design.tip_spread(plate, search, sensors, check, noise)
-    exp1 = experiment(1, load_data=False).problem.sensors.z * plate.L
+    z1 = experiment(1, load_data=False).problem.sensors.z  # its layout stretched to the plate
+    exp1 = z1.real * plate.L + 1j * z1.imag * plate.H
     theirs = design.tip_spread(plate, search, exp1, check, noise)
     out = {"sensors": [{"x": float(z.real), "y": float(z.imag)} for z in sensors],
            "noise": noise, "spread": _summary(ours), "experiment_I_spread": _summary(theirs),

@@ -37,12 +37,13 @@ _RIDGE = 1e-12
 
 
 def candidate_grid(plate: Plate, n: int = 25, margin: float = 0.05) -> np.ndarray:
-    """An ``n x n`` grid of candidate positions (complex) over the plate, ``margin`` (times L)
-    inside its edges."""
+    """An ``n x n`` grid of candidate positions (complex) over the plate ``[-L, L] x [-H,
+    H]``, ``margin`` (times L) inside its edges."""
     if n < 2:
         raise ValueError(f"the candidate grid needs n >= 2 points a side, got {n}")
-    x = np.linspace(-(1 - margin) * plate.L, (1 - margin) * plate.L, n)
-    return (x[None, :] + 1j * x[:, None]).ravel()
+    x = np.linspace(-(plate.L - margin * plate.L), plate.L - margin * plate.L, n)
+    y = np.linspace(-(plate.H - margin * plate.L), plate.H - margin * plate.L, n)
+    return (x[None, :] + 1j * y[:, None]).ravel()
 
 
 def design_cracks(search: SearchSpace, n: int, seed: int) -> list[Crack]:
