@@ -76,6 +76,14 @@ def _trefftz_rows(reps: int) -> list[Row]:
         rows.append((f"trefftz, population 9 ({label})", 1e3 * _per_eval(model, cracks, reps), "ms"))
         rows.append((f"trefftz, population 9 ({label}), strains only (as the search)",
                      1e3 * _per_eval(model, cracks, reps, outputs=("strains",)), "ms"))
+    poles = TrefftzModel(exp.problem, poles=True)
+    pops = [random_cracks(9, exp.problem.search, np.random.default_rng(s)) for s in range(6)]
+    for label, m in (("polynomials", model), ("poles", poles)):
+        t = np.mean([_per_eval(m, p, reps, outputs=("strains",)) for p in pops])
+        rows.append((f"trefftz with {label}, population 9 (6 x 9 random cracks, seeds 0-5), "
+                     f"strains only", 1e3 * t, "ms"))  # fmt: skip
+    rows.append(("trefftz with poles, population 9 (experiment I's crack), strains only",
+                 1e3 * _per_eval(poles, [exp.crack] * 9, reps, outputs=("strains",)), "ms"))
     edges = random_edge_cracks(9, 0)
     for n in (N_POLES, 0):
         rows.append((f"edge-crack trefftz, {n} mouth poles, 9 random edge cracks, strains only",

@@ -29,6 +29,12 @@ relative boundary residual ``sqrt(loss) / traction`` is at most ``tol``; where n
 degree of the smallest residual, and the crack is reported as not converged
 (:attr:`holocrack.responses.Responses.converged`), never silently.
 
+Poles (``poles=True``, issue 23; :mod:`holocrack.trefftz_poles`). A tip near an edge puts
+the continued field's singularity at its mirror image, outside the boundary, where the
+polynomials converge slowly; lightning poles on the tips' images, paired so that
+``omega_hat`` stays holomorphic in the plate, lead the columns at every degree, each crack's
+nodes graded toward its tips' feet on the edges (stages :data:`POLE_STAGES`).
+
 Outputs (:meth:`TrefftzModel.evaluate`): strains and displacements at the points, the rigid
 motion removed the way the reference FE removes it (zero mean displacement and zero mean
 rotation over the plate, by a quadrature of the two half plates on either side of the crack
@@ -43,7 +49,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -52,20 +58,39 @@ from .boundary import BoundaryRows, boundary_nodes, gauss_legendre, plate_rows
 from .checks import check_memory
 from .potentials import (
     crack_frames,
-    displacement_columns,
     displacements_from_potentials,
-    rice,
-    rice_potentials,
     stresses_from_potentials,
     traction_columns,
 )
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
-from .trefftz_basis import arnoldi, basis_at, derivative_matrix, point_basis, stacked
+from .trefftz_basis import (
+    arnoldi,
+    basis_at,
+    basis_columns,
+    basis_potentials,
+    derivative_matrix,
+    gripped_system,
+    point_basis,
+    prefix_coefficients,
+    solve_prefixes,
+    stacked,
+)
+from .trefftz_poles import (
+    POLE_TERMS,
+    graded_nodes,
+    image_poles,
+    pole_columns,
+    states_chi,
+    states_functions,
+    tip_signs,
+    with_poles,
+)
 
 __all__ = [
     "GRIP_STAGES",
     "MAX_DEGREE",
+    "POLE_STAGES",
     "STAGES",
     "TOL",
     "TrefftzModel",
@@ -82,6 +107,10 @@ STAGES = ((12, 16, 20), (24, 28, 32), (40, 48))
 #: reaching 0.9 of the plate: F 1.8e-6 at degree 48, 3.5e-7 at 64; the first stage stopped at
 #: degree 20, where 28 was needed).
 GRIP_STAGES = ((24, 28, 32), (40, 48), (56, 64))
+#: The stages with the lightning poles at the tips' images (``poles=True``,
+#: :mod:`holocrack.trefftz_poles`), which carry what made the polynomials slow (measured on 54
+#: random admissible cracks: 45 take degree 8, 9 degree 14, none unconverged).
+POLE_STAGES = ((6, 8), (12, 14), (20, 24, 28), (40, 48))
 #: The largest degree a model accepts (the automatic stages end at 48, 64 in grips).
 MAX_DEGREE = 96
 #: Default tolerance on the change of the responses between the last two degrees.
@@ -107,7 +136,8 @@ class TrefftzState:
     ``change`` the fitness between the strains at the evaluation points of this degree and
     the one before, ``converged`` whether it met the tolerance; ``rigid`` the removed rigid
     motion ``(c_x + i c_y, theta)``; ``jaws`` the uniform normal displacements (length) of
-    the grips of given force (:class:`holocrack.boundary.Jaw`), in their order.
+    the grips of given force (:class:`holocrack.boundary.Jaw`), in their order; ``poles``
+    (J,) (crack frame, :mod:`holocrack.trefftz_poles`) and their elements' ``p, q`` (J,).
     """
 
     crack: Crack
@@ -122,6 +152,9 @@ class TrefftzState:
     converged: bool = False
     rigid: tuple[complex, float] = (0j, 0.0)
     jaws: tuple[float, ...] = ()
+    poles: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    p: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    q: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
 
 
 def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
@@ -132,85 +165,8 @@ def _green_terms(z, phi, dphi, psi) -> list[np.ndarray]:
             z * zb * psi]
 
 
-def _columns(Q, zb, zh, a, rot, zc, H, D, q0, nx, ny, sw, plate=None):
-    """The Trefftz least-squares matrix (N, 2M, 4(K+1)), columns ordered by degree: ``4k + j``
-    for ``j = 0..3`` the unknowns ``Re c_k, Im c_k, Re d_k, Im d_k`` (:func:`traction_columns`
-    with the Arnoldi basis for both ``chi`` and ``gamma``); with ``plate``, also the same
-    columns of the displacements (:func:`displacement_columns`), else ``None``."""
-    basis = (*basis_at(zh, H, D, q0, 2, q=Q), *basis_at(zh, H.conj(), D.conj(), q0, 1))
-    chi_cols, gamma_cols = traction_columns(basis, basis, zb, zh, a, rot, zc, nx, ny, sw)
-    N, M2, K1, _ = chi_cols.shape
-    A = np.concatenate([chi_cols, gamma_cols], axis=3).reshape(N, M2, 4 * K1)
-    if plate is None:
-        return A, None
-    chi_u, gamma_u = displacement_columns(basis, basis, plate, zb, zh, a, rot, zc, sw)
-    return A, np.concatenate([chi_u, gamma_u], axis=3).reshape(N, M2, 4 * K1)
-
-
-def _gripped_system(A: np.ndarray, U: np.ndarray, rows: BoundaryRows, sw: np.ndarray,
-                    scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The least-squares system (N, 2M + J, J + n) and right-hand side of a plate in grips.
-
-    Displacement rows (scaled by ``scale = mu / L`` to stresses) replace the traction rows
-    where :class:`~holocrack.boundary.BoundaryRows` prescribes a displacement; each of the
-    ``J`` jaws of given force adds a leading column, its uniform displacement ``V`` (``u_n -
-    V = 0`` on its rows), and a row, its force ``int t_n ds = F`` over ``sqrt(length)``.
-    """
-    sw2 = np.concatenate([sw, sw])
-    mixed = np.where(rows.displacement[None, :, None], U * scale, A)
-    b = rows.target * sw2 * np.where(rows.displacement, scale, 1.0)
-    lead = np.zeros((A.shape[0], A.shape[1], len(rows.jaws)))
-    force_rows = np.zeros((A.shape[0], len(rows.jaws), A.shape[2] + len(rows.jaws)))
-    force_b = np.zeros(len(rows.jaws))
-    for j, jaw in enumerate(rows.jaws):
-        lead[:, jaw.rows, j] = -(jaw.sign * sw2 * scale)[jaw.rows]
-        weight = (jaw.sign * sw2)[jaw.rows] / math.sqrt(jaw.length)
-        force_rows[:, j, len(rows.jaws):] = np.einsum("r,nrc->nc", weight, A[:, jaw.rows])
-        force_b[j] = jaw.force / math.sqrt(jaw.length)
-    top = np.concatenate([lead, mixed], axis=2)
-    full = np.concatenate([top, force_rows], axis=1)
-    rhs = np.broadcast_to(np.concatenate([b, force_b]), full.shape[:2])
-    return full, rhs
-
-
 #: Columns that only add a rigid motion (zero stress): ``Re d_0, Im d_0, Im d_1``.
 _NULL = (2, 3, 7)
-
-
-def _solve_prefixes(A: np.ndarray, b: np.ndarray, degrees: Sequence[int], lead: int = 0,
-                    null: Sequence[int] = _NULL):
-    """Residual norms of the nested problems of ``degrees`` and a solver for each.
-
-    ``A`` (N, m, lead + 4(K+1)): ``lead`` columns kept at every degree, then the columns
-    ordered by degree, those of ``null`` (counted after ``lead``) left out; ``b`` (N, m).
-    Returns the kept column indices, the residual norms (N, len(degrees)) and ``R`` (the
-    triangular factor of the scaled ``[A | b]``) with the column scales.
-    """
-    keep = np.array([j for j in range(A.shape[2]) if j - lead not in null])
-    A = A[:, :, keep]
-    scale = np.linalg.norm(A, axis=1)
-    scale[scale == 0.0] = 1.0
-    X = np.concatenate([A / scale[:, None, :], b[:, :, None]], axis=2)
-    R = np.linalg.qr(X, mode="r")
-    n = A.shape[2]
-    tail = R[:, :, n] ** 2
-    res = []
-    for K in degrees:
-        p = int(np.searchsorted(keep, lead + 4 * (K + 1)))
-        res.append(np.sqrt(np.sum(tail[:, p : n + 1], axis=1)))
-    return keep, np.stack(res, axis=1), R, scale
-
-
-def _coefficients(keep, R, scale, K: int, n_total: int, lead: int = 0):
-    """The coefficients ``c, d`` (N, (n_total - lead) / 4) of every crack at degree ``K``
-    from the QR factor, zero above ``K``, and the ``lead`` unknowns (N, lead)."""
-    p = int(np.searchsorted(keep, lead + 4 * (K + 1)))
-    n = R.shape[2] - 1
-    x = np.linalg.solve(R[:, :p, :p], R[:, :p, n, None])[:, :, 0] / scale[:, :p]
-    full = np.zeros((R.shape[0], n_total))
-    full[:, keep[:p]] = x
-    first, full = full[:, :lead], full[:, lead:].reshape(R.shape[0], -1, 4)
-    return full[:, :, 0] + 1j * full[:, :, 1], full[:, :, 2] + 1j * full[:, :, 3], first
 
 
 def _change(new: np.ndarray, old: np.ndarray) -> float:
@@ -235,6 +191,10 @@ class TrefftzModel:
     n_boundary : Gauss nodes on the boundary, a quarter per edge (default ``4 (K + 16)``
         for each stage's largest degree ``K``).
     basis : ``"arnoldi"``, the only one (monomials lose conditioning near the corners).
+    poles : add the lightning poles at the tips' images in the edges
+        (:mod:`holocrack.trefftz_poles`) to the polynomials, with the automatic degree's
+        stages :data:`POLE_STAGES`; default ``False``; refused in grips (their jaws' corners
+        limit the convergence there).
     """
 
     supports_transfer = False
@@ -250,9 +210,19 @@ class TrefftzModel:
         tol: float = TOL,
         n_boundary: int | None = None,
         basis: str = "arnoldi",
+        poles: bool = False,
     ) -> None:
+        if not isinstance(poles, bool | np.bool_):
+            raise ValueError(f"poles must be True or False, got {poles!r}")
+        if poles and problem.plate.edge_loads.grips:
+            raise ValueError("poles=True is for a plate under tractions: in grips the jaws' corners "
+                             "limit the convergence, not the tips' images; use poles=False")
+        self.poles = bool(poles)
+        #: The edges imaging each tip (fixed by :meth:`frozen`; ``None``: each crack's own).
+        self.signs: tuple | None = None
         if degree == "auto":
-            self.stages = GRIP_STAGES if problem.plate.edge_loads.grips else STAGES
+            self.stages = (GRIP_STAGES if problem.plate.edge_loads.grips
+                           else POLE_STAGES if self.poles else STAGES)  # fmt: skip
         elif (isinstance(degree, (int, np.integer)) and not isinstance(degree, bool)
               and 2 <= degree <= MAX_DEGREE):
             K = int(degree)
@@ -287,12 +257,14 @@ class TrefftzModel:
 
     def frozen(self, crack: Crack) -> TrefftzModel:
         """The model to refine ``crack`` with: its automatic degree fixed at the one it picks
-        for ``crack`` (so that the strains are smooth in the crack), itself when the degree
-        is fixed already."""
-        if len(self.stages) == 1:
+        for ``crack`` (so that the strains are smooth in the crack), with poles also the
+        edges that image its tips; itself when both are fixed already."""
+        if len(self.stages) == 1 and (not self.poles or self.signs is not None):
             return self
         degree = self.evaluate([crack], outputs=("strains",)).states[0].degree
-        return TrefftzModel(self.problem, degree=degree, tol=self.tol)
+        model = TrefftzModel(self.problem, degree=degree, tol=self.tol, poles=self.poles)
+        model.signs = tip_signs(crack) if self.poles else None
+        return model
 
     def _fit_stage(self, cracks: Sequence[Crack], degrees: Sequence[int]):
         """Least-squares fits of every crack at every degree of one stage.
@@ -302,25 +274,34 @@ class TrefftzModel:
         plate = self.problem.plate
         K = degrees[-1]
         rows = self._nodes[K]
+        zb, w = self._boundary(cracks, rows)
         rot, zc, a = crack_frames(cracks)
-        zh = rot * (rows.z[None, :] - zc)
-        Q, H, q0 = arnoldi(zh, rows.w, K)
+        zh = rot * (zb - zc)
+        Q, H, q0 = arnoldi(zh, w, K)
         D = derivative_matrix(H)
-        sw = np.sqrt(rows.w)
-        A, U = _columns(Q, rows.z[None, :], zh, a, rot, zc, H, D, q0, rows.nx, rows.ny, sw,
-                        plate if rows.gripped else None)  # fmt: skip
-        lead, null = len(rows.jaws), () if rows.gripped else _NULL
+        sw = np.sqrt(w)
+        A, U = basis_columns(Q, zb, zh, a, rot, zc, H, D, q0, rows.nx, rows.ny,
+                             np.ones(w.shape[1]) if self.poles else sw,
+                             plate if rows.gripped else None)  # fmt: skip
+        s = image_poles(plate, cracks, self.signs, self.poles)
+        if self.poles:  # each crack its nodes' weights; the poles' columns lead, at every degree
+            A = np.concatenate([pole_columns(zh, zb, s, a, rot, zc, rows.nx, rows.ny, sw),
+                                A * np.concatenate([sw, sw], axis=1)[:, :, None]], axis=2)
+        n_jaws = len(rows.jaws)
+        lead, null = n_jaws + 4 * s.shape[1], () if rows.gripped else _NULL
         if rows.gripped:
-            A, b = _gripped_system(A, U, rows, sw, plate.mu / plate.L)
+            A, b = gripped_system(A, U, rows, sw, plate.mu / plate.L)
         else:
-            b = np.broadcast_to(rows.target * np.concatenate([sw, sw]), A.shape[:2])
-        keep, res, R, scale = _solve_prefixes(A, b, degrees, lead, null)
+            b = np.broadcast_to(rows.target * np.concatenate([sw, sw], axis=-1), A.shape[:2])
+        keep, res, R, scale = solve_prefixes(A, b, degrees, lead, null)
         rel = res / math.sqrt(float(np.sum(rows.w))) / plate.stress_scale
         fits = []
         for j, Kj in enumerate(degrees):
-            c, d, v = _coefficients(keep, R, scale, Kj, A.shape[2], lead)
+            c, d, v = prefix_coefficients(keep, R, scale, Kj, A.shape[2], lead)
+            pq = v[:, n_jaws:].reshape(len(cracks), -1, 2, 2) @ np.array([1.0, 1j])
             fits.append([TrefftzState(crack, H[k], D[k], q0, c[k], d[k], Kj, float(rel[k, j]),
-                                      jaws=tuple(float(x) for x in v[k]))
+                                      jaws=tuple(float(x) for x in v[k, :n_jaws]), poles=s[k],
+                                      p=pq[k, :, 0], q=pq[k, :, 1])
                          for k, crack in enumerate(cracks)])  # fmt: skip
         return fits
 
@@ -358,6 +339,13 @@ class TrefftzModel:
             pending = left
         return chosen, strains
 
+    def _boundary(self, cracks: Sequence[Crack], rows: BoundaryRows) -> tuple[np.ndarray, np.ndarray]:
+        """The boundary nodes (1, M) and weights (M,) of ``rows``; with poles, each crack's
+        (N, M) graded toward its tips' feet (:func:`holocrack.trefftz_poles.graded_nodes`)."""
+        if not self.poles:
+            return rows.z[None, :], rows.w
+        return graded_nodes(self.problem.plate, cracks, rows.z.size // 4, self.signs)
+
     def _stage_strains(self, fits: list[list[TrefftzState]], z: np.ndarray) -> list[np.ndarray]:
         """Strains (N, P, 3) at global points ``z`` (N, P) of each degree's fits of one
         stage (:meth:`_fit_stage`), from one evaluation of the stage's basis."""
@@ -365,10 +353,11 @@ class TrefftzModel:
         H, D, _, _ = stacked(fits[0])
         zh, rot, zc, a = _crack_frame([s.crack for s in fits[0]], z)
         basis = point_basis(zh, H, D, fits[0][0].q0, 2)
+        funcs = states_functions(fits[0], zh, a, 2)
         out = []
         for row in fits:
             c, d = np.stack([s.c for s in row]), np.stack([s.d for s in row])
-            _, dphi, ddphi, _, domega = _potentials(basis, c, d, zh, a)
+            _, dphi, ddphi, _, domega = with_poles(basis_potentials(basis, c, d, zh, a), funcs, row)
             sxx, syy, sxy = stresses_from_potentials(z, zh, rot, zc, dphi, ddphi, domega)
             out.append(np.stack(strain_from_stress(plate, sxx, syy, sxy), axis=-1))
         return out
@@ -380,8 +369,8 @@ class TrefftzModel:
         """
         zh, rot, zc, a = _crack_frame([s.crack for s in states], z)
         H, D, c, d = stacked(states)
-        pot = _potentials(point_basis(zh, H, D, states[0].q0, order), c, d, zh, a)
-        return zh, rot, zc, pot
+        pot = basis_potentials(point_basis(zh, H, D, states[0].q0, order), c, d, zh, a)
+        return zh, rot, zc, with_poles(pot, states_functions(states, zh, a, order), states)
 
     def _displacements(self, states: Sequence[TrefftzState], z: np.ndarray) -> np.ndarray:
         """Displacements (N, P, 2) of fitted cracks at points ``z`` (P,), the rigid motion
@@ -409,11 +398,11 @@ class TrefftzModel:
         plate = self.problem.plate
         K = max(s.degree for s in states)
         rows = plate_rows(plate, _n_edge(K))
-        zb, nx, ny, w = rows.z, rows.nx, rows.ny, rows.w
-        zg = np.broadcast_to(zb[None, :], (len(states), zb.size))
+        zb, w = self._boundary([s.crack for s in states], rows)
+        zg = np.broadcast_to(zb, (len(states), zb.shape[1]))
         zh, rot, zc, (phi_h, dphi, _, omega, _) = self._state_potentials(states, zg, order=1)
         psi = rot * omega - (rot * zh + zc.conj()) * dphi
-        dz = 1j * (nx + 1j * ny) * w
+        dz = 1j * (rows.nx + 1j * rows.ny) * w
         integrals = [np.sum(g * dz, axis=1) for g in _green_terms(zg, phi_h / rot, dphi, psi)]
         th, wt = gauss_legendre(K + 16)
         th, wt = (th + 1.0) * np.pi / 2.0, wt * np.pi / 2.0
@@ -423,8 +412,9 @@ class TrefftzModel:
         H, D, c, _ = stacked(states)
         q, dq = basis_at(x, H, D, states[0].q0, 1)
         (qc,) = basis_at(x, H.conj(), D.conj(), states[0].q0, 0)
-        chi, dchi = (np.einsum("nk,nkp->np", c, t) for t in (q, dq))
-        chi_c = np.einsum("nk,nkp->np", c.conj(), qc)
+        pole = states_chi(states, x)
+        chi, dchi = (np.einsum("nk,nkp->np", c, t) + u for t, u in zip((q, dq), pole[:2]))
+        chi_c = np.einsum("nk,nkp->np", c.conj(), qc) + pole[2]
         jphi = 2j * chi * sn2
         jdphi = 2j * dchi * sn2 - 2j * chi * x
         jpsi = 2j * rot * chi_c * sn2 - (rot * x + zc.conj()) * jdphi
@@ -471,7 +461,8 @@ class TrefftzModel:
         for k, c in enumerate(cracks):
             self.problem.check_crack(c, f"cracks[{k}]")
             self.problem.check_off_crack(c, z, f"crack {k}")
-        check_memory(BYTES_PER_TERM * len(cracks) * z.size * (max(st[-1] for st in self.stages) + 1),
+        terms = max(st[-1] for st in self.stages) + 1 + POLE_TERMS * self.poles
+        check_memory(BYTES_PER_TERM * len(cracks) * z.size * terms,
                      f"the Trefftz model at {z.size} points for {len(cracks)} crack(s)",
                      "evaluate fewer points (thin a full-field map: holocrack import --every) or "
                      "fewer cracks at once")  # fmt: skip
@@ -496,22 +487,13 @@ def _crack_frame(cracks: Sequence[Crack], z: np.ndarray):
     return rot * (z - zc), rot, zc, a
 
 
-def _potentials(basis, c: np.ndarray, d: np.ndarray, zh: np.ndarray, a: np.ndarray):
-    """Crack-frame potentials (:func:`holocrack.potentials.rice_potentials`) of coefficients
-    ``c, d`` (N, K + 1) on a :func:`holocrack.trefftz_basis.point_basis` at ``zh``."""
-    q, qc = basis
-    chi = [np.einsum("nk,nkp->np", c, t) for t in q]
-    gam = [np.einsum("nk,nkp->np", d, t) for t in q]
-    chi_c = [np.einsum("nk,nkp->np", c.conj(), t) for t in qc]
-    gam_c = [np.einsum("nk,nkp->np", d.conj(), t) for t in qc]
-    return rice_potentials(*rice(zh, a, np), chi, gam, chi_c, gam_c)
-
-
 def _sif(states: Sequence[TrefftzState]) -> np.ndarray:
     """``(K_I, K_II)`` at ``tip_plus`` and ``tip_minus``, (N, 2, 2): ``K_I - i K_II =
     2 sqrt(pi a) chi(+-a)``, each in its tip's frame (as :meth:`holocrack.hnn.HNNModel.sif`)."""
     a = np.array([s.crack.a for s in states])
     H, D, c, _ = stacked(states)
-    q = basis_at(np.stack([a, -a], axis=1).astype(complex), H, D, states[0].q0, 0)[0]
-    K = 2.0 * np.sqrt(np.pi * a)[:, None] * np.einsum("nk,nkp->np", c, q)
+    x = np.stack([a, -a], axis=1).astype(complex)
+    q = basis_at(x, H, D, states[0].q0, 0)[0]
+    chi = np.einsum("nk,nkp->np", c, q) + states_chi(states, x)[0]
+    K = 2.0 * np.sqrt(np.pi * a)[:, None] * chi
     return np.stack([K.real, -K.imag], axis=-1)
