@@ -127,7 +127,7 @@ def tada_strip(mesh: tuple[float, float] | None) -> tuple[float, float]:
     if mesh is None:
         return float("nan"), tada
 
-    sol = solve(Plate(), Crack(0.5, -0.5), half_height=3.0, h_boundary=mesh[0], h_tip=mesh[1])
+    sol = solve(Plate(H=3.0), Crack(0.5, -0.5), h_boundary=mesh[0], h_tip=mesh[1])
     return float(np.mean(sol.sif[:, 0]) / math.sqrt(math.pi * 0.5)), tada
 
 
