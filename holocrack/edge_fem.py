@@ -115,7 +115,7 @@ def mesh_edge_plate(crack: EdgeCrack, half_width: float = 1.0, half_height: floa
         gmsh.model.addPhysicalGroup(1, [line], _CRACK_GROUP)
         gmsh.model.addPhysicalGroup(0, [mouth], _MOUTH_GROUP)
         gmsh.model.addPhysicalGroup(2, [surface], 1)
-        _sizes([tip, mouth], extra, h_tip, h_boundary, grading, h_sensor)
+        _sizes([tip, mouth], h_tip, h_boundary, grading, [(extra, h_sensor)] if extra else [])
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.mesh.generate(2)
