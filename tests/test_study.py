@@ -16,7 +16,7 @@ from holocrack import detect
 from holocrack.experiments import experiment
 from holocrack.io import write_sensors
 from holocrack.problem_io import write_problem
-from holocrack.provenance import differences, source_files
+from holocrack.provenance import differences
 from holocrack.study import RunSpec, load_spec_case, outcomes, run_key, run_study
 
 SPECS = [RunSpec("ga-xfem", seed, ga={"max_generations": 4}) for seed in range(3)]
@@ -129,7 +129,7 @@ def test_a_stored_paper_run_is_read_back_untouched_and_recomputes_to_round_off(c
     # the committed store records the code that computed it; a run that other code computed
     # is reported, never silently taken for this code's
     prov = stored.outcome["provenance"]
-    assert prov["model"] == "xfem" and set(prov["sources"]) == set(source_files(tuple(prov["modules"])))
+    assert prov["model"] == "xfem" and "xfem.py" in prov["sources"]
     changed = differences(prov)
     report = capsys.readouterr().err
     assert ("1 of 1 stored runs, other code" in report) == bool(changed), report

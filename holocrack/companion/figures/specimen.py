@@ -28,6 +28,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from ...fem import solve
 from ...io import read_sensors
@@ -62,6 +63,10 @@ FIGURE = Figure(
     book_figures=("specimen",),
 )
 
+#: The level of the regions, and the chi-square quantiles of a tip (2 degrees of freedom,
+#: the drawn ellipses) and of both (4, whether the truth is inside).
+LEVEL = 0.95
+REGION_2, REGION_4 = float(stats.chi2.ppf(LEVEL, 2)), float(stats.chi2.ppf(LEVEL, 4))
 #: The example problem JSON of each page case: the specimen, and the plate mistaken for one
 #: under uniform tension (the jaw's force over the edge's cross-section).
 PROBLEMS = ("grips_force", "grips_as_tension")
@@ -184,14 +189,14 @@ def reported(run: dict) -> tuple[Crack, np.ndarray | None]:
 
 
 def _inside(truth: Crack, crack: Crack, cov: np.ndarray | None) -> tuple[bool, float]:
-    """Whether the true tips lie in the 95 % region (the chi-square quantile of 4 degrees of
-    freedom, either tip order) and their squared Mahalanobis distance."""
+    """Whether the true tips lie in the :data:`LEVEL` region (the chi-square quantile of 4
+    degrees of freedom, either tip order) and their squared Mahalanobis distance."""
     if cov is None:
         return False, math.nan
     t = truth.as_array()
     d2 = min(float(d @ np.linalg.solve(cov, d)) for d in
              (t - crack.as_array(), t[[2, 3, 0, 1]] - crack.as_array()))
-    return d2 <= 9.4877, d2
+    return d2 <= REGION_4, d2
 
 
 def _tip_error(truth: Crack, crack: Crack) -> float:
@@ -202,8 +207,11 @@ def _tip_error(truth: Crack, crack: Crack) -> float:
 
 
 def _numbers(r: SimpleNamespace) -> tuple[dict, dict]:
-    numbers = {"map_nodes": len(r.nodes["x"]), "sensors": r.sensors.n}
-    texts = {"import_command": "holocrack " + " ".join(r.command), "noise_text": f"{r.noise:g}"}
+    plate = r.problems["grips_force"]["plate"]
+    numbers = {"map_nodes": len(r.nodes["x"]), "sensors": r.sensors.n, "level_pct": 100 * LEVEL,
+               "region_4": REGION_4}
+    texts = {"import_command": "holocrack " + " ".join(r.command), "noise_text": f"{r.noise:g}",
+             "plate_text": f"{plate['width']:g} x {plate['height']:g} x {plate['thickness']:g} mm"}
     for name, run in r.runs.items():
         crack, cov = reported(run)
         inside, d2 = _inside(r.crack, crack, cov)
@@ -283,7 +291,7 @@ def specimen_figure(r: SimpleNamespace):
             for k in (0, 2):
                 w, v = np.linalg.eigh(cov[k:k + 2, k:k + 2])
                 angle = math.degrees(math.atan2(v[1, 1], v[0, 1]))
-                ax.add_patch(Ellipse(crack.as_array()[k:k + 2], *(2 * np.sqrt(5.991 * w[::-1])),
+                ax.add_patch(Ellipse(crack.as_array()[k:k + 2], *(2 * np.sqrt(REGION_2 * w[::-1])),
                                      angle=angle, fill=False, color="k", lw=0.8, zorder=6))
         ax.set_aspect("equal")
         ax.set_xlim(-L - 8, L + 8)
