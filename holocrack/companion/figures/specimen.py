@@ -37,8 +37,8 @@ from ...specimen_cases import example
 from ..figure import Figure
 from ..page_store import stored
 
-__all__ = ["FIGURE", "compute", "detection", "import_sensors", "node_map", "outcome_table", "reported",
-           "specimen_figure", "write_node_map"]
+__all__ = ["FIGURE", "compute", "design_check", "detection", "import_sensors", "node_map",
+           "outcome_table", "reported", "specimen_figure", "write_node_map"]
 
 FIGURE = Figure(
     "specimen",
@@ -53,9 +53,13 @@ FIGURE = Figure(
         "fe_mesh": None,
         "max_generations": None,
         "posterior": True,
+        "design_sensors": 10,
+        "design_cracks": 12,
+        "checks": 4,
     },
-    # a coarse FE, a coarser map, a short search and no sampler
-    quick={"spacing": 5.0, "fe_mesh": [0.05, 2e-3], "max_generations": 8, "posterior": False},
+    # a coarse FE, a coarser map, a short search and no sampler; a small design check
+    quick={"spacing": 5.0, "fe_mesh": [0.05, 2e-3], "max_generations": 8, "posterior": False,
+           "design_cracks": 3, "checks": 1},
     # an FE solve (40 s) and two detections with their posteriors (about 2 min each)
     fresh_s=300,
     files=("specimen",),
@@ -171,12 +175,55 @@ def compute(p: SimpleNamespace, store: Path, out: Path) -> SimpleNamespace:
                                             "max_generations": p.max_generations,
                                             "posterior": p.posterior})
             for name, doc in problems.items()}  # fmt: skip
-    r = SimpleNamespace(plate=plate, nodes=nodes, imported=imported, problems=problems,
+    design = stored(design_check, store, {"plate": p.plate, "sensors": p.design_sensors,
+                                          "cracks": p.design_cracks, "checks": p.checks,
+                                          "noise": p.noise, "seed": p.seed, "fe_mesh": p.fe_mesh,
+                                          "max_generations": p.max_generations})
+    r = SimpleNamespace(plate=plate, nodes=nodes, imported=imported, problems=problems, design=design,
                         runs=runs, crack=Crack.from_array(p.crack), sensors=read_sensors(csv),
                         noise=p.noise,
                         command=[Path(a).name if "/" in a else a for a in command])
     r.numbers, r.texts = _numbers(r)
     return r
+
+
+def design_check(plate: str, sensors: int, cracks: int, checks: int, noise: float, seed: int,
+                 fe_mesh: list[float] | None, max_generations: int | None) -> dict:
+    """``holocrack design``'s layout of ``sensors`` on the specimen (from ``cracks`` random
+    design cracks) against experiment I's layout stretched to the plate: the median
+    linearised tip spread (mm) of each over ``cracks`` other random cracks at ``noise``, and,
+    for the first ``checks`` of those, the tip error (mm) of a GA-Trefftz detection on the
+    reference FE's strains with that noise at each layout."""
+    from ...design import candidate_grid, design_cracks, propose, tip_spread
+    from ...detection import detect
+    from ...experiments import experiment
+    from ...objective import add_noise
+    from ...problem import Problem, Sensors
+    from ...problem_io import read_problem
+    from ...stops import StopRules
+
+    folder = Path(__file__).resolve().parents[2] / "data" / "examples"
+    p, search, _ = read_problem(folder / f"{plate}.json")
+    proposed = propose(p, search, sensors, design_cracks(search, cracks, seed), candidate_grid(p))
+    z1 = experiment(1, load_data=False).problem.sensors.z
+    layouts = {"design": proposed, "experiment I": z1.real * p.L + 1j * z1.imag * p.H}
+    others = design_cracks(search, cracks, seed + 1)
+    out = {"sensors": [[float(z.real), float(z.imag)] for z in proposed], "spread": {},
+           "errors": {name: [] for name in layouts}}
+    mesh = {} if fe_mesh is None else {"h_boundary": fe_mesh[0] * p.L, "h_tip": fe_mesh[1] * p.L}
+    for name, z in layouts.items():
+        out["spread"][name] = float(np.nanmedian(tip_spread(p, search, z, others, noise)))
+    for k, crack in enumerate(others[:checks]):
+        sol = solve(p, crack, **mesh)
+        for name, z in layouts.items():
+            problem = Problem(p, Sensors(z), search)
+            data = add_noise(sol.at(z)[0], noise, np.random.default_rng(seed + k))
+            limit = {} if max_generations is None else {"max_generations": max_generations}
+            run = detect(data, problem, "ga-trefftz", seed + k, refine=True,
+                         stops=StopRules(noise=noise), **limit)
+            found, _ = reported(run.outcome)
+            out["errors"][name].append(_tip_error(crack, found))
+    return out
 
 
 def reported(run: dict) -> tuple[Crack, np.ndarray | None]:
@@ -208,8 +255,14 @@ def _tip_error(truth: Crack, crack: Crack) -> float:
 
 def _numbers(r: SimpleNamespace) -> tuple[dict, dict]:
     plate = r.problems["grips_force"]["plate"]
+    d = r.design
     numbers = {"map_nodes": len(r.nodes["x"]), "sensors": r.sensors.n, "level_pct": 100 * LEVEL,
-               "region_4": REGION_4}
+               "region_4": REGION_4, "design_sensors": len(d["sensors"]),
+               "design_spread_mm": d["spread"]["design"], "exp1_spread_mm": d["spread"]["experiment I"],
+               "design_spread_ratio": d["spread"]["design"] / d["spread"]["experiment I"],
+               "checks": len(d["errors"]["design"]),
+               "design_error_median_mm": float(np.median(d["errors"]["design"])),
+               "exp1_error_median_mm": float(np.median(d["errors"]["experiment I"]))}
     texts = {"import_command": "holocrack " + " ".join(r.command), "noise_text": f"{r.noise:g}",
              "plate_text": f"{plate['width']:g} x {plate['height']:g} x {plate['thickness']:g} mm"}
     for name, run in r.runs.items():
