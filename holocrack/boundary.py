@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .loads import EDGES, NORMALS, Grip
+from .loads import EDGES, NORMALS, Grip, edge_length
 from .problem import Plate
 
 __all__ = ["BoundaryRows", "Jaw", "boundary_nodes", "gauss_legendre", "plate_rows"]
@@ -110,8 +110,7 @@ def plate_rows(plate: Plate, n_edge: int) -> BoundaryRows:
         displacement[normal] = True
         displacement[along] = load.holds_along  # sliding: no shear traction (target 0)
         if load.force is not None:
-            length = 2.0 * (L if edge in ("top", "bottom") else H)
-            jaws.append(Jaw(edge, normal, n_comp, load.force, length))
+            jaws.append(Jaw(edge, normal, n_comp, load.force, edge_length(edge, L, H)))
         elif load.displacement is not None:
             target[normal] = load.displacement * n_comp[normal]
     return BoundaryRows(z, nx, ny, w, target, displacement, tuple(jaws))

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["EDGES", "GRIPS", "Grip", "Loads", "Traction"]
+__all__ = ["EDGES", "GRIPS", "Grip", "Loads", "Traction", "edge_length"]
 
 #: The plate's edges, in the order every model lists them.
 EDGES = ("top", "bottom", "left", "right")
@@ -41,6 +41,11 @@ GRIPS = ("fixed", "clamped", "sliding")
 NORMALS = {"top": (0.0, 1.0), "bottom": (0.0, -1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
 #: Relative size of a resultant force or moment below which tractions are in equilibrium.
 EQUILIBRIUM_TOL = 1e-9
+
+
+def edge_length(edge: str, L: float, H: float) -> float:
+    """The length of ``edge`` of the plate ``[-L, L] x [-H, H]``."""
+    return 2.0 * (L if edge in ("top", "bottom") else H)
 
 
 def _finite(name: str, value: float) -> float:
@@ -193,7 +198,7 @@ class Loads:
         for edge, t in self.items():
             tx, ty = t.vector(edge)
             nx, ny = NORMALS[edge]
-            length = 2.0 * (L if nx == 0.0 else H)
+            length = edge_length(edge, L, H)
             fx, fy = fx + tx * length, fy + ty * length
             # a uniform traction's moment: the centre of the edge, (nx L, ny H), times the force
             m += (nx * L * ty - ny * H * tx) * length
@@ -204,8 +209,7 @@ class Loads:
         jaw force over its edge, or ``E`` times a jaw's displacement over the plate's span."""
         out = 0.0
         for edge, t in self.items():
-            length = 2.0 * (L if edge in ("top", "bottom") else H)
-            span = 2.0 * (H if edge in ("top", "bottom") else L)
+            length, span = edge_length(edge, L, H), edge_length(edge, H, L)
             if isinstance(t, Traction):
                 out = max(out, abs(t.normal), abs(t.shear))
             elif t.force is not None:

@@ -59,7 +59,7 @@ import numpy as np
 
 from .checks import check_noise
 from .io import atomic_write_text, read_sensors, read_text
-from .loads import EDGES, Grip, Loads, Traction
+from .loads import EDGES, Grip, Loads, Traction, edge_length
 from .problem import MIN_GAP, Crack, Plate, Problem, SearchSpace
 from .rosettes import Rosettes, arm_ends, check_tensor_rosette
 
@@ -234,8 +234,8 @@ def _loads(path: Path, body: dict, L: float, H: float | None, thickness: float |
         kind, value = next(iter(spec.items()))
         if not isinstance(value, dict):
             raise ValueError(f"{path}, field {where}.{kind}: expected an object, got {value!r}")
-        length = 2.0 * (L if edge in ("top", "bottom") else H)
-        out[edge] = _edge_load(path, f"{where}.{kind}", kind, value, length, thickness)
+        out[edge] = _edge_load(path, f"{where}.{kind}", kind, value, edge_length(edge, L, H),
+                               thickness)
     return Loads(**out)
 
 

@@ -27,7 +27,7 @@ from .problem import Crack, Plate, Problem, Sensors
 from .problem_io import read_problem
 from .version import __version__
 
-__all__ = ["CRACKS", "PLATES", "example", "grid", "load", "make_specimen_data"]
+__all__ = ["CRACKS", "PLATES", "example", "example_file", "grid", "load", "make_specimen_data"]
 
 #: The example problems with shipped data (``holocrack/data/examples/<name>.json``).
 PLATES = ("tractions", "grips_force", "grips_displacement", "grips_sliding")
@@ -45,9 +45,14 @@ def _data(*parts: str) -> Path:
     return Path(str(resources.files("holocrack"))).joinpath("data", *parts)
 
 
+def example_file(name: str) -> Path:
+    """The example problem JSON ``name``: ``holocrack/data/examples/<name>.json``."""
+    return _data("examples", f"{name}.json")
+
+
 def example(name: str) -> Plate:
-    """The plate of the example problem ``name`` (``holocrack/data/examples/<name>.json``)."""
-    return read_problem(_data("examples", f"{name}.json"))[0]
+    """The plate of the example problem ``name`` (:func:`example_file`)."""
+    return read_problem(example_file(name))[0]
 
 
 def grid(plate: Plate, n: int = 6, reach: float = 0.9) -> np.ndarray:

@@ -33,7 +33,7 @@ from scipy import stats
 from ...fem import solve
 from ...io import read_sensors
 from ...problem import Crack
-from ...specimen_cases import example
+from ...specimen_cases import example, example_file
 from ..figure import Figure
 from ..page_store import stored
 
@@ -130,8 +130,7 @@ def import_sensors(nodemap: Path, csv: Path, origin: tuple[float, float],
 def _mistaken(plate: str) -> dict:
     """The problem JSON of ``plate`` with its grips replaced by a uniform tension on top and
     bottom carrying the same force."""
-    folder = Path(__file__).resolve().parents[2] / "data" / "examples"
-    doc = json.loads((folder / f"{plate}.json").read_text())
+    doc = json.loads(example_file(plate).read_text())
     force = doc["edges"]["top"]["grip"]["force"]
     doc["edges"] = {e: {"force": {"normal": force}} for e in ("top", "bottom")}
     return doc
@@ -167,8 +166,7 @@ def compute(p: SimpleNamespace, store: Path, out: Path) -> SimpleNamespace:
     nodemap, csv = out / "specimen_nodemap.txt", out / "specimen_sensors.csv"
     write_node_map(nodemap, nodes, origin)
     command, imported = import_sensors(nodemap, csv, origin, p.grid)
-    folder = Path(__file__).resolve().parents[2] / "data" / "examples"
-    problems = {"grips_force": json.loads((folder / f"{p.plate}.json").read_text()),
+    problems = {"grips_force": json.loads(example_file(p.plate).read_text()),
                 "grips_as_tension": _mistaken(p.plate)}
     runs = {name: stored(detection, store, {"sensors_csv": csv.read_text(), "problem": doc,
                                             "noise": p.noise, "seed": p.seed,
@@ -181,7 +179,7 @@ def compute(p: SimpleNamespace, store: Path, out: Path) -> SimpleNamespace:
                                           "max_generations": p.max_generations})
     r = SimpleNamespace(plate=plate, nodes=nodes, imported=imported, problems=problems, design=design,
                         runs=runs, crack=Crack.from_array(p.crack), sensors=read_sensors(csv),
-                        noise=p.noise,
+                        noise=p.noise, design_cracks=p.design_cracks,
                         command=[Path(a).name if "/" in a else a for a in command])
     r.numbers, r.texts = _numbers(r)
     return r
@@ -202,8 +200,7 @@ def design_check(plate: str, sensors: int, cracks: int, checks: int, noise: floa
     from ...problem_io import read_problem
     from ...stops import StopRules
 
-    folder = Path(__file__).resolve().parents[2] / "data" / "examples"
-    p, search, _ = read_problem(folder / f"{plate}.json")
+    p, search, _ = read_problem(example_file(plate))
     proposed = propose(p, search, sensors, design_cracks(search, cracks, seed), candidate_grid(p))
     z1 = experiment(1, load_data=False).problem.sensors.z
     layouts = {"design": proposed, "experiment I": z1.real * p.L + 1j * z1.imag * p.H}
@@ -253,6 +250,16 @@ def _tip_error(truth: Crack, crack: Crack) -> float:
                max(abs(a.tip_plus - b.tip_minus), abs(a.tip_minus - b.tip_plus)))
 
 
+def _design_verdict(errors: dict[str, list[float]]) -> dict[str, str]:
+    """In how many checks the proposed layout's detection is the closer, with a one-sided
+    sign test, and whether that confirms the smaller spread (p < 0.05)."""
+    n = len(errors["design"])
+    wins = sum(a < b for a, b in zip(errors["design"], errors["experiment I"]))
+    p = stats.binomtest(wins, n, 0.5, alternative="greater").pvalue
+    return {"design_wins": f"{wins} of {n} (a sign test's p = {p:.2f})",
+            "design_verdict": "confirm" if p < 0.05 else f"do not resolve, at {n} cracks,"}
+
+
 def _numbers(r: SimpleNamespace) -> tuple[dict, dict]:
     plate = r.problems["grips_force"]["plate"]
     d = r.design
@@ -262,9 +269,11 @@ def _numbers(r: SimpleNamespace) -> tuple[dict, dict]:
                "design_spread_ratio": d["spread"]["design"] / d["spread"]["experiment I"],
                "checks": len(d["errors"]["design"]),
                "design_error_median_mm": float(np.median(d["errors"]["design"])),
-               "exp1_error_median_mm": float(np.median(d["errors"]["experiment I"]))}
+               "exp1_error_median_mm": float(np.median(d["errors"]["experiment I"])),
+               "design_cracks": r.design_cracks}
     texts = {"import_command": "holocrack " + " ".join(r.command), "noise_text": f"{r.noise:g}",
-             "plate_text": f"{plate['width']:g} x {plate['height']:g} x {plate['thickness']:g} mm"}
+             "plate_text": f"{plate['width']:g} x {plate['height']:g} x {plate['thickness']:g} mm",
+             **_design_verdict(d["errors"])}
     for name, run in r.runs.items():
         crack, cov = reported(run)
         inside, d2 = _inside(r.crack, crack, cov)
