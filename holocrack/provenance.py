@@ -61,7 +61,8 @@ def _parents(name: str) -> list[str]:
     return [".".join(parts[: k + 1]) for k in range(len(parts))]
 
 
-def _imports(name: str) -> set[str]:
+@functools.cache
+def _imports(name: str) -> frozenset[str]:
     """The package's modules that module ``name`` imports, anywhere in its code."""
     path = module_file(name)
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
@@ -74,7 +75,7 @@ def _imports(name: str) -> set[str]:
                 if node.level else node.module
             found.add(base)
             found.update(f"{base}.{a.name}" for a in node.names)  # from pkg import module
-    return {p for n in found for p in _parents(n) if module_file(p) is not None}
+    return frozenset(p for n in found for p in _parents(n) if module_file(p) is not None)
 
 
 @functools.cache
@@ -112,10 +113,15 @@ def _cpu() -> str:
 
 
 def current(modules: Iterable[str]) -> dict:
-    """The compared fields of :func:`provenance` for the code at hand: version and sources."""
+    """The compared fields of :func:`provenance` for the code at hand: version and sources
+    (each file hashed once a process: the code it loaded)."""
     entries = tuple(sorted(set(modules) | {ROOT}))
-    return {"version": __version__,
-            "sources": {f: _sha256(PACKAGE / f) for f in source_files(entries)}}
+    return {"version": __version__, "sources": dict(_sources(entries))}
+
+
+@functools.cache
+def _sources(entries: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    return tuple((f, _sha256(PACKAGE / f)) for f in source_files(entries))
 
 
 def provenance(model: str, modules: Iterable[str], kernel: str | None) -> dict:

@@ -48,6 +48,8 @@ CHECKSUM = "sha256"
 _EDITED = "(an edited record?)"
 #: How a sealed record ends: its checksum, the last field of its JSON object.
 _SEALED = re.compile(r'(, )?"' + CHECKSUM + r'": "([0-9a-f]{64})"\}$')
+#: The most characters that :data:`_SEALED` matches (where, at the record's end, it is sought).
+_SEAL_LENGTH = len(f', "{CHECKSUM}": "') + 64 + 2
 
 
 def checksum(text: str) -> str:
@@ -68,7 +70,7 @@ def seal(text: str) -> str:
 def _unsealed(text: str) -> str | None:
     """Why the record ``text`` no longer has its checksum; ``None`` when it has, or has none."""
     body = text.rstrip()
-    m = _SEALED.search(body)
+    m = _SEALED.search(body, max(0, len(body) - _SEAL_LENGTH))
     if m is None:
         return None  # saved before records carried one: only the checks against itself
     if checksum(body[:m.start()] + "}") != m.group(2):

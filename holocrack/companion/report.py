@@ -14,12 +14,17 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pandas as pd
-from myst_nb import glue
+from IPython.core.formatters import format_display_data
+from IPython.display import display
 
 from . import figures  # the registry, read when a table is drawn (its pages import this module)
 from .paper import PAPER_NUMBERS
 
-__all__ = ["CAPTION", "CAPTION_STYLE", "comparison", "comparison_frame", "publish", "titled"]
+__all__ = ["CAPTION", "CAPTION_STYLE", "GLUE_PREFIX", "comparison", "comparison_frame", "glue",
+           "publish", "titled"]
+
+#: The MIME prefix of a value glued without being shown, as myst-nb reads it.
+GLUE_PREFIX = "application/papermill.record/"
 
 
 def _clean(value) -> float:
@@ -40,8 +45,17 @@ def publish(name: str, numbers: Mapping[str, float], out: Path,
     Path(out).mkdir(parents=True, exist_ok=True)
     (Path(out) / f"{name}_numbers.json").write_text(json.dumps({**clean, **words}, indent=1) + "\n")
     for key, value in {**clean, **words}.items():
-        glue(key, value, display=False)
+        glue(key, value)
     return clean
+
+
+def glue(name: str, value) -> None:
+    """Glue ``value`` under ``name`` for ``{glue:text}``, not shown: the output that myst-nb's
+    ``glue(name, value, display=False)`` writes, without importing myst-nb's notebook reader
+    in the kernel (nbformat's validator: about 2 s a notebook)."""
+    bundle, metadata = format_display_data(value)
+    display({GLUE_PREFIX + k: v for k, v in bundle.items()}, raw=True,
+            metadata=metadata | {"scrapbook": {"name": name, "mime_prefix": GLUE_PREFIX}})
 
 
 def _paper_value(key: str, fmt: str) -> str:
