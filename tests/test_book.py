@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 
 from holocrack import companion as hc
@@ -184,7 +185,7 @@ def test_verdicts_follow_from_their_intervals():
     lo, hi = verdicts.clopper_pearson(3, 15)
     assert lo == pytest.approx(0.0433, abs=1e-4) and hi == pytest.approx(0.4809, abs=1e-4)
     x = [1.0, 2.0, 3.0, 4.0]
-    lo, hi = verdicts.bootstrap(lambda i: sum(x[k] for k in i) / len(i), len(x))
+    lo, hi = verdicts.bootstrap(lambda i: np.asarray(x)[i].mean(-1), len(x))
     assert 1.0 <= lo < 2.5 < hi <= 4.0
 
 
@@ -192,7 +193,6 @@ def test_noise_verdicts_from_paired_intervals():
     """Ten seeds, two strategies: GA-HNN's error doubles at 15 %, GA-XFEM's scatters about
     its noise-free mean; the increase is resolved for one, the ranking for neither order
     unless the intervals say so."""
-    import numpy as np
     import pandas as pd
 
     from holocrack.companion import noise_study

@@ -40,10 +40,10 @@ def noise_intervals(df: pd.DataFrame, draws: int = DRAWS, level: float = LEVEL,
     both = {"ga-hnn", "ga-xfem"} <= set(strategies)
 
     def statistic(index: np.ndarray) -> np.ndarray:
-        mean = A[index].mean(axis=0)
-        norm = {k: mean[cols.index(k)] / mean[cols.index((k[0], 0.0))] for k in pairs}
+        mean = A[index].mean(axis=-2)  # (draws, columns), or (columns,) for one resample
+        norm = {k: mean[..., cols.index(k)] / mean[..., cols.index((k[0], 0.0))] for k in pairs}
         diff = [norm["ga-hnn", m] - norm["ga-xfem", m] for m in levels] if both else []
-        return np.array([norm[k] for k in pairs] + diff)
+        return np.stack([norm[k] for k in pairs] + diff, axis=-1)
 
     value = statistic(np.arange(len(E)))
     low, high = bootstrap(statistic, len(E), draws, level, seed)

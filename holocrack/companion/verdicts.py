@@ -51,21 +51,22 @@ def unresolved(n: int, what: str = "runs") -> str:
     return f"not resolved with {n} {what if n != 1 else what.rstrip('s')}"
 
 
-def bootstrap(statistic: Callable[[np.ndarray], float | np.ndarray], n: int,
-              draws: int = DRAWS, level: float = LEVEL, seed: int = 0
-              ) -> tuple[np.ndarray, np.ndarray]:
+def bootstrap(statistic: Callable[[np.ndarray], np.ndarray], n: int, draws: int = DRAWS,
+              level: float = LEVEL, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The percentile ``level`` interval of ``statistic`` over ``draws`` resamples.
 
-    ``statistic(index)`` computes the quantity from the runs ``index`` (an array of ``n``
-    indices drawn with replacement from ``0 .. n-1``); it may return an array, and the
-    interval is then elementwise. Resampling an index shared by every group (the seed of a
-    run, which fixes its initial population and its noise draw in every strategy and at
-    every level) keeps the pairing of the design.
+    ``statistic(index)`` computes the quantity from the runs ``index``, every resample at
+    once: ``index`` has shape ``(draws, n)``, each row ``n`` indices drawn with replacement
+    from ``0 .. n-1``, and the statistic returns shape ``(draws,)`` or ``(draws, k)`` (the
+    interval is then elementwise); a statistic written over the last axis (``x[i].mean(-1)``)
+    also takes one resample. Resampling an index shared by every group (the seed of a run,
+    which fixes its initial population and its noise draw in every strategy and at every
+    level) keeps the pairing of the design.
     """
     if n < 1:
         raise ValueError(f"bootstrap needs at least one run, got n={n}")
-    rng = np.random.default_rng(seed)
-    values = np.array([statistic(rng.integers(0, n, n)) for _ in range(draws)], dtype=float)
+    index = np.random.default_rng(seed).integers(0, n, (draws, n))
+    values = np.asarray(statistic(index), dtype=float)
     low, high = np.quantile(values, [(1 - level) / 2, (1 + level) / 2], axis=0)
     return low, high
 

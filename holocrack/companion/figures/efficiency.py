@@ -60,7 +60,7 @@ def median_ratio(df: pd.DataFrame, column: str, a: str, b: str, n: int
     population in both): ``(ratio, low, high, runs)``."""
     part = df[df.experiment == n].pivot_table(index="seed", columns="strategy", values=column)
     x, y = part[a].to_numpy(float), part[b].to_numpy(float)
-    low, high = bootstrap(lambda i: np.median(x[i]) / np.median(y[i]), len(x))
+    low, high = bootstrap(lambda i: np.median(x[i], -1) / np.median(y[i], -1), len(x))
     return float(np.median(x) / np.median(y)), float(low), float(high), len(x)
 
 
@@ -82,7 +82,7 @@ def _interval(low: float, high: float, runs: int, fmt: str) -> str:
 def _median_interval(df: pd.DataFrame, column: str, s: str, n: int) -> str:
     """The bootstrap interval of strategy ``s``'s median ``column`` on experiment ``n``."""
     x = df[(df.experiment == n) & (df.strategy == s)][column].to_numpy(float)
-    low, high = bootstrap(lambda i: np.median(x[i]), len(x))
+    low, high = bootstrap(lambda i: np.median(x[i], -1), len(x))
     return _interval(float(low), float(high), len(x), ".0f")
 
 
