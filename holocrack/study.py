@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from pathlib import Path
@@ -128,9 +129,13 @@ def run_study(
             stored.append((spec, run))
     report_provenance(directory, stored)
     failures: list[Failure] = []
+    t0 = time.perf_counter()
     if jobs:
         check_writable(directory)
         failures = _compute_jobs(jobs, directory, runs, processes, progress, executor, retries)
+    if progress:
+        print(f"{len(specs)} runs: {len(stored)} from the store {directory.name}/, {len(jobs)} "
+              f"computed in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     if failures:
         raise StudyError(directory, failures, [runs.get(k) for k in keys])
     return [runs[k] for k in keys]

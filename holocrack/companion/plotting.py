@@ -3,10 +3,14 @@ figure files."""
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
+import matplotlib as mpl
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from IPython.display import Image
 
 from ..plot import COLORS, LABELS, draw_crack, draw_plate, plot_detection, plot_types, style
 
@@ -14,14 +18,21 @@ __all__ = ["COLORS", "LABELS", "draw_crack", "draw_plate", "plot_detection", "pl
            "strategy_boxes", "style"]
 
 
-def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> None:
-    """Write ``<out>/<name>.png`` and ``.pdf`` (and ``.csv``, the data behind the figure)."""
+def save(fig, name: str, out: Path, data: pd.DataFrame | None = None) -> Image:
+    """Write ``<out>/<name>.png`` and ``.pdf`` (and ``.csv``, the data behind the figure) and
+    close ``fig``; returns the PNG for the notebook to show (``display(save(...))``), drawn
+    once: at the size ``figure.dpi`` gives it on screen, with ``savefig.dpi``'s pixels."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / f"{name}.png")
     fig.savefig(out / f"{name}.pdf")
+    plt.close(fig)
     if data is not None:
         data.to_csv(out / f"{name}.csv", index=False)
+    png = (out / f"{name}.png").read_bytes()
+    width, _ = struct.unpack(">II", png[16:24])  # the PNG's IHDR chunk: width, height
+    scale = mpl.rcParams["figure.dpi"] / mpl.rcParams["savefig.dpi"]
+    return Image(data=png, format="png", width=round(width * scale))
 
 
 def strategy_boxes(ax, df: pd.DataFrame, column: str, strategies, experiments) -> None:

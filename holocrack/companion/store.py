@@ -3,8 +3,6 @@ read into DataFrames."""
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..run import Run
-from ..study import RunSpec, outcomes, run_key, run_study
+from ..study import RunSpec, outcomes, run_study
 
 __all__ = ["load_runs", "long_range", "table"]
 
@@ -20,18 +18,11 @@ __all__ = ["load_runs", "long_range", "table"]
 def load_runs(specs: Sequence[RunSpec], store: Path, processes: int | None = None) -> list[Run]:
     """The runs of ``specs``: read from ``store``, the missing ones computed (and saved).
 
-    How many runs were stored and how many computed goes to stderr: the ``make figures``
-    log shows it, the book (which drops stderr) does not.
+    How many runs were stored and how many computed goes to stderr
+    (:func:`~holocrack.study.run_study`): the ``make figures`` log shows it, the book (which
+    drops stderr) does not.
     """
-    store = Path(store)
-    keys = {run_key(s) for s in specs}  # what was stored before, whoever else writes meanwhile
-    stored = sum((store / f"{k}.json").is_file() for k in keys)
-    t0 = time.perf_counter()
-    runs = run_study(specs, store, processes=processes)
-    print(f"{len(specs)} runs: {stored} from the store {store.name}/, "
-          f"{len(keys) - stored} computed in {time.perf_counter() - t0:.0f} s",
-          file=sys.stderr, flush=True)
-    return runs
+    return run_study(specs, Path(store), processes=processes)
 
 
 def long_range(run: Run) -> tuple[int, float, bool]:
