@@ -27,14 +27,18 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any
 
-import nbformat
-import papermill
 import psutil
 
 from ..executors import SCHEDULER_ENV
 from .drawings import write_flowcharts
 from .figures import NEEDS, NOTEBOOKS, START_ORDER
 from .profiles import PROFILES, ROOT, figures_dir, store_dir
+
+# jsonschema imports its optional IRI format check, rfc3987_syntax, which compiles a grammar:
+# 1.6 s in every process that imports nbformat. A notebook's schema has no IRI: leave it out.
+sys.modules.setdefault("rfc3987_syntax", None)
+import nbformat  # noqa: E402
+import papermill  # noqa: E402
 
 __all__ = ["Interrupted", "describe_failure", "execute", "execute_all", "main",
            "notebook_parameters"]
