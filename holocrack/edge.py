@@ -22,7 +22,7 @@ import numpy as np
 
 from .responses import check_outputs
 
-__all__ = ["MOUTH_TOL", "EdgeCrack", "boundary_point", "checked_evaluation"]
+__all__ = ["MOUTH_TOL", "EdgeCrack", "arc_length", "boundary_point", "checked_evaluation"]
 
 #: A mouth closer than this to the boundary (times the plate's half width) is on it.
 MOUTH_TOL = 1e-9
@@ -35,6 +35,14 @@ def boundary_point(s: float, L: float) -> tuple[complex, complex]:
     start = (complex(-L, -L), complex(L, -L), complex(L, L), complex(-L, L))[int(side)]
     step = (1, 1j, -1, -1j)[int(side)]
     return start + step * t, step * 1j
+
+
+def arc_length(z: complex, L: float) -> float:
+    """The inverse of :func:`boundary_point`: the arc length in [0, 8L) of the boundary
+    point ``z`` of ``[-L, L]^2`` (``ValueError`` off the boundary, or at a corner)."""
+    side = EdgeCrack(z, 0j).edge(L, L)
+    return {"bottom": z.real + L, "right": 3.0 * L + z.imag, "top": 5.0 * L - z.real,
+            "left": 7.0 * L - z.imag}[side]  # fmt: skip
 
 
 @dataclass(frozen=True)

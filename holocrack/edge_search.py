@@ -7,17 +7,25 @@ from the inward normal. :func:`fit_edge_crack` minimises the chi-square of the r
 weighted by the noise of eq. (19) (:func:`holocrack.noise.weighted_residuals`), of the
 one-tip Trefftz model (:class:`holocrack.trefftz_edge.EdgeTrefftzModel`):
 
-1. a scan of ``(s, depth, angle)``: the mouth at every quarter ``L`` of the boundary, the
-   depths :data:`SCAN_DEPTHS` and angles :data:`SCAN_ANGLES` (480 cracks, evaluated at once);
-2. the best :data:`CANDIDATES` distinct cracks of the scan refined by least squares
-   (:func:`scipy.optimize.least_squares`, bounded by :data:`DEPTHS` and :data:`SPREAD`, at
-   most :data:`MAX_NFEV` evaluations each), each with the model's degree frozen at its
-   start (:meth:`~holocrack.trefftz_edge.EdgeTrefftzModel.frozen`: a degree that changes
-   between evaluations makes the misfit jump). Deterministic: no random draw.
+1. a scan of ``(s, depth, angle)`` on the :data:`COARSE` model (the strains to about 0.4 %,
+   seven times cheaper than the full one: enough to rank cracks): the mouth at every
+   quarter ``L`` of the boundary, the depths :data:`SCAN_DEPTHS` and angles
+   :data:`SCAN_ANGLES` (896 cracks, evaluated at once);
+2. the best :data:`CANDIDATES` distinct cracks of the scan, with the caller's ``starts``
+   (the count gives the edge cracks its internal-crack fit may stand for), refined by least
+   squares (:func:`scipy.optimize.least_squares`, bounded by :data:`DEPTHS` and
+   :data:`SPREAD`, at most :data:`MAX_NFEV` evaluations each) on the coarse model;
+3. the best :data:`FINAL` distinct of the starts and their coarse fits, ranked on the full
+   model, refined on the full model, its degree frozen at
+   the start (:meth:`~holocrack.trefftz_edge.EdgeTrefftzModel.frozen`: a degree that
+   changes between evaluations makes the misfit jump) and frozen again at the result, up to
+   :data:`ROUNDS` times while the chi-square falls (a refinement stalls where the degree it
+   was frozen at no longer fits). Deterministic: no random draw.
 
 A crack whose mouth lies within :data:`CORNER` ``L`` of a corner, whose tip comes within
 :data:`~holocrack.problem.MIN_GAP` ``L`` of the boundary or that passes through a sensor is
-inadmissible: :data:`PENALTY` in the scan, a flat residual in the refinement.
+inadmissible: left out of the scan, a flat residual (chi-square :data:`PENALTY`) in the
+refinement.
 """
 
 from __future__ import annotations
@@ -27,13 +35,14 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from .edge import EdgeCrack, boundary_point
+from .edge import EdgeCrack, arc_length, boundary_point
 from .noise import weighted_residuals
-from .problem import MIN_GAP, ON_CRACK_TOL, Problem
+from .problem import MIN_GAP, ON_CRACK_TOL, Crack, Problem
 from .trefftz_edge import EdgeTrefftzModel
 
-__all__ = ["CANDIDATES", "CORNER", "DEPTHS", "DIFF_STEP", "MAX_NFEV", "PENALTY", "SCAN_ANGLES", "SCAN_DEPTHS",
-           "SPREAD", "edge_crack", "fit_edge_crack"]
+__all__ = ["CANDIDATES", "COARSE", "CORNER", "DEPTHS", "DIFF_STEP", "FINAL", "MAX_NFEV", "PENALTY",
+           "ROUNDS", "SCAN_ANGLES", "SCAN_DEPTHS", "SPREAD", "edge_crack", "edge_parameters",
+           "fit_edge_crack", "starts_from"]
 
 #: Depths searched (times L).
 DEPTHS = (0.05, 1.2)
@@ -43,17 +52,25 @@ SPREAD = math.radians(75.0)
 CORNER = 0.05
 #: The scan's depths (times L) and angles (rad from the inward normal), at every quarter
 #: ``L`` of the boundary.
-SCAN_DEPTHS = (0.15, 0.35, 0.7)
-SCAN_ANGLES = (-1.0, -0.5, 0.0, 0.5, 1.0)
-#: Distinct best cracks of the scan refined.
-CANDIDATES = 6
+SCAN_DEPTHS = (0.15, 0.3, 0.5, 0.8)
+SCAN_ANGLES = (-1.2, -0.8, -0.4, 0.0, 0.4, 0.8, 1.2)
+#: The scan's and the first refinement's model (:class:`EdgeTrefftzModel` options): one
+#: stage of degrees 12 and 16 and 12 poles; against the full model on 40 random edge cracks,
+#: the strains' relative error has median 4e-3, at 6.5 ms a crack against 49 ms.
+COARSE = {"stages": ((12, 16),), "n_poles": 12}
+#: Distinct best cracks of the scan refined on the coarse model.
+CANDIDATES = 8
+#: Distinct best starts or coarse fits (on the full model) refined on the full model.
+FINAL = 3
+#: Times the full refinement is frozen again at its result (while the chi-square falls).
+ROUNDS = 3
 #: Bound on each refinement's model evaluations.
 MAX_NFEV = 150
 #: Relative step of the refinement's finite-difference Jacobian: the one-tip model's misfit
 #: is smooth in the crack only to about 1e-4 relative (a step of 1e-4 stalled the refinement
 #: 0.09 L from a random crack's truth, 1e-3 reached it to 1e-4 L).
 DIFF_STEP = 1e-3
-#: The scan's chi-square of an inadmissible crack.
+#: The refinement's chi-square of an inadmissible crack.
 PENALTY = 1e12
 
 
@@ -74,6 +91,26 @@ def _admissible(problem: Problem, p: np.ndarray) -> bool:
     return gap >= MIN_GAP * L and float(np.min(crack.distance(problem.sensors.z))) > ON_CRACK_TOL * L
 
 
+def edge_parameters(crack: EdgeCrack, L: float) -> np.ndarray:
+    """``(s, depth, angle)`` of ``crack`` (the inverse of :func:`edge_crack`)."""
+    d = crack.tip - crack.mouth
+    normal = boundary_point(arc_length(crack.mouth, L), L)[1]
+    return np.array([arc_length(crack.mouth, L), abs(d), math.atan2((d / normal).imag, (d / normal).real)])
+
+
+def starts_from(crack: Crack, L: float) -> list[EdgeCrack]:
+    """The edge cracks an internal ``crack`` may stand for: either tip kept, the other moved
+    to the nearest point of the boundary (the mouth), away from the corners."""
+    out = []
+    for tip, end in ((crack.tip_plus, crack.tip_minus), (crack.tip_minus, crack.tip_plus)):
+        x, y = (float(np.clip(v, -(1 - CORNER) * L, (1 - CORNER) * L)) for v in (end.real, end.imag))
+        gaps = {complex(-L, y): x + L, complex(L, y): L - x, complex(x, -L): y + L, complex(x, L): L - y}
+        mouth = min(gaps, key=gaps.get)
+        if mouth != tip:
+            out.append(EdgeCrack(mouth, tip))
+    return out
+
+
 def _residuals(problem: Problem, measured: np.ndarray, noise: float, model: EdgeTrefftzModel):
     """Weighted residuals (n_s * 3,) of ``p = (s, depth, angle)``, flat where inadmissible."""
     flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
@@ -87,40 +124,56 @@ def _residuals(problem: Problem, measured: np.ndarray, noise: float, model: Edge
     return residuals
 
 
-def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float) -> tuple[EdgeCrack, float]:
+def _distinct(xs: list[np.ndarray], n: int, L: float) -> list[np.ndarray]:
+    """The first ``n`` of ``xs`` (in order) at least 0.1 L (tips, mouth) from each kept one."""
+    kept: list[np.ndarray] = []
+    for x in xs:
+        if all(np.linalg.norm(edge_crack(x, L).as_array() - edge_crack(y, L).as_array()) > 0.1 * L
+               for y in kept):
+            kept.append(x)
+        if len(kept) == n:
+            break
+    return kept
+
+
+def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
+                   starts: list[EdgeCrack] | tuple = ()) -> tuple[EdgeCrack, float]:  # fmt: skip
     """The edge crack that best explains ``measured`` strains (n_s, 3) at ``problem``'s
-    sensors at the noise level ``noise`` (module notes) and its chi-square."""
+    sensors at the noise level ``noise`` (module notes), refined also from ``starts``, and
+    its chi-square."""
     problem.plate.check_paper("the edge-crack search")
     L = problem.plate.L
-    model = EdgeTrefftzModel(problem)
+    model, coarse = EdgeTrefftzModel(problem), EdgeTrefftzModel(problem, **COARSE)
     measured = np.asarray(measured, dtype=float)
-
-    def chi2(x: np.ndarray) -> np.ndarray:
-        ok = [i for i in range(x.shape[1]) if _admissible(problem, x[:, i])]
-        out = np.full(x.shape[1], PENALTY)
-        if ok:
-            eps = model.evaluate([edge_crack(x[:, i], L) for i in ok], outputs=("strains",)).strains
-            out[ok] = np.sum(weighted_residuals(eps, measured, noise) ** 2, axis=1)
-        return out
-
     bounds = [(0.0, 8.0 * L), (DEPTHS[0] * L, DEPTHS[1] * L), (-SPREAD, SPREAD)]
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     scan = np.array([(s, d * L, a) for s in np.arange(0.5, 32.0) * L / 4 for d in SCAN_DEPTHS
                      for a in SCAN_ANGLES])  # fmt: skip
-    energies = chi2(scan.T)
-    starts: list[np.ndarray] = []
-    for i in np.argsort(energies):
-        x = scan[i]
-        if energies[i] >= PENALTY:
-            break
-        if all(np.linalg.norm(edge_crack(x, L).as_array() - edge_crack(y, L).as_array()) > 0.1 * L
-               for y in starts):
-            starts.append(x)
-        if len(starts) == CANDIDATES:
-            break
-    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
-    fits = [least_squares(_residuals(problem, measured, noise, model.frozen(edge_crack(x, L))),
-                          np.clip(x, lo, hi), bounds=(lo, hi), max_nfev=MAX_NFEV,
-                          x_scale="jac", diff_step=DIFF_STEP)
-            for x in starts]  # fmt: skip
-    best = min(fits, key=lambda f: f.cost)
+    ok = [x for x in scan if _admissible(problem, x)]
+    eps = coarse.evaluate([edge_crack(x, L) for x in ok], outputs=("strains",)).strains
+    energies = np.sum(weighted_residuals(eps, measured, noise) ** 2, axis=1)
+    firsts = _distinct([ok[i] for i in np.argsort(energies)], CANDIDATES, L)
+    firsts += [np.clip(edge_parameters(c, L), lo, hi) for c in starts]
+    residuals = _residuals(problem, measured, noise, coarse)
+    xs = firsts + [least_squares(residuals, x, bounds=(lo, hi), max_nfev=MAX_NFEV, x_scale="jac",
+                                 diff_step=DIFF_STEP).x for x in firsts]  # fmt: skip
+    full = _residuals(problem, measured, noise, model)
+    ranked = sorted(xs, key=lambda x: float(np.sum(full(x) ** 2)))
+    best = min((_polished(problem, measured, noise, model, x, lo, hi)
+                for x in _distinct(ranked, FINAL, L)), key=lambda f: f.cost)
     return edge_crack(best.x, L), float(2.0 * best.cost)
+
+
+def _polished(problem: Problem, measured: np.ndarray, noise: float, model: EdgeTrefftzModel,
+              x: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """The least-squares fit from ``x`` on the full model, frozen at its start and again at
+    each result, at most :data:`ROUNDS` times while the chi-square falls."""
+    L, best = problem.plate.L, None
+    for _ in range(ROUNDS):
+        frozen = model.frozen(edge_crack(x, L))
+        fit = least_squares(_residuals(problem, measured, noise, frozen), x, bounds=(lo, hi),
+                            max_nfev=MAX_NFEV, x_scale="jac", diff_step=DIFF_STEP)
+        if best is not None and fit.cost >= best.cost * (1 - 1e-3):
+            break
+        best, x = fit, fit.x
+    return best

@@ -11,7 +11,9 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
 * **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
   (:func:`holocrack.detection.detect`), 4 unknowns.
 * **One edge crack** (its mouth on the boundary): the scan and least squares of
-  :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, 3 unknowns.
+  :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, started also
+  from the edge cracks the one-crack fit may stand for
+  (:func:`~holocrack.edge_search.starts_from`), 3 unknowns.
 * **Two cracks**, 8 unknowns, in two steps:
 
   1. a differential evolution (:func:`scipy.optimize.differential_evolution`, seeded) over
@@ -48,7 +50,7 @@ from scipy.optimize import differential_evolution, least_squares
 from .adequacy import ALPHA
 from .cracks import check_cracks
 from .detection import detect
-from .edge_search import fit_edge_crack
+from .edge_search import fit_edge_crack, starts_from
 from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
 from .noise import check_level, weighted_residuals
 from .problem import Crack, Problem, strain_from_stress
@@ -275,7 +277,8 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
     fits[one] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
     chi2[one], cpu[one] = _chi2(problem, measured, noise, fits[one]), time.process_time() - c0
     c0 = time.process_time()
-    crack, chi2[edge] = fit_edge_crack(problem, measured, noise)
+    crack, chi2[edge] = fit_edge_crack(problem, measured, noise,
+                                       starts_from(fits[one][0], problem.plate.L))
     fits[edge], cpu[edge] = (crack,), time.process_time() - c0
     c0 = time.process_time()
     fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)

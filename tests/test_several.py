@@ -138,3 +138,15 @@ def test_an_edge_crack_is_fitted_by_its_mouth_depth_and_angle():
     crack, chi2 = fit_edge_crack(p, data, 0.01)
     assert np.max(np.abs(crack.as_array() - truth.as_array())) <= 1e-3
     assert chi2 <= 10.0
+
+
+def test_an_edge_crack_reads_back_from_its_arc_length_depth_and_angle():
+    """``edge_parameters`` inverts ``edge_crack`` on every side; an internal crack near the
+    top edge stands for the edge cracks from either tip to the top (its nearest side)."""
+    from holocrack.edge import EdgeCrack
+    from holocrack.edge_search import edge_crack, edge_parameters, starts_from
+
+    for p in ([0.7, 0.3, 0.4], [2.9, 0.5, -0.6], [4.6, 0.2, 0.0], [7.1, 0.9, 1.0]):
+        assert np.allclose(edge_parameters(edge_crack(np.array(p), 1.0), 1.0), p, atol=1e-12)
+    starts = starts_from(Crack(0.1 + 0.9j, 0.3 + 0.5j), 1.0)
+    assert starts == [EdgeCrack(0.3 + 1j, 0.1 + 0.9j), EdgeCrack(0.1 + 1j, 0.3 + 0.5j)]
