@@ -1,0 +1,236 @@
+"""How often the count decides the number and kind of cracks right (issue 23's chapter).
+
+One run (:class:`CountRun`) is a configuration of one :data:`KINDS` (no crack, one internal
+crack, one edge crack, two internal cracks), drawn at random (:func:`configurations`), a
+layout of sensors (:data:`holocrack.calibration.LAYOUTS`) and a noise level:
+
+* Data: the reference FE strains of the configuration at the layout's sensors (one solve per
+  configuration for every layout: :func:`holocrack.fem.solve` of its internal cracks,
+  :func:`holocrack.edge_fem.solve_edge` of an edge crack; the uncracked plate's uniform
+  strain, exact, where there is none), with the noise of eq. (19) at the run's level drawn
+  from a hash of the run (:func:`run_seed`).
+* The count (:func:`holocrack.several.count_cracks`, seed 0) as ``holocrack count`` gives
+  it: the level where there is noise; on clean data (level 0) the level
+  :data:`CLEAN_LEVEL`, a good strain gauge's (the data's own error, the FE's, is far below).
+* The record: the count's JSON (:func:`holocrack.cli_count.count_outcome`) and its CPU
+  seconds; :func:`count_table` compares its decision with the truth and gives ``E`` per crack
+  where the number and kinds are right.
+
+Stored as the calibration study's records are (:func:`holocrack.calibration_store.stored_or_computed`:
+one JSON record per computation, keyed by the SHA-256 of its parameters, saved as it
+completes, resumed after a kill).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .calibration import LAYOUTS, layout_problem, layout_sensors, random_admissible_cracks
+from .calibration_store import CalibrationError, Task, _sha256, stored_or_computed
+from .cli_count import count_outcome
+from .cracks import check_cracks
+from .edge import EdgeCrack
+from .edge_fem import solve_edge
+from .edge_study import random_edge_cracks
+from .fem import solve
+from .objective import add_noise, detection_error
+from .problem import Crack, Plate
+from .provenance import provenance
+from .several import count_cracks, uncracked_strains
+
+__all__ = ["CLEAN_LEVEL", "KINDS", "MODULES", "SEEDS", "CountRun", "CountStudyError",
+           "configurations", "count_study", "count_table", "crack_errors", "run_seed"]
+
+#: The configurations' kinds, and the kinds of cracks each holds (the count's hypotheses).
+KINDS = {"none": (), "internal": ("internal",), "edge": ("edge",), "two": ("internal", "internal")}
+#: The seed of each kind's random configurations.
+SEEDS = {"none": 0, "internal": 2301, "edge": 2302, "two": 2303}
+#: The noise level the count is given on clean data.
+CLEAN_LEVEL = 0.01
+#: Draws of crack pairs per wanted pair before :func:`configurations` gives up.
+MAX_DRAWS = 200
+#: The modules a record's computation imports (its provenance).
+MODULES = ("holocrack.count_study", "holocrack.several", "holocrack.fem", "holocrack.edge_fem")
+
+
+class CountStudyError(RuntimeError):
+    """Some computations of the count study failed; every other one is saved."""
+
+
+def configurations(kind: str, n: int, layouts: Sequence[str] = LAYOUTS) -> list[tuple]:
+    """``n`` random configurations of ``kind`` (:data:`KINDS`), each a tuple of cracks clear
+    of every sensor of ``layouts``: internal cracks of :func:`random_admissible_cracks`, edge
+    cracks of :func:`random_edge_cracks`, pairs of internal cracks that
+    :func:`holocrack.cracks.check_cracks` admits (neither crossing nor touching); ``none``:
+    ``n`` empty tuples (the noise draws differ)."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {list(KINDS)}, got {kind!r}")
+    if kind == "none":
+        return [()] * n
+    if kind == "internal":
+        return [(c,) for c in random_admissible_cracks(n, SEEDS[kind], layouts)]
+    if kind == "edge":
+        return [(c,) for c in random_edge_cracks(n, SEEDS[kind], layouts)]
+    pool = iter(random_admissible_cracks(2 * MAX_DRAWS * max(n, 1), SEEDS[kind], layouts))
+    problem, out = layout_problem(layouts[0]), []
+    for a, b in zip(pool, pool):
+        try:
+            check_cracks(problem, (a, b))
+        except ValueError:
+            continue
+        out.append((a, b))
+        if len(out) == n:
+            return out
+    raise RuntimeError(f"configurations: {2 * MAX_DRAWS * n} random cracks gave {len(out)} of {n} pairs")
+
+
+@dataclass(frozen=True)
+class CountRun:
+    """One run (module notes): the configuration's ``kind`` and ``index``, its ``cracks``
+    (``[x, y, x, y]`` each, an edge crack's mouth first), the ``layout`` and ``noise`` level."""
+
+    kind: str
+    index: int
+    cracks: tuple[tuple[float, ...], ...]
+    layout: str
+    noise: float
+
+
+def run_seed(run: CountRun) -> int:
+    """The run's noise seed: 63 bits of the SHA-256 of its kind, index, layout and level."""
+    text = json.dumps([run.kind, run.index, run.layout, run.noise])
+    return int(hashlib.sha256(text.encode()).hexdigest()[:16], 16) >> 1
+
+
+def _cracks(kind: str, arrays) -> tuple:
+    cls = EdgeCrack if kind == "edge" else Crack
+    return tuple(cls.from_array(a) for a in arrays)
+
+
+def _data_record(key: str, kind: str, cracks: list, layouts: list[str], plate: dict) -> dict:
+    """The clean strains of a configuration at every layout's sensors (in a worker)."""
+    c0 = time.process_time()
+    p = Plate(**plate)
+    found = _cracks(kind, cracks)
+    sol = solve_edge(p, found[0]) if kind == "edge" else solve(p, list(found))
+    strains = {lay: sol.at(layout_sensors(lay, p.L))[0].tolist() for lay in layouts}
+    return {"key": key, "kind": "count data", "config": kind, "cracks": cracks, "strains": strains,
+            "cpu_seconds": time.process_time() - c0, "provenance": provenance("fem", MODULES, None)}
+
+
+def _run_record(key: str, run: CountRun, clean: list, plate: dict) -> dict:
+    """One count on a configuration's data (in a worker)."""
+    c0 = time.process_time()
+    problem = layout_problem(run.layout, Plate(**plate))
+    clean = np.asarray(clean, dtype=float)
+    measured = add_noise(clean, run.noise, np.random.default_rng(run_seed(run))) if run.noise else clean
+    level, source = (run.noise, "given") if run.noise else (CLEAN_LEVEL, "assumed")
+    outcome = count_outcome(count_cracks(problem, measured, level), level, source)
+    return {"key": key, "kind": "count run", "run": json.loads(json.dumps(asdict(run))),
+            "outcome": outcome, "cpu_seconds": time.process_time() - c0,
+            "provenance": provenance("trefftz", MODULES, None)}  # fmt: skip
+
+
+def _stored(tasks: Sequence[Task], store: Path, processes: int | None) -> list[dict]:
+    try:
+        return stored_or_computed(tasks, store, processes)
+    except CalibrationError as e:
+        lines = "\n".join(f"  {k[:12]}: {why}" for k, why in e.failures)
+        raise CountStudyError(f"{len(e.failures)} of {len(tasks)} computations of the count "
+                              f"study in {store} failed (the others are saved; a rerun "
+                              f"resumes):\n{lines}") from None
+
+
+def _clean(configs: dict[str, list[tuple]], layouts: Sequence[str], store: Path,
+           processes: int | None, plate: Plate) -> dict[tuple[str, int], dict[str, list]]:  # fmt: skip
+    """The clean strains per configuration ``(kind, index)`` and layout (data records)."""
+    pl, tasks, where, out = plate.to_dict(), [], [], {}
+    for kind, cs in configs.items():
+        for i, cracks in enumerate(cs):
+            if kind == "none":
+                out[kind, i] = {lay: uncracked_strains(layout_problem(lay, plate)).tolist()
+                                for lay in layouts}
+                continue
+            arrays = [c.as_array().tolist() for c in cracks]
+            params = {"kind": "count data", "config": kind, "cracks": arrays, "plate": pl,
+                      "sensors": {lay: [[z.real, z.imag] for z in layout_sensors(lay, plate.L)]
+                                  for lay in layouts}}  # fmt: skip
+            key = _sha256(params)
+            tasks.append(Task(key, {"kind": "count data", "config": kind, "cracks": arrays},
+                              _data_record, (key, kind, arrays, list(layouts), pl)))
+            where.append((kind, i))
+    for k, record in zip(where, _stored(tasks, store, processes), strict=True):
+        out[k] = record["strains"]
+    return out
+
+
+def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Sequence[float],
+                store, processes: int | None = None, plate: Plate | None = None) -> pd.DataFrame:
+    """Every configuration of ``kinds`` (``n`` each), layout and level (module notes), stored
+    in (or read from) ``store``: one row per run (:func:`count_table`). The runs go layout by
+    layout, level by level, and then configuration by configuration, every kind's ``i``-th
+    before any ``i + 1``-th: a study stopped early holds whole first configurations. A level 0
+    runs one configuration of ``none`` (its data do not differ)."""
+    plate, store = plate or Plate(), Path(store)
+    configs = {k: configurations(k, n, layouts) for k in kinds}
+    clean = _clean(configs, layouts, store, processes, plate)
+    runs, tasks = [], []
+    for lay, m, i, kind in itertools.product(layouts, levels, range(n), kinds):
+        if kind == "none" and not m and i:
+            continue
+        cracks = tuple(tuple(float(v) for v in c.as_array()) for c in configs[kind][i])
+        run = CountRun(kind, i, cracks, lay, float(m))
+        key = _sha256({"kind": "count run", "run": asdict(run), "plate": plate.to_dict(),
+                       "strains": clean[kind, i][lay], "clean_level": CLEAN_LEVEL})
+        expected = {"kind": "count run", "run": json.loads(json.dumps(asdict(run)))}
+        tasks.append(Task(key, expected, _run_record, (key, run, clean[kind, i][lay], plate.to_dict())))
+        runs.append(run)
+    return count_table(runs, _stored(tasks, store, processes))
+
+
+def crack_errors(truth: tuple, found: tuple) -> list[float]:
+    """``E`` (eq. (20), length units) of each true crack against the found crack matched to
+    it, the matching the one of least total error; an edge crack's ``E`` sums its mouth's and
+    its tip's distances. ``truth`` and ``found`` hold the same kinds of cracks."""
+    def error(t, f) -> float:
+        if isinstance(t, EdgeCrack):
+            return float(abs(t.mouth - f.mouth) + abs(t.tip - f.tip))
+        return detection_error(f, t)
+
+    best = min(itertools.permutations(found), key=lambda p: sum(map(error, truth, p)), default=())
+    return [error(t, f) for t, f in zip(truth, best, strict=True)]
+
+
+def _found(outcome: dict) -> tuple:
+    return tuple(EdgeCrack.from_array(np.ravel(c["endpoints"])) if c["kind"] == "edge"
+                 else Crack.from_array(np.ravel(c["endpoints"])) for c in outcome["cracks"])
+
+
+def count_table(runs: Sequence[CountRun], records: Sequence[dict]) -> pd.DataFrame:
+    """One row per run: kind, index, layout, noise, the decided kinds, ``right`` (the number
+    and kinds of cracks the truth's), ``decided`` (the evidence decisive), ``explained`` (the
+    decided fit passes the chi-square test), the largest ``E`` per crack where right (NaN
+    else), every hypothesis's log evidence and the CPU seconds."""
+    rows = []
+    for run, rec in zip(runs, records, strict=True):
+        o = rec["outcome"]
+        truth, found = _cracks(run.kind, run.cracks), _found(o)
+        kinds = tuple(c["kind"] for c in o["cracks"])
+        right = sorted(kinds) == sorted(KINDS[run.kind])
+        errors = crack_errors(truth, found) if right else []
+        rows.append({"kind": run.kind, "index": run.index, "layout": run.layout, "noise": run.noise,
+                     "decided_kinds": "+".join(kinds) or "none", "right": right,
+                     "decided": o["decision"]["decided"], "explained": o["adequacy"]["adequate"],
+                     "E_max": max(errors, default=0.0) if right else float("nan"),
+                     **{f"log_evidence_{h['name']}": h["log_evidence"] for h in o["hypotheses"]},
+                     "cpu_seconds": rec["cpu_seconds"]})  # fmt: skip
+    return pd.DataFrame(rows)
