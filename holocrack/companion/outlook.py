@@ -123,7 +123,7 @@ def accuracy_figure(acc: pd.DataFrame, hnn: pd.DataFrame):
     ax.set_xlim(-0.6, len(order) - 0.4)
     ax.set_xlabel("random edge crack (by depth)")
     ax.set_ylabel("$F$ at the true crack")
-    ax.legend(fontsize=6, ncol=3)
+    ax.legend(fontsize=6, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.2))
     fig.tight_layout()
     return fig
 

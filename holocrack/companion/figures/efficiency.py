@@ -105,6 +105,8 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     for n in p.experiments:
         texts[f"xfem_over_hnn_cpu_exp{n}_interval"] = _interval(*cpu[n][1:], ".2g")
         texts[f"xfem_over_hnn_generations_exp{n}_interval"] = _interval(*gen[n][1:], ".2g")
+        texts[f"xfem_over_hnn_generations_exp{n}_word"] = resolved(*gen[n][1:3], +1, gen[n][3],
+                                                                   value=1.0)
         for s in ("hnn", "xfem"):
             texts[f"{s}_median_cpu_exp{n}_interval"] = _median_interval(df, "cpu_seconds", f"ga-{s}", n)
     return SimpleNamespace(df=df, numbers=numbers, texts=texts)

@@ -129,6 +129,6 @@ def epochs_figure(r: SimpleNamespace) -> tuple[plt.Figure, pd.DataFrame]:
         ax.set_ylabel(f"long range: {label}")
     axes[0].set_yscale("log")
     axes[1].set_xlabel("training epochs")
-    axes[0].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.1, 1.0))
     fig.tight_layout()
     return fig, df.drop(columns=[c for c in df if c.startswith("ga.")])
