@@ -28,6 +28,7 @@ parts:
       - file: trust
       - file: results/calibration
       - file: results/outlook
+      - file: results/count
       - file: results/specimen
   - caption: The companion
     chapters:

@@ -219,7 +219,7 @@ def count_table(runs: Sequence[CountRun], records: Sequence[dict]) -> pd.DataFra
     """One row per run: kind, index, layout, noise, the decided kinds, ``right`` (the number
     and kinds of cracks the truth's), ``decided`` (the evidence decisive), ``explained`` (the
     decided fit passes the chi-square test), the largest ``E`` per crack where right (NaN
-    else), every hypothesis's log evidence and the CPU seconds."""
+    else, and where there is no crack), every hypothesis's log evidence and the CPU seconds."""
     rows = []
     for run, rec in zip(runs, records, strict=True):
         o = rec["outcome"]
@@ -230,7 +230,7 @@ def count_table(runs: Sequence[CountRun], records: Sequence[dict]) -> pd.DataFra
         rows.append({"kind": run.kind, "index": run.index, "layout": run.layout, "noise": run.noise,
                      "decided_kinds": "+".join(kinds) or "none", "right": right,
                      "decided": o["decision"]["decided"], "explained": o["adequacy"]["adequate"],
-                     "E_max": max(errors, default=0.0) if right else float("nan"),
+                     "E_max": max(errors) if errors else float("nan"),
                      **{f"log_evidence_{h['name']}": h["log_evidence"] for h in o["hypotheses"]},
                      "cpu_seconds": rec["cpu_seconds"]})  # fmt: skip
     return pd.DataFrame(rows)

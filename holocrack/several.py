@@ -9,7 +9,8 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
 
 * **No crack**: the uncracked plate's uniform strain, no unknown.
 * **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
-  (:func:`holocrack.detection.detect`), 4 unknowns.
+  (:func:`holocrack.detection.detect`), 4 unknowns; after the two-crack fit, each of its
+  cracks refined alone too, the best single crack kept (:func:`_best_single`).
 * **One edge crack** (its mouth on the boundary): the scan and least squares of
   :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, started also
   from the edge cracks the one-crack fit may stand for
@@ -54,6 +55,7 @@ from .edge_search import fit_edge_crack, starts_from
 from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
 from .noise import check_level, weighted_residuals
 from .problem import Crack, Problem, strain_from_stress
+from .refine import refine
 from .run import GENES
 from .stops import StopRules
 from .trefftz import TrefftzModel
@@ -255,6 +257,21 @@ def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack
     return Crack.from_array(best[0][:4]), Crack.from_array(best[0][4:])
 
 
+def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tuple[tuple, float],
+                 pair: tuple[Crack, Crack]) -> tuple[tuple, float]:  # fmt: skip
+    """The one-crack fit and its chi-square ``one``, or the single crack refined by least
+    squares (:func:`holocrack.refine.refine`) from a crack of the two-crack fit ``pair``
+    where its chi-square is lower: the GA's single fit can miss a crack the pair's search
+    found, and the pair would then win by the single fit's miss, not by a second crack."""
+    model, best = TrefftzModel(problem), one
+    for c in pair:
+        crack = refine(problem, measured, c, model, noise).crack
+        x = _chi2(problem, measured, noise, (crack,))
+        if x < best[1]:
+            best = ((crack,), x)
+    return best
+
+
 def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
                  generations: int = 40, popsize: int = 10) -> CrackCount:  # fmt: skip
     """Decide between no crack, one internal, one edge and two internal cracks on
@@ -283,6 +300,9 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
     c0 = time.process_time()
     fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
     chi2[two], cpu[two] = _chi2(problem, measured, noise, fits[two]), time.process_time() - c0
+    c0 = time.process_time()
+    fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), fits[two])
+    cpu[one] += time.process_time() - c0
     hyps = [Hypothesis(k, bic_log_evidence(chi2[k], measured.size, Hypothesis(k, 0.0).parameters),
                        method="bic") for k in (none, one, edge, two)]  # fmt: skip
     return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

@@ -150,3 +150,23 @@ def test_an_edge_crack_reads_back_from_its_arc_length_depth_and_angle():
         assert np.allclose(edge_parameters(edge_crack(np.array(p), 1.0), 1.0), p, atol=1e-12)
     starts = starts_from(Crack(0.1 + 0.9j, 0.3 + 0.5j), 1.0)
     assert starts == [EdgeCrack(0.3 + 1j, 0.1 + 0.9j), EdgeCrack(0.1 + 1j, 0.3 + 0.5j)]
+
+
+def test_a_missed_single_crack_is_found_again_from_the_pairs_cracks():
+    """Where the GA's one-crack fit missed, the single crack refined from a crack of the
+    two-crack fit wins back the one-crack hypothesis (:func:`holocrack.several._best_single`):
+    on the Trefftz model's own data of one crack, a far wrong fit is replaced by the crack
+    refined from the pair's first crack (0.01 L off the truth) to 1e-4 L, its chi-square
+    below 1 (the several-crack model's against the single crack's); a better fit is kept."""
+    from holocrack.several import _best_single, _chi2
+    from holocrack.trefftz import TrefftzModel
+
+    p = problem("grid")
+    truth = Crack(-0.3 + 0.21j, 0.25 + 0.33j)
+    data = TrefftzModel(p).evaluate([truth], outputs=("strains",)).strains[0]
+    wrong = (Crack(0.2 - 0.6j, 0.6 - 0.5j),)
+    pair = (Crack(truth.tip_plus + 0.01, truth.tip_minus), Crack(0.5 - 0.7j, 0.7 - 0.6j))
+    (crack,), x = _best_single(p, data, 0.01, (wrong, _chi2(p, data, 0.01, wrong)), pair)
+    assert detection_error(crack, truth) < 1e-4 and x < 1.0  # 108 values: the two models' gap
+    kept = _best_single(p, data, 0.01, ((truth,), 0.0), pair)
+    assert kept == ((truth,), 0.0)

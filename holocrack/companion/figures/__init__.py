@@ -16,6 +16,7 @@ from . import (
     accuracy_cost,
     beyond,
     calibration,
+    count,
     differences,
     efficiency,
     epochs,
@@ -35,7 +36,7 @@ __all__ = ["BOOK_FIGURES", "FIGURES", "NEEDS", "NOTEBOOKS", "PAPER", "QUICK", "S
 #: Every page, in the book's order.
 FIGURES: tuple[Figure, ...] = tuple(m.FIGURE for m in (
     experiments, validation, accuracy, epochs, fitness, snapshots, efficiency, noise,
-    accuracy_cost, beyond, uncertainty, calibration, outlook, specimen, differences))
+    accuracy_cost, beyond, uncertainty, calibration, outlook, count, specimen, differences))
 
 #: The notebooks (``notebooks/<name>.ipynb``), in the book's order.
 NOTEBOOKS: tuple[str, ...] = tuple(f.name for f in FIGURES)

@@ -1,0 +1,138 @@
+"""The paper's outlook, the number of cracks: how often the count
+(:func:`holocrack.several.count_cracks`) decides the number and kind of cracks right on random
+configurations of no crack, one internal, one edge and two internal cracks
+(:mod:`holocrack.count_study`), and how close the cracks it finds lie.
+
+:func:`compute` reads (or computes) the study's records in ``<store>/count``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ... import count_study as cs
+from ...calibration import LAYOUT_LABELS, fraction
+from ..figure import Figure
+from ..plotting import COLORS
+from ..verdicts import interval_text, unresolved
+
+__all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "count_numbers",
+           "summary_table"]
+
+FIGURE = Figure(
+    "count",
+    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": 4, "layouts": ["grid"],
+           "levels": [0.0, 0.05]},
+    # one internal crack, the grid, noisy data: one FE solve and one count
+    quick={"kinds": ["internal"], "configurations": 1, "levels": [0.05]},
+    # 4 kinds x 4 configurations x 2 levels (7 counts at 0 %) of about 150 CPU-s, 12 FE solves
+    fresh_s=3600,
+    files=("count",),
+    numbers="count",
+    book_figures=("count",),
+)
+
+#: The issue's bars: ``E`` per crack at most this (times L) on clean data, and the count right
+#: in at least this fraction of the runs at 5 % noise.
+TOL, RIGHT_BAR = 0.01, 0.9
+#: The number of cracks of a decision, by its kinds (``"internal+internal"`` is two).
+MERGED = {"none": 0, "internal": 1, "edge": 1, "internal+internal": 2}
+
+
+def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
+    """The page for its settings ``p`` (:func:`holocrack.companion.settings` of ``"count"``):
+    ``runs`` (:func:`holocrack.count_study.count_table`), ``table``, ``numbers``, ``texts``."""
+    runs = cs.count_study(p.kinds, p.configurations, p.layouts, p.levels, Path(store) / "count",
+                          processes)
+    runs["count_right"] = [MERGED[d] == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
+    numbers, texts = count_numbers(runs, p)
+    return SimpleNamespace(runs=runs, table=summary_table(runs), numbers=numbers, texts=texts)
+
+
+def _bar_word(f: dict, bar: float) -> str:
+    """Whether the fraction ``f`` (:func:`holocrack.calibration.fraction`) is at least ``bar``,
+    by its interval."""
+    if f["n"] == 0:
+        return "not run"
+    if f["low"] >= bar:
+        return "met"
+    return "not met" if f["high"] < bar else unresolved(f["n"])
+
+
+def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
+    """The page's numbers and texts: on the grid, clean data's runs right and their largest
+    ``E``, noisy data's count right with its interval and the bars' words; one internal crack
+    reported as two; the two-crack configurations taken for one; CPU seconds."""
+    grid = runs[runs.layout == "grid"]
+    clean, noisy = grid[grid.noise == 0.0], grid[grid.noise > 0.0]
+    c, m = fraction(clean.right), fraction(noisy.count_right)
+    e_max = float(clean.E_max.max()) if clean.E_max.notna().any() else math.nan
+    single = runs[runs.kind == "internal"]
+    as_two = fraction(single.decided_kinds == "internal+internal")
+    pairs = runs[(runs.kind == "two") & (runs.decided_kinds != "internal+internal")]
+    numbers = {"configurations": p.configurations, "clean_right": c["k"], "clean_runs": c["n"],
+               "clean_E_max": e_max, "noisy_right": m["k"], "noisy_runs": m["n"],
+               "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
+               "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL,
+               "one_as_two": as_two["k"], "one_runs": as_two["n"],
+               "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max())}
+    clean_ok = c["n"] > 0 and c["k"] == c["n"] and not e_max > TOL
+    texts = {"clean_bar": "not run" if not c["n"] else "met" if clean_ok else "not met",
+             "noisy_bar": _bar_word(m, RIGHT_BAR),
+             "noisy_interval": interval_text(100 * m["low"], 100 * m["high"], ".0f") + " %",
+             "pairs_as_one": ", ".join(f"configuration {r.index + 1} at {100 * r.noise:g} % "
+                                       f"({r.decided_kinds})" for r in pairs.itertuples()) or "none",
+             "layouts": ", ".join(LAYOUT_LABELS[lay] for lay in p.layouts)}
+    return numbers, texts
+
+
+def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per layout, noise level and kind: the runs, the number and kinds right (``k/n``, 95 %
+    interval), the evidence decisive, the decided fit explained, the median and largest
+    ``E`` per crack where right, the median CPU seconds."""
+    rows = []
+    for (lay, m, kind), g in runs.groupby(["layout", "noise", "kind"], sort=False):
+        f = fraction(g.right)
+        rows.append({"layout": LAYOUT_LABELS[lay], "noise": f"{100 * m:g} %", "kind": kind,
+                     "right": f"{f['k']}/{f['n']} ({100 * f['low']:.0f}-{100 * f['high']:.0f} %)",
+                     "decisive": f"{int(g.decided.sum())}/{len(g)}",
+                     "explained": f"{int(g.explained.sum())}/{len(g)}",
+                     "median E (L)": f"{g.E_max.median():.2g}" if g.E_max.notna().any() else "-",
+                     "largest E (L)": f"{g.E_max.max():.2g}" if g.E_max.notna().any() else "-",
+                     "median CPU (s)": f"{g.cpu_seconds.median():.0f}"})
+    return pd.DataFrame(rows)
+
+
+def count_figure(r: SimpleNamespace) -> tuple[plt.Figure, pd.DataFrame]:
+    """(a) The runs right (number and kinds), per kind and noise level, with their 95 %
+    intervals; (b) the largest ``E`` per crack of each right run with cracks, with the bar."""
+    runs = r.runs
+    kinds = list(dict.fromkeys(runs.kind))
+    levels = sorted(set(runs.noise))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8.4, 3.2))
+    width = 0.8 / len(levels)
+    for j, m in enumerate(levels):
+        fs = [fraction(runs[(runs.kind == k) & (runs.noise == m)].right) for k in kinds]
+        x = np.arange(len(kinds)) + (j - (len(levels) - 1) / 2) * width
+        y = np.array([f["fraction"] for f in fs])
+        err = np.array([[f["fraction"] - f["low"] for f in fs], [f["high"] - f["fraction"] for f in fs]])
+        a.bar(x, y, width, color=f"C{j}", label=f"{100 * m:g} % noise")
+        a.errorbar(x, y, err, fmt="none", color="k", lw=0.8, capsize=2)
+        ok = runs[(runs.noise == m) & runs.E_max.notna()]
+        b.semilogy([kinds.index(k) + (j - (len(levels) - 1) / 2) * width for k in ok.kind],
+                   np.maximum(ok.E_max, 1e-6), "o", ms=4, color=f"C{j}", mfc="white")
+    a.set_xticks(range(len(kinds)), kinds)
+    a.set(ylim=(0, 1.05), ylabel="number and kind right (fraction)", title="(a)")
+    a.legend(fontsize=7, loc="lower left")
+    b.axhline(TOL, color=COLORS["sensor"], ls="--", lw=0.8, label=f"{TOL:g} L")
+    b.set_xticks(range(len(kinds)), kinds)
+    b.set(ylabel="largest $E$ per crack (L)", title="(b)")
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    return fig, runs
