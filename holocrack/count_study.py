@@ -175,14 +175,15 @@ def _clean(configs: dict[str, list[tuple]], layouts: Sequence[str], store: Path,
 
 def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Sequence[float],
                 store, processes: int | None = None, plate: Plate | None = None) -> pd.DataFrame:
-    """Every configuration of ``kinds`` (``n`` each), layout and level (module notes), stored
+    """Every configuration of ``kinds`` (``n`` each; drawn clear of, and solved at, every
+    layout's sensors, whichever ``layouts`` run), layout and level (module notes), stored
     in (or read from) ``store``: one row per run (:func:`count_table`). The runs go layout by
     layout, level by level, and then configuration by configuration, every kind's ``i``-th
     before any ``i + 1``-th: a study stopped early holds whole first configurations. A level 0
     runs one configuration of ``none`` (its data do not differ)."""
     plate, store = plate or Plate(), Path(store)
-    configs = {k: configurations(k, n, layouts) for k in kinds}
-    clean = _clean(configs, layouts, store, processes, plate)
+    configs = {k: configurations(k, n) for k in kinds}
+    clean = _clean(configs, LAYOUTS, store, processes, plate)
     runs, tasks = [], []
     for lay, m, i, kind in itertools.product(layouts, levels, range(n), kinds):
         if kind == "none" and not m and i:
