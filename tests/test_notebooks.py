@@ -30,6 +30,7 @@ from holocrack.companion.figures import (
     accuracy_cost,
     beyond,
     calibration,
+    count,
     efficiency,
     epochs,
     experiments,
@@ -327,6 +328,10 @@ def test_pages_compute_without_papermill(companion):
     r = calibration.compute(_quick("calibration"), store, 1)
     assert _as_published(companion, "calibration", r.numbers)
     assert len(r.runs) == 1 and set(r.summary.layout) == {"I"}
+    r = count.compute(_quick("count"), store, 1)
+    assert _as_published(companion, "count", r.numbers)
+    assert r.numbers["noisy_runs"] == 1 and r.numbers["one_as_two"] == int(
+        (r.runs.decided_kinds == "internal+internal").sum())
 
 
 def test_validation_and_uncertainty_pages_compute_without_papermill(companion):

@@ -20,7 +20,7 @@ from ... import count_study as cs
 from ...calibration import LAYOUT_LABELS, fraction
 from ..figure import Figure
 from ..plotting import COLORS
-from ..verdicts import interval_text, unresolved
+from ..verdicts import LEVEL, interval_text, unresolved
 
 __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "count_numbers",
            "summary_table"]
@@ -79,7 +79,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
     numbers = {"configurations": p.configurations, "clean_right": c["k"], "clean_runs": c["n"],
                "clean_E_max": e_max, "noisy_right": m["k"], "noisy_runs": m["n"],
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
-               "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL,
+               "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL, "level": 100 * LEVEL,
                "one_as_two": as_two["k"], "one_runs": as_two["n"],
                "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max())}
     clean_ok = c["n"] > 0 and c["k"] == c["n"] and not e_max > TOL
