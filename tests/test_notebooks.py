@@ -158,6 +158,15 @@ def test_the_book_lists_every_page_in_the_registry_order():
     assert sorted(p.stem for p in (hc.ROOT / "notebooks").glob("*.ipynb")) == sorted(hc.NOTEBOOKS)
 
 
+def test_every_notebook_is_thin():
+    """A notebook holds its parameters, a call or two, its plots and its glue: at most 40
+    lines of code (blank lines aside); the science is in its page's module."""
+    for name in hc.NOTEBOOKS:
+        nb = nbformat.read(hc.ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
+        lines = [ln for c in nb.cells if c.cell_type == "code" for ln in c.source.splitlines() if ln.strip()]
+        assert len(lines) <= 40, f"{name}.ipynb: {len(lines)} lines of code"
+
+
 def test_notebook_defaults_are_the_paper_profile():
     for name in hc.NOTEBOOKS:
         declared = runner.notebook_parameters(name)
