@@ -178,14 +178,14 @@ def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Se
     """Every configuration of ``kinds`` (``n`` each; drawn clear of, and solved at, every
     layout's sensors, whichever ``layouts`` run), layout and level (module notes), stored
     in (or read from) ``store``: one row per run (:func:`count_table`). The runs go layout by
-    layout, level by level, and then configuration by configuration, every kind's ``i``-th
+    layout and then configuration by configuration, every kind's ``i``-th at every level
     before any ``i + 1``-th: a study stopped early holds whole first configurations. A level 0
     runs one configuration of ``none`` (its data do not differ)."""
     plate, store = plate or Plate(), Path(store)
     configs = {k: configurations(k, n) for k in kinds}
     clean = _clean(configs, LAYOUTS, store, processes, plate)
     runs, tasks = [], []
-    for lay, m, i, kind in itertools.product(layouts, levels, range(n), kinds):
+    for lay, i, m, kind in itertools.product(layouts, range(n), levels, kinds):
         if kind == "none" and not m and i:
             continue
         cracks = tuple(tuple(float(v) for v in c.as_array()) for c in configs[kind][i])

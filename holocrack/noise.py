@@ -71,16 +71,16 @@ def noise_scale(measured: np.ndarray) -> np.ndarray:
 
     ``measured`` (n_s, c); returns (c,), in the units of ``measured``. A noise level ``m``
     makes the standard deviation of component ``c`` at every sensor ``m rms_c``. A component
-    that is zero at every sensor has no scale and is refused by name.
+    that is zero at every sensor (the shear strain of an uncracked plate in tension) takes
+    the largest component's scale: eq. (19)'s relative noise is undefined there, and a
+    gauge's noise is not zero where the strain is. All components zero are refused.
     """
     measured = np.asarray(measured, dtype=float)
     rms = np.sqrt(np.mean(measured**2, axis=0))
-    if np.any(rms == 0.0):
-        raise ValueError(
-            f"measured component(s) {np.flatnonzero(rms == 0.0).tolist()} are zero at every "
-            f"sensor: the noise scale of eq. (19) is undefined"
-        )
-    return rms
+    if not np.any(rms > 0.0):
+        raise ValueError("measured values are zero at every sensor: the noise scale of eq. (19) "
+                         "is undefined")
+    return np.where(rms > 0.0, rms, rms.max())
 
 
 def estimated_error(states: Sequence, n: int, floor: float = MODEL_ERROR) -> np.ndarray:

@@ -111,3 +111,20 @@ def test_bad_alpha_is_refused_by_name(alpha):
     problem, E0 = _reference()
     with pytest.raises(ValueError, match=r"alpha must be in \(0, 1\)"):
         adequacy(problem, E0, E0, alpha=alpha)
+
+
+def test_a_component_zero_at_every_sensor_takes_the_largest_scale():
+    """The uncracked plate's shear is zero at every sensor: eq. (19)'s scale there is the
+    largest component's, so noise is drawn in it and residuals are weighted by it; all
+    components zero are refused by name."""
+    import numpy as np
+
+    from holocrack.noise import noise_scale
+    from holocrack.objective import add_noise
+
+    eps = np.tile([0.3, 0.4, 0.0], (4, 1))
+    assert np.allclose(noise_scale(eps), [0.3, 0.4, 0.4])
+    noisy = add_noise(eps, 0.05, np.random.default_rng(0))
+    assert np.all(noisy[:, 2] != 0.0) and np.std(noisy[:, 2]) < 0.1
+    with pytest.raises(ValueError, match="zero at every sensor"):
+        noise_scale(np.zeros((4, 3)))
