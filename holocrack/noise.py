@@ -71,9 +71,11 @@ def noise_scale(measured: np.ndarray) -> np.ndarray:
 
     ``measured`` (n_s, c); returns (c,), in the units of ``measured``. A noise level ``m``
     makes the standard deviation of component ``c`` at every sensor ``m rms_c``. A component
-    that is zero at every sensor (the shear strain of an uncracked plate in tension) takes
-    the largest component's scale: eq. (19)'s relative noise is undefined there, and a
-    gauge's noise is not zero where the strain is. All components zero are refused.
+    that is zero at every sensor (the shear strain of an uncracked plate in tension, which
+    eq. (19)'s noise leaves zero: :func:`holocrack.objective.add_noise`) takes the largest
+    component's scale, so that a model that puts strain there is weighed, not refused. All
+    components zero are refused. Where a component holds noise alone (a real gauge's shear on
+    an uncracked plate), its RMS is the noise's and eq. (19)'s scale ``m`` times too small.
     """
     measured = np.asarray(measured, dtype=float)
     rms = np.sqrt(np.mean(measured**2, axis=0))

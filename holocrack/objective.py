@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .noise import noise_scale
 from .problem import Crack
 
 __all__ = ["add_noise", "detection_error", "fitness"]
@@ -40,12 +39,14 @@ def add_noise(measured: np.ndarray, m: float, rng: np.random.Generator) -> np.nd
     """Gaussian noise of level ``m`` scaled by each component's RMS over the sensors.
 
     Eq. (19): ``eps_n = eps_n^ref + Y m sqrt(mean_n (eps_n^ref)^2)``, ``Y ~ N(0, 1)``
-    drawn independently per sensor and component (the scale of
-    :func:`holocrack.noise.noise_scale`: a component zero at every sensor takes the largest
-    one's). ``m = 0.05`` is 5 % noise.
+    drawn independently per sensor and component. ``m = 0.05`` is 5 % noise. Literally so:
+    a component zero at every sensor (an uncracked plate's shear) stays zero, where the
+    weighting of residuals (:func:`holocrack.noise.noise_scale`) gives it the largest
+    component's scale.
     """
     measured = np.asarray(measured, dtype=float)
-    return measured + rng.standard_normal(measured.shape) * m * noise_scale(measured)
+    rms = np.sqrt(np.mean(measured**2, axis=0))
+    return measured + rng.standard_normal(measured.shape) * m * rms
 
 
 def detection_error(found: Crack, target: Crack) -> float:

@@ -114,9 +114,9 @@ def test_bad_alpha_is_refused_by_name(alpha):
 
 
 def test_a_component_zero_at_every_sensor_takes_the_largest_scale():
-    """The uncracked plate's shear is zero at every sensor: eq. (19)'s scale there is the
-    largest component's, so noise is drawn in it and residuals are weighted by it; all
-    components zero are refused by name."""
+    """The uncracked plate's shear is zero at every sensor: eq. (19) draws no noise there,
+    and residuals there are weighted by the largest component's scale; all components zero
+    are refused by name."""
     import numpy as np
 
     from holocrack.noise import noise_scale
@@ -125,6 +125,6 @@ def test_a_component_zero_at_every_sensor_takes_the_largest_scale():
     eps = np.tile([0.3, 0.4, 0.0], (4, 1))
     assert np.allclose(noise_scale(eps), [0.3, 0.4, 0.4])
     noisy = add_noise(eps, 0.05, np.random.default_rng(0))
-    assert np.all(noisy[:, 2] != 0.0) and np.std(noisy[:, 2]) < 0.1
+    assert np.all(noisy[:, 2] == 0.0) and np.all(noisy[:, :2] != eps[:, :2])  # eq. (19) literally
     with pytest.raises(ValueError, match="zero at every sensor"):
         noise_scale(np.zeros((4, 3)))
