@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from .noise import noise_scale
 from .problem import Crack, Problem
 from .responses import Model
 
@@ -102,7 +103,7 @@ class Residuals:
 
     def __init__(self, model: Model, measured: np.ndarray, L: float) -> None:
         self.model, self.measured = model, np.asarray(measured, dtype=float)
-        self.rms = np.sqrt(np.mean(self.measured**2, axis=0))
+        self.rms = noise_scale(self.measured)  # eq. (19)'s scale, a zero component's the largest
         self.h = STEP * L
         self.evaluations = 0
 
