@@ -27,12 +27,13 @@ __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "c
 
 FIGURE = Figure(
     "count",
-    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": 4, "layouts": ["grid"],
+    # the configurations the committed store holds (the study resumes: count_study)
+    paper={"kinds": ["internal", "edge", "two"], "configurations": 3, "layouts": ["grid"],
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"kinds": ["internal"], "configurations": 1, "levels": [0.05]},
-    # 4 kinds x 4 configurations x 2 levels (7 counts at 0 %) of about 150 CPU-s, 12 FE solves
-    fresh_s=3600,
+    # 3 kinds x 3 configurations x 2 levels: 18 counts of about 190 CPU-s and 9 FE solves
+    fresh_s=1900,
     files=("count",),
     numbers="count",
     book_figures=("count",),
@@ -88,7 +89,10 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
              "noisy_interval": interval_text(100 * m["low"], 100 * m["high"], ".0f") + " %",
              "pairs_as_one": ", ".join(f"configuration {r.index + 1} at {100 * r.noise:g} % "
                                        f"({r.decided_kinds})" for r in pairs.itertuples()) or "none",
-             "layouts": ", ".join(LAYOUT_LABELS[lay] for lay in p.layouts)}
+             "layouts": ", ".join(LAYOUT_LABELS[lay] for lay in p.layouts),
+             "kinds": ", ".join({"none": "no crack", "internal": "one internal crack",
+                                 "edge": "one edge crack", "two": "two internal cracks"}[k]
+                                for k in p.kinds)}
     return numbers, texts
 
 
