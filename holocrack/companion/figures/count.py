@@ -28,12 +28,13 @@ __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "c
 FIGURE = Figure(
     "count",
     # the configurations the committed store holds (the study resumes: count_study)
-    paper={"kinds": ["internal", "edge", "two"], "configurations": 3, "layouts": ["grid"],
+    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": 3, "layouts": ["grid"],
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"kinds": ["internal"], "configurations": 1, "levels": [0.05]},
-    # 3 kinds x 3 configurations x 2 levels: 18 counts of about 190 CPU-s and 9 FE solves
-    fresh_s=1900,
+    # 4 kinds x 3 configurations x 2 levels (one at 0 % without a crack): 22 counts of about
+    # 170 CPU-s and 9 FE solves
+    fresh_s=2200,
     files=("count",),
     numbers="count",
     book_figures=("count",),
