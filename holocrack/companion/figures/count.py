@@ -133,8 +133,9 @@ def count_figure(r: SimpleNamespace) -> tuple[plt.Figure, pd.DataFrame]:
         b.semilogy([kinds.index(k) + (j - (len(levels) - 1) / 2) * width for k in ok.kind],
                    np.maximum(ok.E_max, 1e-6), "o", ms=4, color=f"C{j}", mfc="white")
     a.set_xticks(range(len(kinds)), kinds)
-    a.set(ylim=(0, 1.05), ylabel="number and kind right (fraction)", title="(a)")
-    a.legend(fontsize=7, loc="lower left")
+    a.set(ylim=(0, 1.3), yticks=np.linspace(0, 1, 6), ylabel="number and kind right (fraction)",
+          title="(a)")
+    a.legend(fontsize=7, loc="upper center", ncol=len(levels))  # above the bars
     b.axhline(TOL, color=COLORS["sensor"], ls="--", lw=0.8, label=f"{TOL:g} L")
     b.set_xticks(range(len(kinds)), kinds)
     b.set(ylabel="largest $E$ per crack (L)", title="(b)")
