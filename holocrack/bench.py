@@ -15,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from .cases import case
 from .detection import detect
 from .edge_study import random_edge_cracks
 from .experiments import experiment
@@ -76,7 +77,7 @@ def _trefftz_rows(reps: int) -> list[Row]:
         rows.append((f"trefftz, population 9 ({label})", 1e3 * _per_eval(model, cracks, reps), "ms"))
         rows.append((f"trefftz, population 9 ({label}), strains only (as the search)",
                      1e3 * _per_eval(model, cracks, reps, outputs=("strains",)), "ms"))
-    poles = TrefftzModel(exp.problem, poles=True)
+    poles = TrefftzModel(exp.problem, poles=True)  # as GA-Trefftz takes it
     pops = [random_cracks(9, exp.problem.search, np.random.default_rng(s)) for s in range(6)]
     for label, m in (("polynomials", model), ("poles", poles)):
         t = np.mean([_per_eval(m, p, reps, outputs=("strains",)) for p in pops])
@@ -157,8 +158,9 @@ def accuracy_rows() -> list[Row]:
 
 
 def detection_rows(seed: int = 0) -> list[Row]:
-    """One full experiment-I detection per strategy: CPU seconds, generations, evaluations."""
-
+    """One full experiment-I detection per strategy, and GA-Trefftz on the shipped case
+    short_corner (0.1 L long, centred 0.3 L from two edges) with and without the poles: CPU seconds,
+    generations, evaluations, converged (and E there)."""
     exp = experiment(1)
     rows: list[Row] = []
     for strategy in STRATEGIES:
@@ -167,6 +169,16 @@ def detection_rows(seed: int = 0) -> list[Row]:
             (f"{strategy} detection, experiment I, seed {seed}: CPU", o["cpu_seconds"], "s"),
             (f"{strategy}: generations / evaluations / converged",
              float(o["generations"]), f"gen, {o['evaluations']} eval, {o['converged']}"),
+        ]  # fmt: skip
+    problem, crack = case("short_corner")
+    for label, poles in (("poles (its default)", "auto"), ("polynomials alone", False)):
+        model = TrefftzModel(problem, poles=poles)
+        o = detect(None, problem, "ga-trefftz", seed=seed, target=crack, model=model).outcome
+        rows += [
+            (f"ga-trefftz, {label}, short_corner, seed {seed}: CPU", o["cpu_seconds"], "s"),
+            (f"ga-trefftz, {label}, short_corner: generations / evaluations / converged / E",
+             float(o["generations"]), f"gen, {o['evaluations']} eval, {o['converged']}, "
+                                      f"E {o['detection_error']:.2g} L"),
         ]  # fmt: skip
     return rows
 

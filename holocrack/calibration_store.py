@@ -48,7 +48,7 @@ from .provenance import differences, provenance
 from .records import check_writable, move_aside
 
 __all__ = ["DATA_MODULES", "RUN_MODULES", "CalibrationError", "Task", "clean_data", "data_key",
-           "run_calibration", "run_key", "stored_or_computed"]  # fmt: skip
+           "run_calibration", "run_key", "stored_or_computed", "study_records"]  # fmt: skip
 
 #: The modules a data record's and a run record's computation imports (their provenance).
 DATA_MODULES = ("holocrack.calibration_store", "holocrack.calibration", "holocrack.fem",
@@ -222,6 +222,18 @@ def stored_or_computed(tasks: Sequence[Task], store, processes: int | None = Non
     if failures:
         raise CalibrationError(store, failures, len(tasks))
     return [records[t.key] for t in tasks]
+
+
+def study_records(tasks: Sequence[Task], store: Path, processes: int | None,
+                  error: type[Exception], study: str) -> list[dict]:  # fmt: skip
+    """:func:`stored_or_computed` for a study named ``study`` (e.g. "the count study"),
+    failures raised as ``error`` with one line per failed computation."""
+    try:
+        return stored_or_computed(tasks, store, processes)
+    except CalibrationError as e:
+        lines = "\n".join(f"  {k[:12]}: {why}" for k, why in e.failures)
+        raise error(f"{len(e.failures)} of {len(tasks)} computations of {study} in {store} failed "
+                    f"(the others are saved; a rerun resumes):\n{lines}") from None
 
 
 def _sources(cases: Sequence[CalibrationCase]) -> dict[tuple, list[Crack]]:

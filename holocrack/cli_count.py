@@ -1,5 +1,6 @@
 """``python -m holocrack detect --count``: how many cracks the data hold and of which kind
-(none, one internal, one edge, two internal; :func:`holocrack.several.count_cracks`),
+(none, one internal, one edge, two internal, up to ``--max-cracks``;
+:func:`holocrack.several.count_cracks`),
 decided by Schwarz's evidence at the noise level in use: the problem JSON's (``given``),
 else ``--noise`` (``added``), else ``--assumed-noise`` (``assumed``: the data's own level
 unknown, the decision is only as good as that assumption, and the output says so).
@@ -24,7 +25,7 @@ import numpy as np
 
 from .edge import EdgeCrack
 from .problem import Crack, Problem
-from .several import CrackCount, count_cracks
+from .several import MAX_CRACKS, CrackCount, count_cracks
 
 __all__ = ["count_outcome", "run_count"]
 
@@ -91,7 +92,8 @@ def run_count(args: argparse.Namespace, problem: Problem, measured: np.ndarray,
     (``noise`` from ``source``, else ``--assumed-noise``); result on stdout."""
     if noise is None:
         noise, source = args.assumed_noise, "assumed"
-    r = count_cracks(problem, measured, noise, seed=args.seed)
+    most = MAX_CRACKS if args.max_cracks is None else args.max_cracks
+    r = count_cracks(problem, measured, noise, seed=args.seed, max_cracks=most)
     out = count_outcome(r, noise, source)
     if args.json:
         print(json.dumps(out, indent=1))

@@ -23,8 +23,9 @@ plate (:func:`holocrack.checks.check_scale`: their RMS more than
 under the problem's load and material; per cent, per mille or microstrain data), named by
 their file (:func:`holocrack.detection.detect` refuses both too).
 
-``--count``: how many internal cracks, none, one or two (:mod:`holocrack.cli_count`), in
-place of the single crack's search.
+``--count``: how many cracks and of which kind, none, one internal, one edge or two internal
+(:mod:`holocrack.cli_count`), in place of the single crack's search; ``--max-cracks`` (with
+``--count`` only) bounds the hypotheses' cracks.
 
 ``--records`` writes the whole run (:meth:`holocrack.run.Run.save`, strict JSON: a
 non-finite number, the NaN of an uncertainty the sensors cannot determine or an infinite
@@ -58,6 +59,7 @@ from .posterior import MAX_EVALUATIONS
 from .problem import Crack, Problem
 from .problem_io import load_case, read_noise_level, read_units
 from .run import Run
+from .several import MAX_CRACKS
 from .stops import PAPER_STOPS, StopRules
 from .strategies import STRATEGIES, Strategy
 from .strategies import strategy as resolve
@@ -103,8 +105,12 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the problem JSON's target only scores the answer (its error E is "
                              "printed): the search stops as on data without a target")
     parser.add_argument("--count", action="store_true",
-                        help="how many internal cracks: none, one or two, decided by their "
-                             "evidence at the noise level in use (holocrack.cli_count)")
+                        help="how many cracks and of which kind: none, one internal, one edge or "
+                             "two internal, decided by their evidence at the noise level in use "
+                             "(holocrack.cli_count)")
+    parser.add_argument("--max-cracks", type=int, default=None, metavar="N",
+                        help=f"with --count: the most cracks a hypothesis holds, 0, 1 or "
+                             f"{MAX_CRACKS} (default {MAX_CRACKS})")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     parser.add_argument("--plot", metavar="FILE.png",
                         help="draw the detected crack (with --posterior also the samples, and a "
@@ -206,6 +212,8 @@ def run_detect(args: argparse.Namespace) -> int:
             if target is None or args.problem is None:
                 raise ValueError("--score-only needs a problem JSON (--data, --problem) with a target")
             scoring, target = target, None
+        if args.max_cracks is not None and not args.count:
+            raise ValueError("--max-cracks goes with --count (the hypotheses' most cracks)")
         if args.count:
             bad = [f"--{o.replace('_', '-')}" for o, default in NOT_WITH_COUNT.items()
                    if getattr(args, o) != default]

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from .calibration import LAYOUTS, layout_problem, layout_sensors, random_admissible_cracks
-from .calibration_store import CalibrationError, Task, _sha256, stored_or_computed
+from .calibration_store import Task, _sha256, study_records
 from .cli_count import count_outcome
 from .cracks import check_cracks
 from .edge import EdgeCrack
@@ -141,13 +141,7 @@ def _run_record(key: str, run: CountRun, clean: list, plate: dict) -> dict:
 
 
 def _stored(tasks: Sequence[Task], store: Path, processes: int | None) -> list[dict]:
-    try:
-        return stored_or_computed(tasks, store, processes)
-    except CalibrationError as e:
-        lines = "\n".join(f"  {k[:12]}: {why}" for k, why in e.failures)
-        raise CountStudyError(f"{len(e.failures)} of {len(tasks)} computations of the count "
-                              f"study in {store} failed (the others are saved; a rerun "
-                              f"resumes):\n{lines}") from None
+    return study_records(tasks, store, processes, CountStudyError, "the count study")
 
 
 def _clean(configs: dict[str, list[tuple]], layouts: Sequence[str], store: Path,

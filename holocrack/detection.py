@@ -130,7 +130,7 @@ def _model(s: Strategy, par: GAParameters, problem: Problem, model: Model | None
     """The search's model: ``model``, or the strategy's built with ``options``; the polish
     needs one that supports least squares."""
     if model is None:
-        model = make_model(s.model, problem, **(options or {}))
+        model = make_model(s.model, problem, **s.options(options))
     if par.polish and not getattr(model, "supports_least_squares", False):
         raise ValueError(f"detect: GAParameters.polish refines by least squares through the "
                          f"search's model, which needs one that supports it (the Trefftz model), "

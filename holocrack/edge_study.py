@@ -38,7 +38,7 @@ import pandas as pd
 
 from .assessment import assess
 from .calibration import layout_problem, layout_sensors
-from .calibration_store import CalibrationError, Task, _sha256, stored_or_computed
+from .calibration_store import Task, _sha256, study_records
 from .checks import check_seed
 from .detection import detect
 from .edge import EdgeCrack, boundary_point
@@ -177,13 +177,7 @@ def _run_record(key: str, run: EdgeRun, clean: list, plate: dict) -> dict:
 
 
 def _stored(tasks: Sequence[Task], store: Path, processes: int | None) -> list[dict]:
-    try:
-        return stored_or_computed(tasks, store, processes)
-    except CalibrationError as e:
-        lines = "\n".join(f"  {k[:12]}: {why}" for k, why in e.failures)
-        raise EdgeStudyError(f"{len(e.failures)} of {len(tasks)} computations of the edge-crack "
-                             f"study in {store} failed (the others are saved; a rerun resumes):\n"
-                             f"{lines}") from None  # fmt: skip
+    return study_records(tasks, store, processes, EdgeStudyError, "the edge-crack study")
 
 
 def _sif_record(key: str, depth: float, half_height: float, plate: dict) -> dict:

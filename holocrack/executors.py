@@ -125,7 +125,7 @@ def compute(job: Job, attempt: int = 0) -> str:
         warm_up(s.model, **spec.model)
         _WARM.add(s.model)
     with built_models() as modules:
-        model = make_model(s.model, job.problem, **spec.model)
+        model = make_model(s.model, job.problem, **s.options(spec.model))
         if "torch" in sys.modules:  # loaded by the model (the HNN): one thread, any executor
             sys.modules["torch"].set_num_threads(1)
         run = detect(None, job.problem, s, spec.seed, model=model, target=job.target,

@@ -34,8 +34,11 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
 An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
 search space's minimum length or through a sensor) costs :data:`PENALTY` in the surrogate and
 a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
-each refinement by :data:`MAX_NFEV` evaluations. Two cracks of which one or both are edge
-cracks are not among the hypotheses yet.
+each refinement by :data:`MAX_NFEV` evaluations. ``max_cracks`` (default and at most
+:data:`MAX_CRACKS`) bounds the hypotheses' number of cracks: 1 leaves out the two cracks (and
+their cost), 0 tests the uncracked plate alone. Two cracks of which one or both are edge
+cracks are not among the hypotheses yet: the several-crack Trefftz model carries internal
+cracks only.
 """
 
 from __future__ import annotations
@@ -61,9 +64,11 @@ from .stops import StopRules
 from .trefftz import TrefftzModel
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["CANDIDATES", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount", "count_cracks",
-           "uncracked_strains"]
+__all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
+           "count_cracks", "uncracked_strains"]
 
+#: The most cracks a hypothesis holds (the default of ``max_cracks``).
+MAX_CRACKS = 2
 #: Degree of the single-crack Trefftz model in the two-crack surrogate.
 SURROGATE_DEGREE = 16
 #: Degree of the several-crack model in the refinement (its final fit: the model's default).
@@ -273,36 +278,43 @@ def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tupl
 
 
 def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
-                 generations: int = 40, popsize: int = 10) -> CrackCount:  # fmt: skip
+                 generations: int = 40, popsize: int = 10,
+                 max_cracks: int = MAX_CRACKS) -> CrackCount:  # fmt: skip
     """Decide between no crack, one internal, one edge and two internal cracks on
     ``measured`` strains (n_s, 3) at ``problem.sensors``, with the noise level ``noise`` of
     eq. (19) (module notes); ``seed`` fixes the searches, ``generations`` and ``popsize``
-    (times 8, the population) bound the evolution."""
+    (times 8, the population) bound the evolution, ``max_cracks`` (0, 1 or 2) the cracks
+    of a hypothesis."""
     problem.plate.check_paper("counting the cracks")
     check_level(noise)
     if not noise > 0:
         raise ValueError(f"count_cracks needs a positive noise level (the chi-square's scale), got {noise!r}")
+    if isinstance(max_cracks, bool) or max_cracks not in range(MAX_CRACKS + 1):
+        raise ValueError(f"max_cracks must be 0, 1 or {MAX_CRACKS} (the hypotheses' most cracks), "
+                         f"got {max_cracks!r}")
     measured = np.asarray(measured, dtype=float)
     none, one, edge, two = (), ("internal",), ("edge",), ("internal", "internal")
     fits, chi2, cpu = {none: ()}, {}, {}
     c0 = time.process_time()
     chi2[none] = float(np.sum(weighted_residuals(uncracked_strains(problem), measured, noise) ** 2))
     cpu[none] = time.process_time() - c0
-    c0 = time.process_time()
-    refined = detect(measured, problem, "ga-trefftz", seed, refine=True,
-                     stops=StopRules(noise=noise)).outcome["refined"]
-    fits[one] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
-    chi2[one], cpu[one] = _chi2(problem, measured, noise, fits[one]), time.process_time() - c0
-    c0 = time.process_time()
-    crack, chi2[edge] = fit_edge_crack(problem, measured, noise,
-                                       starts_from(fits[one][0], problem.plate.L))
-    fits[edge], cpu[edge] = (crack,), time.process_time() - c0
-    c0 = time.process_time()
-    fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
-    chi2[two], cpu[two] = _chi2(problem, measured, noise, fits[two]), time.process_time() - c0
-    c0 = time.process_time()
-    fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), fits[two])
-    cpu[one] += time.process_time() - c0
+    if max_cracks >= 1:
+        c0 = time.process_time()
+        refined = detect(measured, problem, "ga-trefftz", seed, refine=True,
+                         stops=StopRules(noise=noise)).outcome["refined"]
+        fits[one] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
+        chi2[one], cpu[one] = _chi2(problem, measured, noise, fits[one]), time.process_time() - c0
+        c0 = time.process_time()
+        crack, chi2[edge] = fit_edge_crack(problem, measured, noise,
+                                           starts_from(fits[one][0], problem.plate.L))
+        fits[edge], cpu[edge] = (crack,), time.process_time() - c0
+    if max_cracks >= 2:
+        c0 = time.process_time()
+        fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
+        chi2[two], cpu[two] = _chi2(problem, measured, noise, fits[two]), time.process_time() - c0
+        c0 = time.process_time()
+        fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), fits[two])
+        cpu[one] += time.process_time() - c0
     hyps = [Hypothesis(k, bic_log_evidence(chi2[k], measured.size, Hypothesis(k, 0.0).parameters),
-                       method="bic") for k in (none, one, edge, two)]  # fmt: skip
+                       method="bic") for k in fits]  # fmt: skip
     return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

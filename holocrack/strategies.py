@@ -32,6 +32,8 @@ class Strategy:
     transfer : the short range trains each mutant from its parent's state (transfer
         learning), where the model supports it (``Model.supports_transfer``).
     ga : :class:`~holocrack.ga.GAParameters` fields that differ from Tab. 1.
+    model_options : the forward model's options by default (a caller's ``model_options``
+        override them).
     refine : refine the best crack by least squares by default (:mod:`holocrack.refine`).
     label, colour : how the book and the plots name and draw it.
     """
@@ -44,6 +46,7 @@ class Strategy:
     colour: str
     ga: Mapping = field(default_factory=dict)
     refine: bool = False
+    model_options: Mapping = field(default_factory=dict)
 
     @property
     def defaults(self) -> GAParameters:
@@ -58,6 +61,10 @@ class Strategy:
         except TypeError as e:
             raise ValueError(f"unknown GA parameter ({e}); known: "
                              f"{', '.join(GAParameters.__dataclass_fields__)}") from None
+
+    def options(self, given: Mapping | None = None) -> dict:
+        """The forward model's options: :attr:`model_options` with the ``given`` ones."""
+        return {**self.model_options, **(given or {})}
 
     def deltas(self, par: GAParameters) -> dict[str, float]:
         """The mutation steps (relative to L) a search with ``par`` takes, by field name."""
@@ -97,7 +104,9 @@ register(Strategy("ga-xfem", "xfem", two_stage=False, transfer=False, label="GA-
                   colour="#d55e00"))
 register(Strategy("ga-xfem-modified", "xfem", two_stage=True, transfer=False,
                   label="GA-XFEM (modified)", colour="#e69f00"))
-# beyond the paper: the exact model rewards restarts and least squares (the differences page)
+# beyond the paper: the exact model rewards restarts and least squares (the differences page);
+# its lightning poles (issue 23) make random cracks as cheap as experiment I's
 register(Strategy("ga-trefftz", "trefftz", two_stage=True, transfer=False,
                   label="GA-Trefftz (beyond the paper)", colour="#009e73",
-                  ga=MappingProxyType({"restart": 10, "polish": True}), refine=True))
+                  ga=MappingProxyType({"restart": 10, "polish": True}), refine=True,
+                  model_options=MappingProxyType({"poles": "auto"})))

@@ -33,7 +33,11 @@ Poles (``poles=True``, issue 23; :mod:`holocrack.trefftz_poles`). A tip near an 
 the continued field's singularity at its mirror image, outside the boundary, where the
 polynomials converge slowly; lightning poles on the tips' images, paired so that
 ``omega_hat`` stays holomorphic in the plate, lead the columns at every degree, each crack's
-nodes graded toward its tips' feet on the edges (stages :data:`POLE_STAGES`).
+nodes graded toward its tips' feet on the edges (stages :data:`POLE_STAGES`). Measured on
+54 random admissible cracks (population 9, strains only, ``make bench``): 2.0 ms an
+evaluation against 12 ms with the polynomials alone; every shipped case converges at degree
+8 or 14. ``poles="auto"`` (GA-Trefftz's, :mod:`holocrack.strategies`) takes them under
+tractions and leaves them out in grips, where the jaws' corners limit the convergence.
 
 Outputs (:meth:`TrefftzModel.evaluate`): strains and displacements at the points, the rigid
 motion removed the way the reference FE removes it (zero mean displacement and zero mean
@@ -194,7 +198,7 @@ class TrefftzModel:
     poles : add the lightning poles at the tips' images in the edges
         (:mod:`holocrack.trefftz_poles`) to the polynomials, with the automatic degree's
         stages :data:`POLE_STAGES`; default ``False``; refused in grips (their jaws' corners
-        limit the convergence there).
+        limit the convergence there); ``"auto"``: poles under tractions, none in grips.
     """
 
     supports_transfer = False
@@ -210,10 +214,12 @@ class TrefftzModel:
         tol: float = TOL,
         n_boundary: int | None = None,
         basis: str = "arnoldi",
-        poles: bool = False,
+        poles: bool | str = False,
     ) -> None:
+        if isinstance(poles, str) and poles == "auto":
+            poles = not problem.plate.edge_loads.grips
         if not isinstance(poles, bool | np.bool_):
-            raise ValueError(f"poles must be True or False, got {poles!r}")
+            raise ValueError(f"poles must be True, False or 'auto', got {poles!r}")
         if poles and problem.plate.edge_loads.grips:
             raise ValueError("poles=True is for a plate under tractions: in grips the jaws' corners "
                              "limit the convergence, not the tips' images; use poles=False")

@@ -170,3 +170,25 @@ def test_a_missed_single_crack_is_found_again_from_the_pairs_cracks():
     assert detection_error(crack, truth) < 1e-4 and x < 1.0  # 108 values: the two models' gap
     kept = _best_single(p, data, 0.01, ((truth,), 0.0), pair)
     assert kept == ((truth,), 0.0)
+
+
+def test_the_most_cracks_bounds_the_hypotheses(capsys):
+    """``--max-cracks 1`` on experiment I: no crack, one internal and one edge crack, the
+    internal one decided; 0 tests the uncracked plate alone, which does not explain cracked
+    data; a bad bound, or one without ``--count``, is refused by name."""
+    import json
+
+    from holocrack import cli
+
+    assert cli.main(["detect", "--experiment", "1", "--count", "--max-cracks", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [h["kinds"] for h in out["hypotheses"]] == [[], ["internal"], ["edge"]]
+    assert out["decision"]["decided"] and [c["kind"] for c in out["cracks"]] == ["internal"]
+    e = experiment(1)
+    alone = count_cracks(e.problem, e.problem.sensors.strains, 0.01, max_cracks=0)
+    assert list(alone.fits) == [()] and alone.decision.decided and not alone.adequate
+    for bad in (3, -1, True, 1.5):
+        with pytest.raises(ValueError, match=f"max_cracks must be 0, 1 or 2 .*got {bad!r}"):
+            count_cracks(e.problem, e.problem.sensors.strains, 0.01, max_cracks=bad)
+    assert cli.main(["detect", "--experiment", "1", "--max-cracks", "1"]) == 2
+    assert "--max-cracks goes with --count" in capsys.readouterr().err

@@ -140,5 +140,7 @@ def test_poles_are_refused_in_grips_and_must_be_a_bool():
                   loads=Loads(top=Grip("clamped", force=1.0), bottom=Grip("fixed")))  # fmt: skip
     with pytest.raises(ValueError, match=re.escape("poles=True is for a plate under tractions")):
         TrefftzModel(Problem(grips, Sensors(np.array([0.1j]))), poles=True)
-    with pytest.raises(ValueError, match=re.escape("poles must be True or False, got 1")):
+    with pytest.raises(ValueError, match=re.escape("poles must be True, False or 'auto', got 1")):
         TrefftzModel(hc.experiment(1, load_data=False).problem, poles=1)
+    assert not TrefftzModel(Problem(grips, Sensors(np.array([0.1j]))), poles="auto").poles
+    assert TrefftzModel(hc.experiment(1, load_data=False).problem, poles="auto").poles
