@@ -73,3 +73,25 @@ def test_a_new_strategy_runs_everywhere_from_its_registration(one_stage, tmp_pat
     assert COLORS[NAME] == "#123456" and LABELS[NAME].endswith("(test)")
     assert model_options(NAME, {"trefftz": {"degree": 28}, "xfem": {"mesh_size": 0.1}}) == {
         "degree": 28}
+
+
+def test_ga_trefftz_takes_the_poles_under_tractions_and_none_in_grips():
+    """GA-Trefftz's model options (``poles="auto"``), which a caller's override; the paper's
+    strategies have none (their runs and keys unchanged)."""
+    import numpy as np
+
+    from holocrack.loads import Grip, Loads
+    from holocrack.models import make_model
+    from holocrack.problem import Plate, Problem, Sensors
+
+    s = strategy("ga-trefftz")
+    assert s.options() == {"poles": "auto"} and s.options({"poles": False}) == {"poles": False}
+    assert all(strategy(n).options() == {} for n in ("ga-hnn", "ga-xfem", "ga-xfem-modified"))
+    assert make_model(s.model, EXP1.problem, **s.options()).poles
+    grips = Plate(L=0.5, H=2.0, lam=1.0, mu=1.0,
+                  loads=Loads(top=Grip("clamped", force=1.0), bottom=Grip("fixed")))  # fmt: skip
+    assert not make_model(s.model, Problem(grips, Sensors(np.array([0.1j]))), **s.options()).poles
+    from holocrack.detection import _model
+
+    assert _model(s, s.defaults, EXP1.problem, None, None).poles  # what detect searches with
+    assert not _model(s, s.defaults, EXP1.problem, None, {"poles": False}).poles

@@ -7,6 +7,9 @@
 * :func:`generalisation_summary`: convergence rate, detection error and CPU time per
   strategy over the cases of :mod:`holocrack.cases`; :func:`true_crack_fitness` what the
   Trefftz model gives their true cracks.
+* :func:`pole_comparison`: the Trefftz model with the polynomials alone and with the
+  lightning poles at the tips' images (GA-Trefftz's) on the shipped cases: degree, F
+  against the reference FE, CPU milliseconds (issue 23).
 * :func:`uncertainty_validation`: the linearised tip uncertainty of
   :mod:`holocrack.refine` against the scatter over noise draws, and
   :func:`scatter_interval` the range that scatter has by chance;
@@ -37,6 +40,7 @@ __all__ = [
     "accuracy_cost",
     "generalisation_summary",
     "pareto",
+    "pole_comparison",
     "scatter_interval",
     "true_crack_fitness",
     "uncertainty_validation",
@@ -153,6 +157,25 @@ def _validation_rows(name: str, m: float, draws: int, entropy: tuple[int, ...]) 
     return [{"case": name, "noise": m, "coordinate": coord, "empirical": emp[k],
              "predicted": pred[k], "ratio": emp[k] / pred[k]}
             for k, coord in enumerate(("x+", "y+", "x-", "y-"))]  # fmt: skip
+
+
+def pole_comparison(cases: Sequence[str], reps: int = 3) -> pd.DataFrame:
+    """Per case of :mod:`holocrack.cases` and basis (``polynomials``, ``poles``): the degree
+    the automatic choice takes, whether it converged, F (eq. (13)) against the shipped
+    reference-FE strains, and the CPU milliseconds of one evaluation (strains at the case's
+    sensors, the best of ``reps``, after one untimed call)."""
+    rows = []
+    for name in cases:
+        problem, crack = case(name)
+        for basis, poles in (("polynomials", False), ("poles", True)):
+            model = TrefftzModel(problem, poles=poles)
+            r = model.evaluate([crack], outputs=("strains",))
+            cpu = min(_timed(lambda m=model, c=crack: m.evaluate([c], outputs=("strains",)))[1]
+                      for _ in range(reps))  # fmt: skip
+            rows.append({"case": name, "basis": basis, "degree": r.states[0].degree,
+                         "converged": bool(r.converged[0]),
+                         "F": fitness(r.strains[0], problem.sensors.strains), "cpu_ms": 1e3 * cpu})
+    return pd.DataFrame(rows)
 
 
 def true_crack_fitness(cases: Sequence[str]) -> float:

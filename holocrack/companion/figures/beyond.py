@@ -19,9 +19,10 @@ from ...cases import CASES, edge_cases, random_set
 from ...experiments import experiment
 from ...ga import GAParameters
 from ...strategies import strategy as resolve
-from ..beyond import generalisation_summary, true_crack_fitness
+from ..beyond import generalisation_summary, pole_comparison, true_crack_fitness
 from ..figure import Figure
 from ..noise_study import noise_means
+from ..page_store import stored
 from ..plotting import COLORS, LABELS, strategy_boxes
 from ..report import titled
 from ..store import load_runs, table
@@ -29,7 +30,7 @@ from ..studies import EFFICIENCY_STRATEGIES, NOISE_STRATEGIES, case_specs, effic
 from ._shared import GA_QUICK, HNN_PAPER, HNN_QUICK, XFEM
 
 __all__ = ["FIGURE", "compute", "efficiency_figure", "generalisation_figure", "noise_figure",
-           "summary_table"]
+           "poles_table", "summary_table"]
 
 FIGURE = Figure(
     "beyond",
@@ -92,10 +93,12 @@ def _case_runs(p: SimpleNamespace, store: Path, processes: int | None) -> Simple
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """The page for its settings ``p`` (:func:`holocrack.companion.settings` of
     ``"beyond"``), runs read from (or computed into) ``store``: ``eff``, ``noise`` (tables),
-    ``means`` (mean E per level), ``gen``, ``long``, ``summary`` (the cases), ``numbers``
+    ``means`` (mean E per level), ``gen``, ``long``, ``summary`` (the cases), ``poles``
+    (:func:`~holocrack.companion.beyond.pole_comparison`, a page record), ``numbers``
     and ``texts`` (glued). The efficiency and noise runs are read last: ``make figures``
     computes them on those pages meanwhile (two notebooks at once)."""
     r = _case_runs(p, store, processes)
+    r.poles = stored(pole_comparison, store, {"cases": p.cases})
     models = {"hnn": p.hnn, "xfem": p.xfem}
     eff_specs = efficiency_specs(p.experiments, p.runs, models, p.ga, FOUR)
     r.eff = table(eff_specs, load_runs(eff_specs, store, processes))
@@ -163,10 +166,36 @@ def _case_numbers(p: SimpleNamespace, r: SimpleNamespace) -> tuple[dict[str, flo
     return numbers, texts
 
 
+def _pole_numbers(poles: pd.DataFrame) -> dict[str, float]:
+    """Per basis: the largest F, the cases at or below the bar 1e-6 and converged, the
+    median and largest degree, the median CPU milliseconds; their ratio."""
+    numbers = {"pole_cases": poles.case.nunique()}
+    for basis, g in poles.groupby("basis"):
+        met = int(((g.F <= 1e-6) & g.converged).sum())
+        numbers |= {f"{basis}_F_max": g.F.max(), f"{basis}_below_bar": met,
+                    f"{basis}_degree_median": g.degree.median(), f"{basis}_degree_max": g.degree.max(),
+                    f"{basis}_ms_median": g.cpu_ms.median()}  # fmt: skip
+    numbers["pole_speedup"] = numbers["polynomials_ms_median"] / numbers["poles_ms_median"]
+    return numbers
+
+
+def poles_table(r: SimpleNamespace):
+    """Degree, F and CPU per shipped case, with the polynomials alone and with the poles."""
+    wide = r.poles.pivot(index="case", columns="basis", values=["degree", "F", "cpu_ms"])
+    wide = wide.reindex(r.poles.case.unique())
+    wide.columns = [f"{q} ({b})" for q, b in wide.columns]
+    styled = wide.style.format({c: "{:.1e}" if c.startswith("F") else "{:.1f}" if c.startswith("cpu")
+                                else "{:.0f}" for c in wide.columns})  # fmt: skip
+    return titled(styled, "The Trefftz model on the shipped cases, with the polynomials alone and "
+                          "with the lightning poles (GA-Trefftz's): the degree it takes, F against "
+                          "the reference FE, CPU ms of one evaluation (strains at the sensors)")
+
+
 def _numbers(p: SimpleNamespace, r: SimpleNamespace) -> tuple[dict[str, float], dict[str, str]]:
     case_numbers, texts = _case_numbers(p, r)
     par = resolve("ga-trefftz").defaults
     numbers = {**_efficiency_numbers(p, r.eff), **_noise_numbers(p, r), **case_numbers,
+               **_pole_numbers(r.poles),
                "hnn_seeds": p.seeds.get("ga-hnn", 0), "trefftz_seeds": p.seeds.get("ga-trefftz", 0),
                "xfem_seeds": p.seeds.get("ga-xfem", 0), "restart_window": par.restart,
                "restart_tol": 100 * search.RESTART_TOL, "n_initial": par.n_initial,
