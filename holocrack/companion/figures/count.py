@@ -27,11 +27,11 @@ __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "c
 
 FIGURE = Figure(
     "count",
-    # the configurations the committed store holds (the study resumes: count_study)
-    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": 3, "layouts": ["grid"],
+    # the configurations per layout the committed store holds (the study resumes: count_study)
+    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 3},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
-    quick={"kinds": ["internal"], "configurations": 1, "levels": [0.05]},
+    quick={"kinds": ["internal"], "configurations": {"grid": 1}, "levels": [0.05]},
     # 4 kinds x 3 configurations x 2 levels (one at 0 % without a crack): 22 counts of about
     # 170 CPU-s and 9 FE solves
     fresh_s=2200,
@@ -49,9 +49,13 @@ MERGED = {"none": 0, "internal": 1, "edge": 1, "internal+internal": 2}
 
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """The page for its settings ``p`` (:func:`holocrack.companion.settings` of ``"count"``):
-    ``runs`` (:func:`holocrack.count_study.count_table`), ``table``, ``numbers``, ``texts``."""
-    runs = cs.count_study(p.kinds, p.configurations, p.layouts, p.levels, Path(store) / "count",
-                          processes)
+    ``runs`` (:func:`holocrack.count_study.count_table`; ``p.configurations`` of each kind per
+    layout), ``table``, ``numbers``, ``texts``."""
+    if not p.configurations or not set(p.configurations) <= set(LAYOUT_LABELS):
+        raise ValueError(f"configurations must map layouts of {list(LAYOUT_LABELS)} to numbers "
+                         f"of configurations, got {p.configurations!r}")
+    runs = pd.concat([cs.count_study(p.kinds, n, [lay], p.levels, Path(store) / "count", processes)
+                      for lay, n in p.configurations.items()], ignore_index=True)
     runs["count_right"] = [MERGED[d] == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
     numbers, texts = count_numbers(runs, p)
     return SimpleNamespace(runs=runs, table=summary_table(runs), numbers=numbers, texts=texts)
@@ -78,7 +82,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
     single = runs[runs.kind == "internal"]
     as_two = fraction(single.decided_kinds == "internal+internal")
     pairs = runs[(runs.kind == "two") & (runs.decided_kinds != "internal+internal")]
-    numbers = {"configurations": p.configurations, "clean_right": c["k"], "clean_runs": c["n"],
+    numbers = {"clean_right": c["k"], "clean_runs": c["n"],
                "clean_E_max": e_max, "noisy_right": m["k"], "noisy_runs": m["n"],
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
                "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL, "level": 100 * LEVEL,
@@ -90,11 +94,24 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
              "noisy_interval": interval_text(100 * m["low"], 100 * m["high"], ".0f") + " %",
              "pairs_as_one": ", ".join(f"configuration {r.index + 1} at {100 * r.noise:g} % "
                                        f"({r.decided_kinds})" for r in pairs.itertuples()) or "none",
-             "layouts": ", ".join(LAYOUT_LABELS[lay] for lay in p.layouts),
+             "configurations": "; ".join(f"{n} on the {LAYOUT_LABELS[lay]}"
+                                         for lay, n in p.configurations.items()),
+             "other_layouts": _other_layouts(runs),
              "kinds": ", ".join({"none": "no crack", "internal": "one internal crack",
                                  "edge": "one edge crack", "two": "two internal cracks"}[k]
                                 for k in p.kinds)}
     return numbers, texts
+
+
+def _other_layouts(runs: pd.DataFrame) -> str:
+    """Per layout other than the grid: the clean runs right and the noisy runs' count right."""
+    out = []
+    for lay, g in runs[runs.layout != "grid"].groupby("layout", sort=False):
+        c, m = fraction(g[g.noise == 0.0].right), fraction(g[g.noise > 0.0].count_right)
+        out.append(f"on the {LAYOUT_LABELS[lay]}'s sensors, the number and kinds are right in "
+                   f"{c['k']} of {c['n']} clean runs, the number in {m['k']} of {m['n']} noisy ones "
+                   f"({interval_text(100 * m['low'], 100 * m['high'], '.0f')} %)")
+    return "; ".join(out) or "not run yet"
 
 
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
