@@ -11,10 +11,18 @@ one-tip Trefftz model (:class:`holocrack.trefftz_edge.EdgeTrefftzModel`):
    seven times cheaper than the full one: enough to rank cracks): the mouth at every
    quarter ``L`` of the boundary, the depths :data:`SCAN_DEPTHS` and angles
    :data:`SCAN_ANGLES` (896 cracks, evaluated at once);
-2. the best :data:`CANDIDATES` distinct cracks of the scan, with the caller's ``starts``
-   (the count gives the edge cracks its internal-crack fit may stand for), refined by least
+2. the best :data:`CANDIDATES` distinct cracks of the scan by their chi-square and the best
+   :data:`CANDIDATES` by Cauchy's robust cost at :data:`ROBUST_SCALE` (the scan point
+   beside a short crack ranked 31st by chi-square and first by the robust cost), with the
+   caller's ``starts`` (the count gives the edge cracks its internal-crack fit may stand
+   for), refined by least
    squares (:func:`scipy.optimize.least_squares`, bounded by :data:`DEPTHS` and
-   :data:`SPREAD`, at most :data:`MAX_NFEV` evaluations each) on the coarse model;
+   :data:`SPREAD`, at most :data:`MAX_NFEV` evaluations each) on the coarse model, once
+   plainly and once with Cauchy's robust loss at :data:`ROBUST_SCALE` (weighted residuals,
+   in units of the noise): a sensor beside the tip, whose strains vary as ``r^(-1/2)``,
+   dominates a plain chi-square and walls its minimum in narrowly, so that a plain
+   refinement from a scan point beside the truth can stall in a neighbouring minimum, and
+   the robust one can settle short of the truth where no sensor is that near;
 3. the best :data:`FINAL` distinct of the starts and their coarse fits, ranked on the full
    model, refined on the full model, its degree frozen at
    the start (:meth:`~holocrack.trefftz_edge.EdgeTrefftzModel.frozen`: a degree that
@@ -41,9 +49,11 @@ from .problem import MIN_GAP, ON_CRACK_TOL, Crack, Problem
 from .trefftz_edge import EdgeTrefftzModel
 
 __all__ = ["CANDIDATES", "COARSE", "CORNER", "DEPTHS", "DIFF_STEP", "FINAL", "MAX_NFEV", "PENALTY",
-           "ROUNDS", "SCAN_ANGLES", "SCAN_DEPTHS", "SPREAD", "edge_crack", "edge_parameters",
+           "ROBUST_SCALE", "ROUNDS", "SCAN_ANGLES", "SCAN_DEPTHS", "SPREAD", "edge_crack", "edge_parameters",
            "fit_edge_crack", "starts_from"]
 
+#: The scale of the coarse refinement's robust loss (weighted residuals, module notes).
+ROBUST_SCALE = 10.0
 #: Depths searched (times L).
 DEPTHS = (0.05, 1.2)
 #: Largest angle (rad) between the crack and the inward normal at its mouth.
@@ -151,12 +161,15 @@ def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
                      for a in SCAN_ANGLES])  # fmt: skip
     ok = [x for x in scan if _admissible(problem, x)]
     eps = coarse.evaluate([edge_crack(x, L) for x in ok], outputs=("strains",)).strains
-    energies = np.sum(weighted_residuals(eps, measured, noise) ** 2, axis=1)
-    firsts = _distinct([ok[i] for i in np.argsort(energies)], CANDIDATES, L)
+    r = weighted_residuals(eps, measured, noise)
+    costs = (np.sum(r**2, axis=1), np.sum(np.log1p((r / ROBUST_SCALE) ** 2), axis=1))
+    firsts = _distinct([x for c in costs for x in _distinct([ok[i] for i in np.argsort(c)], CANDIDATES, L)],
+                       2 * CANDIDATES, L)
     firsts += [np.clip(edge_parameters(c, L), lo, hi) for c in starts]
     residuals = _residuals(problem, measured, noise, coarse)
     xs = firsts + [least_squares(residuals, x, bounds=(lo, hi), max_nfev=MAX_NFEV, x_scale="jac",
-                                 diff_step=DIFF_STEP).x for x in firsts]  # fmt: skip
+                                 diff_step=DIFF_STEP, **robust).x
+                   for x in firsts for robust in ({}, {"loss": "cauchy", "f_scale": ROBUST_SCALE})]
     full = _residuals(problem, measured, noise, model)
     ranked = sorted(xs, key=lambda x: float(np.sum(full(x) ** 2)))
     best = min((_polished(problem, measured, noise, model, x, lo, hi)

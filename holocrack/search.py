@@ -36,7 +36,7 @@ from .run import GENES
 from .stops import FUTILE_STARTS, StopRules, stagnant, stop_reason
 from .strategies import Strategy
 
-__all__ = ["AGREE", "POLISH_ROUNDS", "RESTART_TOL", "SCREEN", "Search", "distinct"]
+__all__ = ["AGREE", "FRESH_POLISHED", "POLISH_ROUNDS", "RESTART_TOL", "SCREEN", "Search", "distinct"]
 
 #: Relative improvement of the best fitness below which the search counts as stalled
 #: (``GAParameters.restart``).
@@ -45,6 +45,8 @@ RESTART_TOL = 0.01
 SCREEN = 10
 #: The most least-squares refinements one polish chains (``GAParameters.polish``).
 POLISH_ROUNDS = 4
+#: The distinct cracks of a fresh start's screened population that are refined.
+FRESH_POLISHED = 3
 #: Two starts found the same crack when their best cracks' tips lie within this many half
 #: lengths of each other (either tip order), the termination radius of the benchmarks.
 AGREE = 0.1
@@ -206,24 +208,35 @@ class Search:
             return self.kept
         return self.pop[0]
 
-    def polish(self) -> None:
-        """The best crack refined by least squares (:func:`holocrack.refine.refine`) takes
-        the place of the worst, when it is better than the best; the phase it interrupted goes
-        on in the same generation."""
-        crack, fit = Crack.from_array(self.pop[0].genes), self.pop[0].key
-        for _ in range(POLISH_ROUNDS):  # each round refreezes the model's degree at its start
+    def _refined(self, member: Member) -> Member | None:
+        """``member`` refined by least squares (:func:`holocrack.refine.refine`), each round
+        refreezing the model's degree at its start, evaluated; ``None`` where it is not
+        better by :data:`RESTART_TOL`."""
+        crack, fit = Crack.from_array(member.genes), member.key
+        for _ in range(POLISH_ROUNDS):
             ref = refine(self.problem, self.evaluate.measured, crack, self.evaluate.model)
             self.evaluate.evaluations += ref.extra["evaluations"]
             if not ref.fitness < fit * (1.0 - RESTART_TOL):
                 break
             crack, fit = ref.crack, ref.fitness
-        new = self.evaluate([crack.as_array()], ["refined"], self.generation)
-        self.pop = ranked(self.pop[:-1] + new) if new[0].key < self.pop[0].key else self.pop
+        if fit == member.key:
+            return None
+        return self.evaluate([crack.as_array()], ["refined"], self.generation)[0]
+
+    def polish(self) -> None:
+        """The best crack refined (:meth:`_refined`) takes the place of the worst, when it is
+        better than the best; the phase it interrupted goes on in the same generation."""
+        new = self._refined(self.pop[0])
+        if new is not None and new.key < self.pop[0].key:
+            self.pop = ranked(self.pop[:-1] + [new])
         self.phase, self.polished, self.mark = self.resume, True, len(self.gen_rows)
 
     def fresh_start(self) -> None:
-        """The generation after a restart: the best ``N_I`` of ``SCREEN x N_I`` random cracks
-        (polished with ``polish``), the long range again."""
+        """The generation after a restart: the best ``N_I`` of ``SCREEN x N_I`` random cracks,
+        the long range again. With ``polish``, the best :data:`FRESH_POLISHED` distinct of
+        them are refined, each taking the place of the worst when better than it was (a
+        narrow basin, a short crack's, is reached from a screened crack beside it, not
+        always from the best), then the best is polished."""
         par = self.par
         genes = [c.as_array() for c in random_cracks(par.n_initial * SCREEN, self.problem.search,
                                                      self.rng)]  # fmt: skip
@@ -231,10 +244,14 @@ class Search:
                                         epochs=par.epochs))[: par.n_initial]  # fmt: skip
         self.segment = len(self.gen_rows)
         self.resume = "long"
-        if par.polish:
-            self.polish()
-        else:
+        if not par.polish:
             self.phase, self.mark = "long", self.segment
+            return
+        for m in distinct(self.pop)[1:FRESH_POLISHED]:
+            new = self._refined(m)
+            if new is not None:
+                self.pop = ranked(self.pop[:-1] + [new])
+        self.polish()
 
     def long_range(self) -> None:
         """Elitism, crossover, mutation and (every ``T`` generations) refill (Fig. 2)."""

@@ -123,17 +123,20 @@ def test_a_decided_fit_that_does_not_explain_the_data_is_said_first(capsys):
     assert first.startswith("WARNING: The decided cracks do not explain the data (chi-square test, p = ")
 
 
-def test_an_edge_crack_is_fitted_by_its_mouth_depth_and_angle():
+@pytest.mark.parametrize("index", [0, 1])
+def test_an_edge_crack_is_fitted_by_its_mouth_depth_and_angle(index):
     """The count's edge hypothesis (:func:`holocrack.edge_search.fit_edge_crack`) on the
     one-tip Trefftz model's own data of a random edge crack, noise free, on the 6 x 6 grid:
     the crack back to 1e-3 L (the refinement's degree is frozen at its start, so the fit
-    stops short of round-off: measured 1e-4 L)."""
+    stops short of round-off: measured 1e-4 L). The second is short (depth 0.16 L): its
+    scan point ranks 31st by chi-square, first by the robust cost (the fit was 1.65 L off
+    when the scan ranked by chi-square alone)."""
     from holocrack.edge_search import fit_edge_crack
     from holocrack.edge_study import random_edge_cracks
     from holocrack.trefftz_edge import EdgeTrefftzModel
 
     p = problem("grid")
-    truth = random_edge_cracks(1, 0)[0]
+    truth = random_edge_cracks(2, 0)[index]
     data = EdgeTrefftzModel(p).evaluate([truth], outputs=("strains",)).strains[0]
     crack, chi2 = fit_edge_crack(p, data, 0.01)
     assert np.max(np.abs(crack.as_array() - truth.as_array())) <= 1e-3

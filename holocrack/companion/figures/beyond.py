@@ -199,7 +199,7 @@ def _numbers(p: SimpleNamespace, r: SimpleNamespace) -> tuple[dict[str, float], 
                "hnn_seeds": p.seeds.get("ga-hnn", 0), "trefftz_seeds": p.seeds.get("ga-trefftz", 0),
                "xfem_seeds": p.seeds.get("ga-xfem", 0), "restart_window": par.restart,
                "restart_tol": 100 * search.RESTART_TOL, "n_initial": par.n_initial,
-               "screen_size": search.SCREEN * par.n_initial}
+               "screen_size": search.SCREEN * par.n_initial, "fresh_polished": search.FRESH_POLISHED}
     return numbers, texts
 
 
