@@ -36,6 +36,8 @@ __all__ = ["accuracy_rows", "cost_rows", "detection_rows", "map_rows", "posterio
            "run_bench"]
 
 Row = tuple[str, float, str]
+#: The seeds of GA-Trefftz's runs on short_corner (its narrow basin: a seed may miss it).
+SHORT_CORNER_SEEDS = (0, 1, 2)
 
 
 def _best(fn: Callable[[], object], reps: int) -> float:
@@ -159,8 +161,9 @@ def accuracy_rows() -> list[Row]:
 
 def detection_rows(seed: int = 0) -> list[Row]:
     """One full experiment-I detection per strategy, and GA-Trefftz on the shipped case
-    short_corner (0.1 L long, centred 0.3 L from two edges) with and without the poles: CPU seconds,
-    generations, evaluations, converged (and E there)."""
+    short_corner (0.1 L long, centred 0.3 L from two edges) with and without the poles on
+    :data:`SHORT_CORNER_SEEDS`: CPU seconds, generations, evaluations, converged (and E
+    there; on short_corner the seeds converged and the median)."""
     exp = experiment(1)
     rows: list[Row] = []
     for strategy in STRATEGIES:
@@ -173,12 +176,14 @@ def detection_rows(seed: int = 0) -> list[Row]:
     problem, crack = case("short_corner")
     for label, poles in (("poles (its default)", "auto"), ("polynomials alone", False)):
         model = TrefftzModel(problem, poles=poles)
-        o = detect(None, problem, "ga-trefftz", seed=seed, target=crack, model=model).outcome
+        outs = [detect(None, problem, "ga-trefftz", seed=s, target=crack, model=model).outcome
+              for s in SHORT_CORNER_SEEDS]
+        hits = sum(o["stop"] == "radius" for o in outs)
         rows += [
-            (f"ga-trefftz, {label}, short_corner, seed {seed}: CPU", o["cpu_seconds"], "s"),
-            (f"ga-trefftz, {label}, short_corner: generations / evaluations / converged / E",
-             float(o["generations"]), f"gen, {o['evaluations']} eval, {o['converged']}, "
-                                      f"E {o['detection_error']:.2g} L"),
+            (f"ga-trefftz, {label}, short_corner, seeds {SHORT_CORNER_SEEDS}: median CPU",
+             float(np.median([o["cpu_seconds"] for o in outs])), "s"),
+            (f"ga-trefftz, {label}, short_corner: seeds converged / median E",
+             float(hits), f"of {len(outs)}, E {np.median([o['detection_error'] for o in outs]):.2g} L"),
         ]  # fmt: skip
     return rows
 

@@ -24,12 +24,16 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
      random pairs, pairs of the one-crack fit and a random crack;
   2. seeds refined jointly by least squares (:func:`scipy.optimize.least_squares`, bounded
      by the search box) with the Trefftz model of several cracks
-     (:mod:`holocrack.trefftz_cracks`), which includes the interaction: the one-crack fit
-     with the crack that explains what it leaves (:func:`_explaining`); the pairs that one
-     crack may stand for (:func:`_split`: parallel copies to either side, two halves); the
-     :data:`CANDIDATES` best distinct pairs of the evolution's last population;
-  3. up to :data:`ROUNDS` rounds that search each crack of the best pair again in what the
-     other leaves unexplained, while the chi-square falls.
+     (:mod:`holocrack.trefftz_cracks`) at :data:`REFINE_DEGREE`, which includes the
+     interaction: the one-crack fit with the second crack that best explains the data beside
+     it (:func:`_second_crack`: a scan of centres, directions and lengths, then an evolution
+     seeded with its best, both with the several-crack model: where the cracks interact, the
+     superposition misplaces the weaker one); the pairs that one crack may stand for
+     (:func:`_split`: parallel copies to either side, two halves); the :data:`CANDIDATES`
+     best distinct pairs of the evolution's last population;
+  3. up to :data:`ROUNDS` rounds that search each crack of the best pair again with the
+     other fixed (:func:`_second_crack`), while the chi-square falls;
+  4. the best pair refined once more at the model's default degree (its final fit's).
 
 An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
 search space's minimum length or through a sensor) costs :data:`PENALTY` in the surrogate and
@@ -43,6 +47,7 @@ cracks only.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -62,7 +67,7 @@ from .refine import refine
 from .run import GENES
 from .stops import StopRules
 from .trefftz import TrefftzModel
-from .trefftz_cracks import CracksTrefftz
+from .trefftz_cracks import DEGREE, CracksTrefftz
 
 __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
            "count_cracks", "uncracked_strains"]
@@ -71,8 +76,15 @@ __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE"
 MAX_CRACKS = 2
 #: Degree of the single-crack Trefftz model in the two-crack surrogate.
 SURROGATE_DEGREE = 16
-#: Degree of the several-crack model in the refinement (its final fit: the model's default).
+#: Degree of the several-crack model in the seeds' refinements (the last one's: the model's
+#: default, :data:`holocrack.trefftz_cracks.DEGREE`).
 REFINE_DEGREE = 24
+#: Generations of the second crack's evolution (:func:`_second_crack`), and its population
+#: over 4 (scipy's ``popsize``).
+SECOND_GENERATIONS, SECOND_POPSIZE = 30, 10
+#: The second crack's scan (:func:`_scan`): centres per side of its grid, directions, half
+#: lengths (times L).
+SCAN_CENTRES, SCAN_ANGLES, SCAN_HALF = 8, 4, (0.1, 0.2)
 #: Distinct pairs of the evolution's last population refined exactly.
 CANDIDATES = 3
 #: Offsets (times L) of the parallel pairs seeded from the one-crack fit.
@@ -180,20 +192,21 @@ def _distinct(population: np.ndarray, energies: np.ndarray, n: int, L: float) ->
     return chosen
 
 
-def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: np.ndarray):
+def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: np.ndarray,
+                  degree: int = REFINE_DEGREE):  # fmt: skip
     """The least-squares refinement (module notes) of the pair ``start`` (8,): its genes
-    and chi-square with the several-crack model at :data:`REFINE_DEGREE`."""
+    and chi-square with the several-crack model at ``degree``."""
     s = problem.search
     lo = np.tile([s.x_min, s.y_min], 4)
     hi = np.tile([s.x_max, s.y_max], 4)
-    model = CracksTrefftz(problem, degree=REFINE_DEGREE)
+    model = CracksTrefftz(problem, degree=degree)
     flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
 
     def residuals(p: np.ndarray) -> np.ndarray:
         pair = (Crack.from_array(p[:4]), Crack.from_array(p[4:]))
         if not _admissible(problem, pair):
             return np.full(3 * problem.sensors.n, flat)
-        eps = model.fit_at(pair, REFINE_DEGREE).strains(problem.sensors.z, problem)
+        eps = model.fit_at(pair, degree).strains(problem.sensors.z, problem)
         return weighted_residuals(eps, measured, noise)
 
     sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
@@ -207,14 +220,43 @@ def _chi2(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple[Cr
     return float(np.sum(weighted_residuals(eps, measured, noise) ** 2))
 
 
-def _explaining(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack, seed: int) -> Crack:
-    """The single crack that the target-free GA-Trefftz detection finds in what ``fixed``
-    leaves unexplained: ``measured - eps(fixed) + eps_0`` (exact where the cracks do not
-    interact)."""
-    rest = measured - TrefftzModel(problem).evaluate([fixed], outputs=("strains",)).strains[0] \
-        + uncracked_strains(problem)
-    out = detect(rest, problem, "ga-trefftz", seed, refine=False, stops=StopRules(noise=noise)).outcome
-    return Crack.from_array(np.array([out[g] for g in GENES]))
+def _scan(problem: Problem, chi2) -> np.ndarray:
+    """The second crack's scan: cracks (M, 4) centred on a :data:`SCAN_CENTRES` square grid
+    of the search box, in :data:`SCAN_ANGLES` directions and of the half lengths
+    :data:`SCAN_HALF` (times L), best ``chi2`` first (an inadmissible crack's last)."""
+    s, L = problem.search, problem.plate.L
+    xs = np.linspace(s.x_min, s.x_max, SCAN_CENTRES + 2)[1:-1]
+    ys = np.linspace(s.y_min, s.y_max, SCAN_CENTRES + 2)[1:-1]
+    angles = np.pi * np.arange(SCAN_ANGLES) / SCAN_ANGLES
+    scan = itertools.product(xs, ys, angles, SCAN_HALF)
+    genes = np.array([Crack(complex(x, y) + h * L * np.exp(1j * t),
+                            complex(x, y) - h * L * np.exp(1j * t)).as_array()
+                      for x, y, t, h in scan])  # fmt: skip
+    return genes[np.argsort([chi2(g) for g in genes], kind="stable")]
+
+
+def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack, seed: int) -> Crack:
+    """The crack that, beside ``fixed``, best explains ``measured``, with the several-crack
+    model at :data:`SURROGATE_DEGREE` (the cracks' interaction included: a crack whose tip
+    nears the other's faces leaves a residual no single crack explains): a differential
+    evolution over its tips (seeded, :data:`SECOND_GENERATIONS` generations), its first
+    population half the best of the scan (:func:`_scan`), half random."""
+    s, rng = problem.search, np.random.default_rng(seed)
+    model = CracksTrefftz(problem, degree=SURROGATE_DEGREE)
+
+    def chi2(x: np.ndarray) -> float:
+        pair = (fixed, Crack.from_array(x))
+        if not _admissible(problem, pair):
+            return PENALTY
+        eps = model.fit_at(pair, SURROGATE_DEGREE).strains(problem.sensors.z, problem)
+        return float(np.sum(weighted_residuals(eps, measured, noise) ** 2))
+
+    bounds = [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(4 * SECOND_POPSIZE, 4))
+    init[: 2 * SECOND_POPSIZE] = _scan(problem, chi2)[: 2 * SECOND_POPSIZE]
+    de = differential_evolution(chi2, bounds, init=init, maxiter=SECOND_GENERATIONS, seed=rng,
+                                polish=False, updating="deferred", tol=0)  # fmt: skip
+    return Crack.from_array(de.x)
 
 
 def _split(c: Crack, L: float) -> list[np.ndarray]:
@@ -247,19 +289,20 @@ def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack
     de = differential_evolution(_surrogate(problem, measured, noise), bounds, init=init,
                                 maxiter=generations, seed=rng, polish=False, vectorized=True,
                                 updating="deferred", tol=0)  # fmt: skip
-    seeds = [np.r_[one.as_array(), _explaining(problem, measured, noise, one, seed).as_array()]]
+    seeds = [np.r_[one.as_array(), _second_crack(problem, measured, noise, one, seed).as_array()]]
     seeds += _split(one, problem.plate.L)
     seeds += _distinct(de.population, de.population_energies, CANDIDATES, problem.plate.L)
     best = min((_refined_pair(problem, measured, noise, x) for x in seeds), key=lambda r: r[1])
     for _ in range(ROUNDS):
         pair = (Crack.from_array(best[0][:4]), Crack.from_array(best[0][4:]))
-        tries = [np.r_[_explaining(problem, measured, noise, pair[1 - k], seed).as_array(),
+        tries = [np.r_[_second_crack(problem, measured, noise, pair[1 - k], seed).as_array(),
                        pair[1 - k].as_array()] for k in (0, 1)]  # fmt: skip
         new = min((_refined_pair(problem, measured, noise, x) for x in tries), key=lambda r: r[1])
         if new[1] >= best[1] * (1 - 1e-3):
             break
         best = new
-    return Crack.from_array(best[0][:4]), Crack.from_array(best[0][4:])
+    p = _refined_pair(problem, measured, noise, best[0], DEGREE)[0]  # at the final fit's degree
+    return Crack.from_array(p[:4]), Crack.from_array(p[4:])
 
 
 def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tuple[tuple, float],

@@ -13,7 +13,7 @@ import pytest
 import holocrack as hc
 from holocrack import detect
 from holocrack.problem import Crack, Plate, Problem, SearchSpace
-from holocrack.refine import CHI2_95_2D, refine, uncertainty
+from holocrack.refine import CHI2_95_2D, Residuals, refine, uncertainty
 from holocrack.run import GENES
 from holocrack.stops import PAPER_STOPS, StopRules, stop_reason
 from holocrack.trefftz import TrefftzModel
@@ -245,4 +245,10 @@ def test_a_refinement_that_steps_through_a_sensor_steps_back():
     run = detect(strains["grid"], p, "ga-trefftz", 0, refine=True, stops=StopRules(noise=0.01))
     best = Crack.from_array(np.array([run.outcome["refined"][g] for g in GENES]))
     assert not np.any(p.on_crack(best))
-    assert run.outcome["refined"]["fitness"] <= run.outcome["best_fitness"]
+    # the refinement lowers the misfit it minimises, the residuals weighted by eq. (19)'s scale
+    # (F of eq. (13) weighs them otherwise, and may rise by a little)
+    model, res = TrefftzModel(p), Residuals(TrefftzModel(p), strains["grid"], p.plate.L)
+    start = Crack.from_array(np.array([run.outcome[g] for g in GENES]))
+    weighted = [np.sum(res.weigh(model.evaluate([c], outputs=("strains",)).strains) ** 2)
+                for c in (best, start)]
+    assert weighted[0] <= weighted[1] * (1 + 1e-9)

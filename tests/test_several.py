@@ -195,3 +195,21 @@ def test_the_most_cracks_bounds_the_hypotheses(capsys):
             count_cracks(e.problem, e.problem.sensors.strains, 0.01, max_cracks=bad)
     assert cli.main(["detect", "--experiment", "1", "--max-cracks", "1"]) == 2
     assert "--max-cracks goes with --count" in capsys.readouterr().err
+
+
+def test_the_second_crack_is_found_where_the_cracks_interact():
+    """The count study's two-crack configuration 5 (index 4): a crack along the load whose
+    lower tip lies 0.06 L from the other crack's faces. Beside the other crack, the second is
+    found within 0.05 L (measured 0.02 L); the residual's single-crack detection, taking the
+    cracks' fields as superposed, put it 0.33 L away (before this search)."""
+    from holocrack.calibration import layout_problem
+    from holocrack.count_study import configurations
+    from holocrack.fem import solve
+    from holocrack.problem import Plate
+    from holocrack.several import _second_crack
+
+    weak, strong = configurations("two", 10)[4]
+    p = layout_problem("grid", Plate())
+    strains = solve(p.plate, [weak, strong]).at(p.sensors.z)[0]
+    found = _second_crack(p, strains, 0.01, strong, 0)
+    assert detection_error(found, weak) <= 0.05
