@@ -36,7 +36,7 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
   4. the best pair refined once more at the model's default degree (its final fit's).
 
 An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
-search space's minimum length or through a sensor) costs :data:`PENALTY` in the surrogate and
+search space's minimum length or through a sensor) costs :data:`PENALTY` in the evolutions and
 a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
 each refinement by :data:`MAX_NFEV` evaluations. ``max_cracks`` (default and at most
 :data:`MAX_CRACKS`) bounds the hypotheses' number of cracks: 1 leaves out the two cracks (and
@@ -143,12 +143,21 @@ def uncracked_strains(problem: Problem) -> np.ndarray:
     return np.broadcast_to(eps, (problem.sensors.n, 3)).copy()
 
 
-def _admissible(problem: Problem, cracks: tuple[Crack, ...]) -> bool:
+def _cracks(problem: Problem, genes: np.ndarray) -> tuple[Crack, ...] | None:
+    """The cracks of ``genes`` (4 k,) where the searches admit them (each crack in the search
+    space and off every sensor, the rules of :func:`holocrack.cracks.check_cracks`), else
+    ``None``: a crack shorter than the search space's minimum too, a zero-length one
+    included (an evolution's step clipped to its bounds can put both tips in one corner)."""
+    g = np.asarray(genes, dtype=float).reshape(-1, 4)
+    if np.any(np.hypot(g[:, 0] - g[:, 2], g[:, 1] - g[:, 3]) < problem.search.min_length):
+        return None
+    cracks = tuple(Crack.from_array(x) for x in g)
     try:
         check_cracks(problem, cracks)
     except ValueError:
-        return False
-    return all(problem.search.admits(c) and not np.any(problem.on_crack(c)) for c in cracks)
+        return None
+    clear = all(problem.search.admits(c) and not np.any(problem.on_crack(c)) for c in cracks)
+    return cracks if clear else None
 
 
 def _surrogate(problem: Problem, measured: np.ndarray, noise: float):
@@ -157,8 +166,8 @@ def _surrogate(problem: Problem, measured: np.ndarray, noise: float):
     eps0 = uncracked_strains(problem)
 
     def chi2(x: np.ndarray) -> np.ndarray:
-        pairs = [(Crack.from_array(p[:4]), Crack.from_array(p[4:])) for p in x.T]
-        ok = [i for i, pair in enumerate(pairs) if _admissible(problem, pair)]
+        pairs = [_cracks(problem, p) for p in x.T]
+        ok = [i for i, pair in enumerate(pairs) if pair is not None]
         out = np.full(len(pairs), PENALTY)
         if ok:
             eps = model.evaluate([c for i in ok for c in pairs[i]], outputs=("strains",)).strains
@@ -203,8 +212,8 @@ def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: n
     flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
 
     def residuals(p: np.ndarray) -> np.ndarray:
-        pair = (Crack.from_array(p[:4]), Crack.from_array(p[4:]))
-        if not _admissible(problem, pair):
+        pair = _cracks(problem, p)
+        if pair is None:
             return np.full(3 * problem.sensors.n, flat)
         eps = model.fit_at(pair, degree).strains(problem.sensors.z, problem)
         return weighted_residuals(eps, measured, noise)
@@ -245,8 +254,8 @@ def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: C
     model = CracksTrefftz(problem, degree=SURROGATE_DEGREE)
 
     def chi2(x: np.ndarray) -> float:
-        pair = (fixed, Crack.from_array(x))
-        if not _admissible(problem, pair):
+        pair = _cracks(problem, np.r_[fixed.as_array(), x])
+        if pair is None:
             return PENALTY
         eps = model.fit_at(pair, SURROGATE_DEGREE).strains(problem.sensors.z, problem)
         return float(np.sum(weighted_residuals(eps, measured, noise) ** 2))

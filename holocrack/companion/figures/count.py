@@ -17,7 +17,10 @@ import numpy as np
 import pandas as pd
 
 from ... import count_study as cs
-from ...calibration import LAYOUT_LABELS, fraction
+from ...calibration import LAYOUT_LABELS, fraction, layout_problem
+from ...cracks import segment_distance
+from ...problem import Plate
+from ...trefftz_cracks import DEGREE, CracksTrefftz
 from ..figure import Figure
 from ..plotting import COLORS
 from ..verdicts import LEVEL, interval_text, unresolved
@@ -97,10 +100,26 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
              "configurations": "; ".join(f"{n} on the {LAYOUT_LABELS[lay]}"
                                          for lay, n in p.configurations.items()),
              "other_layouts": _other_layouts(runs),
+             "clean_misses": _clean_misses(clean, p),
              "kinds": ", ".join({"none": "no crack", "internal": "one internal crack",
                                  "edge": "one edge crack", "two": "two internal cracks"}[k]
                                 for k in p.kinds)}
     return numbers, texts
+
+
+def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
+    """Per two-crack clean run right in number but with ``E`` above :data:`TOL`: the gap
+    between its true cracks (:func:`holocrack.cracks.segment_distance`) and the rms traction
+    misfit of the several-crack model on the plate's edges and the cracks' faces there (its
+    ``residual`` at :data:`holocrack.trefftz_cracks.DEGREE`, times the load)."""
+    out, problem = [], layout_problem("grid", Plate())
+    for r in clean[(clean.kind == "two") & (clean.E_max > TOL)].itertuples():
+        truth = cs.configurations("two", p.configurations["grid"])[r.index]
+        misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
+        out.append(f"configuration {r.index + 1} (E {r.E_max:.2g} L; a tip "
+                   f"{segment_distance(*truth) / problem.plate.L:.2g} L from the other crack's "
+                   f"faces, where the model's traction misfit is {100 * misfit:.1f} % of the load)")
+    return "; ".join(out) or "none"
 
 
 def _other_layouts(runs: pd.DataFrame) -> str:
