@@ -31,13 +31,13 @@ __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "c
 FIGURE = Figure(
     "count",
     # the configurations per layout the committed store holds (the study resumes: count_study)
-    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 3},
+    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 10},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"kinds": ["internal"], "configurations": {"grid": 1}, "levels": [0.05]},
-    # 4 kinds x 3 configurations x 2 levels (one at 0 % without a crack): 22 counts of about
-    # 170 CPU-s and 9 FE solves
-    fresh_s=2200,
+    # 4 kinds x 10 configurations x 2 levels (one at 0 % without a crack): 71 counts of about
+    # 140 CPU-s and 30 FE solves, two processes
+    fresh_s=5300,
     files=("count",),
     numbers="count",
     book_figures=("count",),
@@ -108,17 +108,21 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
 
 
 def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
-    """Per two-crack clean run right in number but with ``E`` above :data:`TOL`: the gap
-    between its true cracks (:func:`holocrack.cracks.segment_distance`) and the rms traction
-    misfit of the several-crack model on the plate's edges and the cracks' faces there (its
-    ``residual`` at :data:`holocrack.trefftz_cracks.DEGREE`, times the load)."""
+    """Per clean run right in number and kinds but with ``E`` above :data:`TOL`: its kind,
+    ``E``, whether its fit is explained, and for two cracks the gap between the true ones
+    (:func:`holocrack.cracks.segment_distance`) and the rms traction misfit of the
+    several-crack model on the plate's edges and the cracks' faces there (its ``residual`` at
+    :data:`holocrack.trefftz_cracks.DEGREE`, times the load)."""
     out, problem = [], layout_problem("grid", Plate())
-    for r in clean[(clean.kind == "two") & (clean.E_max > TOL)].itertuples():
-        truth = cs.configurations("two", p.configurations["grid"])[r.index]
-        misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
-        out.append(f"configuration {r.index + 1} (E {r.E_max:.2g} L; a tip "
-                   f"{segment_distance(*truth) / problem.plate.L:.2g} L from the other crack's "
-                   f"faces, where the model's traction misfit is {100 * misfit:.1f} % of the load)")
+    names = {"internal": "one internal crack", "edge": "one edge crack", "two": "two cracks"}
+    for r in clean[clean.E_max > TOL].itertuples():
+        why = "" if r.explained else ", its fit not explained"
+        if r.kind == "two":
+            truth = cs.configurations("two", p.configurations["grid"])[r.index]
+            misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
+            why += (f"; a tip {segment_distance(*truth) / problem.plate.L:.2g} L from the other "
+                    f"crack's faces, where the model's traction misfit is {100 * misfit:.1f} % of the load")
+        out.append(f"{names[r.kind]}, configuration {r.index + 1} (E {r.E_max:.2g} L{why})")
     return "; ".join(out) or "none"
 
 
