@@ -139,7 +139,8 @@ def test_start_order_and_needs_name_every_notebook_once():
         assert name in hc.NOTEBOOKS and set(needs) <= set(hc.NOTEBOOKS) - {name}
         # a notebook starts after what it needs, so START_ORDER never waits on a later one
         assert all(START_ORDER.index(d) < START_ORDER.index(name) for d in needs)
-    assert START_ORDER[-1] == "differences" and START_ORDER[0] == "calibration"
+    # the longest from an empty store first: the count page's 114 counts (fresh_s 7000 s)
+    assert START_ORDER[-1] == "differences" and START_ORDER[0] == "count"
 
 
 def test_start_order_longest_first_after_what_it_needs():

@@ -31,13 +31,13 @@ __all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "c
 FIGURE = Figure(
     "count",
     # the configurations per layout the committed store holds (the study resumes: count_study)
-    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 10},
+    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 10, "I": 6},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"kinds": ["internal"], "configurations": {"grid": 1}, "levels": [0.05]},
-    # 4 kinds x 10 configurations x 2 levels (one at 0 % without a crack): 71 counts of about
-    # 140 CPU-s and 30 FE solves, two processes
-    fresh_s=5300,
+    # 4 kinds x 10 (grid) and 6 (I) configurations x 2 levels (one at 0 % without a crack):
+    # 71 + 43 counts of about 140 and 70 CPU-s and 30 FE solves, two processes
+    fresh_s=7000,
     files=("count",),
     numbers="count",
     book_figures=("count",),
