@@ -7,11 +7,10 @@ Adam; here ``chi`` and ``gamma`` are polynomials of degree ``K`` in the crack fr
 
     chi = sum_k c_k q_k(z_hat),   gamma = sum_k d_k q_k(z_hat),   c_k, d_k complex,
 
-and because ``g_chk = sum_k conj(c_k) q_chk_k`` the stresses are *R-linear* in the
-coefficients: the boundary traction misfit (eq. (9), as an integral over the
-boundary) is a linear least-squares problem in the ``4 (K + 1)`` real unknowns
-``Re c_k, Im c_k, Re d_k, Im d_k`` (less the three that only add a rigid motion: ``d_0`` and
-``Im d_1``). This is the classical Trefftz method.
+and because ``g_chk = sum_k conj(c_k) q_chk_k`` the stresses are *R-linear* in the coefficients:
+the boundary traction misfit (eq. (9), a boundary integral) is a linear least-squares problem
+in the ``4 (K + 1)`` real unknowns ``Re c_k, Im c_k, Re d_k, Im d_k`` (less the three that
+only add a rigid motion: ``d_0`` and ``Im d_1``). This is the classical Trefftz method.
 
 The basis ``q_k`` is the Vandermonde-with-Arnoldi basis (Brubeck, Nakatsukasa and Trefethen,
 SIAM Review 2021; :mod:`holocrack.trefftz_basis`): the polynomials orthonormal on the
@@ -33,11 +32,8 @@ Poles (``poles=True``, issue 23; :mod:`holocrack.trefftz_poles`). A tip near an 
 the continued field's singularity at its mirror image, outside the boundary, where the
 polynomials converge slowly; lightning poles on the tips' images, paired so that
 ``omega_hat`` stays holomorphic in the plate, lead the columns at every degree, each crack's
-nodes graded toward its tips' feet on the edges (stages :data:`POLE_STAGES`). Measured on
-54 random admissible cracks (population 9, strains only, ``make bench``): 2.0 ms an
-evaluation against 12 ms with the polynomials alone; every shipped case converges at degree
-8 or 14. ``poles="auto"`` (GA-Trefftz's, :mod:`holocrack.strategies`) takes them under
-tractions and leaves them out in grips, where the jaws' corners limit the convergence.
+nodes graded toward its tips' feet on the edges (the automatic degree's stages
+:data:`POLE_STAGES`; their cost: ``make bench``). ``poles="auto"`` is GA-Trefftz's.
 
 Outputs (:meth:`TrefftzModel.evaluate`): strains and displacements at the points, the rigid
 motion removed the way the reference FE removes it (zero mean displacement and zero mean
@@ -195,10 +191,9 @@ class TrefftzModel:
     n_boundary : Gauss nodes on the boundary, a quarter per edge (default ``4 (K + 16)``
         for each stage's largest degree ``K``).
     basis : ``"arnoldi"``, the only one (monomials lose conditioning near the corners).
-    poles : add the lightning poles at the tips' images in the edges
-        (:mod:`holocrack.trefftz_poles`) to the polynomials, with the automatic degree's
-        stages :data:`POLE_STAGES`; default ``False``; refused in grips (their jaws' corners
-        limit the convergence there); ``"auto"``: poles under tractions, none in grips.
+    poles : the lightning poles (module notes) beside the polynomials, default ``False``;
+        refused in grips (their jaws' corners limit the convergence); ``"auto"``: poles
+        under tractions, none in grips.
     """
 
     supports_transfer = False

@@ -115,10 +115,12 @@ def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
     :data:`holocrack.trefftz_cracks.DEGREE`, times the load)."""
     out, problem = [], layout_problem("grid", Plate())
     names = {"internal": "one internal crack", "edge": "one edge crack", "two": "two cracks"}
-    for r in clean[clean.E_max > TOL].itertuples():
+    misses = clean[clean.E_max > TOL]
+    pairs = cs.configurations("two", p.configurations["grid"]) if (misses.kind == "two").any() else []
+    for r in misses.itertuples():
         why = "" if r.explained else ", its fit not explained"
         if r.kind == "two":
-            truth = cs.configurations("two", p.configurations["grid"])[r.index]
+            truth = pairs[r.index]
             misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
             why += (f"; a tip {segment_distance(*truth) / problem.plate.L:.2g} L from the other "
                     f"crack's faces, where the model's traction misfit is {100 * misfit:.1f} % of the load")
