@@ -8,6 +8,11 @@ duplicates the crack's nodes *and the mouth's* (its ``OpenBoundaryPhysicalGroup`
 mouth opens. The mesh is graded from ``h_tip`` at the tip and at the mouth (whose two corners,
 between the free edge and the free crack face, are weakly singular) to ``h_boundary``.
 
+Other cracks beside it (``others``): edge cracks as it is (every mouth splits its edge and
+opens), internal cracks (:class:`holocrack.problem.Crack`) as in :func:`holocrack.mesh.mesh_plate`
+(their tips not duplicated), all in the same physical group; the internal cracks' SIFs are
+:mod:`holocrack.fem`'s.
+
 ``K_I, K_II`` at the tip by the same interaction integral (:func:`tip_sif`, the domain form of
 :mod:`holocrack.fracture` over an annulus about the tip of outer radius ``0.8 min(a/2, gap)``,
 ``gap`` the tip's distance to the boundary). The check of ``tests/test_edge.py``: a tall
@@ -31,18 +36,21 @@ import skfem
 from skfem.models.elasticity import linear_elasticity
 
 from .edge import EdgeCrack
+from .cracks import segment_distance
 from .fem import (
     GRADING,
     H_BOUNDARY,
     H_TIP,
     FESolution,
+    _gap,
     _remove_rigid_motion,
+    _sif,
     _solve_supported,
 )
 from .fem_loads import load_vector
 from .fracture import interaction_density, sif_from_interaction
 from .mesh import _CRACK_GROUP, CrackMesh, _sizes, _triangulation
-from .problem import Plate
+from .problem import Crack, Plate
 
 __all__ = ["TADA_ACCURACY", "mesh_edge_plate", "solve_edge", "tada_sen", "tip_sif"]
 
@@ -69,26 +77,36 @@ def tada_sen(a_over_b: float) -> float:
             / math.cos(h))  # fmt: skip
 
 
-def _outline(crack: EdgeCrack, W: float, H: float) -> list[tuple[float, float]]:
-    """The plate's corners counter-clockwise from ``(-W, -H)``, the mouth inserted on its edge."""
+def _outline(cracks: list[EdgeCrack], W: float, H: float) -> list[tuple[float, float]]:
+    """The plate's corners counter-clockwise from ``(-W, -H)``, every crack's mouth inserted
+    on its edge (in order along it)."""
     corners = [(-W, -H), (W, -H), (W, H), (-W, H)]
-    after = {"bottom": 0, "right": 1, "top": 2, "left": 3}[crack.edge(W, H)]
-    m = crack.mouth
-    return corners[: after + 1] + [(m.real, m.imag)] + corners[after + 1:]
+    out = []
+    for k, name in enumerate(("bottom", "right", "top", "left")):
+        out.append(corners[k])
+        start = complex(*corners[k])
+        mouths = sorted((c.mouth for c in cracks if c.edge(W, H) == name), key=lambda m: abs(m - start))
+        out += [(m.real, m.imag) for m in mouths]
+    return out
 
 
 def mesh_edge_plate(crack: EdgeCrack, half_width: float = 1.0, half_height: float | None = None,
                     *, h_boundary: float = 0.01, h_tip: float = 0.002, grading: float = 0.1,
                     sensors: np.ndarray | None = None, h_sensor: float | None = None,
-                    ) -> CrackMesh:  # fmt: skip
+                    others: tuple[Crack | EdgeCrack, ...] = ()) -> CrackMesh:  # fmt: skip
     """Mesh the plate with the edge crack duplicated from the mouth to the tip (the mouth's
-    node twice, the tip's once). Parameters as :func:`holocrack.mesh.mesh_plate`; the size is
-    ``h_tip`` at the tip and the mouth."""
+    node twice, the tip's once), and ``others``: edge cracks as it, internal cracks as
+    duplicated lines (their tips once).
+    Parameters as :func:`holocrack.mesh.mesh_plate`; the size is ``h_tip`` at every tip and
+    the mouth."""
     W = float(half_width)
     H = W if half_height is None else float(half_height)
     if not 0.0 < h_tip <= h_boundary:
         raise ValueError(f"need 0 < h_tip <= h_boundary, got h_tip={h_tip}, h_boundary={h_boundary}")
-    crack.check_in(W, H)
+    edges = [crack] + [c for c in others if isinstance(c, EdgeCrack)]
+    internal = [c for c in others if not isinstance(c, EdgeCrack)]
+    for c in edges:
+        c.check_in(W, H)
     owner = not gmsh.isInitialized()
     if owner:
         gmsh.initialize(interruptible=False)
@@ -97,25 +115,27 @@ def mesh_edge_plate(crack: EdgeCrack, half_width: float = 1.0, half_height: floa
         gmsh.option.setNumber("General.NumThreads", 1)
         gmsh.model.add("holocrack-edge")
         geo = gmsh.model.geo
-        outline = _outline(crack, W, H)
+        outline = _outline(edges, W, H)
         pts = [geo.addPoint(x, y, 0.0) for x, y in outline]
         loop = geo.addCurveLoop([geo.addLine(pts[i], pts[(i + 1) % len(pts)])
                                  for i in range(len(pts))])  # fmt: skip
         surface = geo.addPlaneSurface([loop])
-        mouth = pts[outline.index((crack.mouth.real, crack.mouth.imag))]
-        tip = geo.addPoint(crack.tip.real, crack.tip.imag, 0.0)
-        line = geo.addLine(mouth, tip)
+        mouths = [pts[outline.index((c.mouth.real, c.mouth.imag))] for c in edges]
+        tips = [geo.addPoint(c.tip.real, c.tip.imag, 0.0) for c in edges]
+        ends = [geo.addPoint(z.real, z.imag, 0.0) for c in internal for z in (c.tip_plus, c.tip_minus)]
+        lines = [geo.addLine(m, t) for m, t in zip(mouths, tips)] + [
+            geo.addLine(ends[2 * k], ends[2 * k + 1]) for k in range(len(internal))]  # fmt: skip
         extra = []
         if sensors is not None and h_sensor is not None:
             extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
         geo.synchronize()
-        gmsh.model.mesh.embed(1, [line], 2, surface)
+        gmsh.model.mesh.embed(1, lines, 2, surface)
         if extra:
             gmsh.model.mesh.embed(0, extra, 2, surface)
-        gmsh.model.addPhysicalGroup(1, [line], _CRACK_GROUP)
-        gmsh.model.addPhysicalGroup(0, [mouth], _MOUTH_GROUP)
+        gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
+        gmsh.model.addPhysicalGroup(0, mouths, _MOUTH_GROUP)
         gmsh.model.addPhysicalGroup(2, [surface], 1)
-        _sizes([tip, mouth], h_tip, h_boundary, grading, [(extra, h_sensor)] if extra else [])
+        _sizes([*tips, *mouths, *ends], h_tip, h_boundary, grading, [(extra, h_sensor)] if extra else [])
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.mesh.generate(2)
@@ -167,12 +187,17 @@ def tip_sif(basis: skfem.CellBasis, u: np.ndarray, plate: Plate, tip: complex, b
 def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = None,
                h_boundary: float | None = None, h_tip: float | None = None,
                grading: float = GRADING, sensors: np.ndarray | None = None,
-               h_sensor: float | None = None) -> FESolution:  # fmt: skip
-    """Solve the plate with the edge crack ``crack`` (eqs. (1), (2)) with P2 elements.
+               h_sensor: float | None = None, others: tuple[Crack | EdgeCrack, ...] = (),
+               ) -> FESolution:  # fmt: skip
+    """Solve the plate with the edge crack ``crack`` and the cracks ``others`` (edge or
+    internal; eqs. (1), (2)) with P2 elements.
 
-    As :func:`holocrack.fem.solve` (the same defaults, supports and rigid motion); the tip
-    at least ``2 h_tip`` inside the plate. ``FESolution.sif`` is (1, 2): ``(K_I, K_II)`` at
-    the tip, ``FESolution.crack`` the edge crack (``at`` refuses points on it).
+    As :func:`holocrack.fem.solve` (the same defaults, supports and rigid motion); every tip
+    at least ``2 h_tip`` inside the plate, the cracks at least ``2 h_tip`` apart.
+    ``FESolution.sif`` is (1, 2): ``(K_I, K_II)`` at the tip, ``FESolution.crack`` the edge
+    crack (``at`` refuses points on it); with ``others``, the tuple of all cracks (``crack``
+    first) and (n, 2, 2) SIFs as :func:`holocrack.fem.solve`'s, an edge crack's second row
+    (its mouth) NaN.
     """
     plate.check_paper("the edge-crack reference FE")
     t0 = time.perf_counter()
@@ -180,16 +205,36 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     H = W if half_height is None else float(half_height)
     h_boundary = H_BOUNDARY * W if h_boundary is None else float(h_boundary)
     h_tip = H_TIP * W if h_tip is None else float(h_tip)
-    crack.check_in(W, H, margin=2.0 * h_tip)
+    cracks = (crack, *others)
+    gaps = [_edge_gap(k, cracks, W, H, h_tip) if isinstance(c, EdgeCrack) else _gap(k, cracks, W, H, h_tip)
+            for k, c in enumerate(cracks)]  # fmt: skip
     cm = mesh_edge_plate(crack, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading,
-                         sensors=sensors, h_sensor=h_sensor)  # fmt: skip
+                         sensors=sensors, h_sensor=h_sensor, others=tuple(others))  # fmt: skip
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
     basis = skfem.Basis(m, skfem.ElementVector(skfem.ElementTriP2()), intorder=2)
     K = skfem.asm(linear_elasticity(plate.lam_tilde, plate.mu), basis)
     strip = dataclasses.replace(plate, H=H)  # the paper's tension on a plate of height 2H
     u, reaction = _solve_supported(basis, K, load_vector(basis, strip), W, H)
     u = _remove_rigid_motion(basis, u)
-    gap = min(W - abs(crack.tip.real), H - abs(crack.tip.imag))
-    sif = tip_sif(basis, u, plate, crack.tip, crack.alpha, 0.8 * min(crack.a / 2.0, gap))
-    return FESolution(plate, crack, cm, basis, u, reaction, sif[None, :],
+    sifs = [np.stack([tip_sif(basis, u, plate, c.tip, c.alpha, 0.8 * min(c.a / 2.0, g)), np.full(2, np.nan)])
+            if isinstance(c, EdgeCrack) else _sif(basis, u, plate, c, g) for c, g in zip(cracks, gaps)]  # fmt: skip
+    sif = np.stack(sifs) if others else sifs[0][:1]
+    return FESolution(plate, cracks if others else crack, cm, basis, u, reaction, sif,
                       time.perf_counter() - t0)  # fmt: skip
+
+
+def _edge_gap(k: int, cracks: tuple, W: float, H: float, h_tip: float) -> float:
+    """The room (length) around edge crack ``k``'s tip for its SIF's annulus: the tip's
+    distance to the plate's boundary (at least ``2 h_tip``) and the crack's to the others
+    (at least ``2 h_tip``)."""
+    c = cracks[k]
+    c.check_in(W, H, margin=2.0 * h_tip)
+    gap = min(W - abs(c.tip.real), H - abs(c.tip.imag))
+    for j, other in enumerate(cracks):
+        if j != k:
+            d = segment_distance(c, other)
+            if d < 2.0 * h_tip:
+                raise ValueError(f"cracks {min(j, k)} and {max(j, k)} are {d:.3g} apart, less "
+                                 f"than 2 h_tip = {2 * h_tip:.3g}: the mesh cannot part them")
+            gap = min(gap, d)
+    return gap

@@ -1,10 +1,14 @@
 """Configurations of several cracks with shipped reference FE data (issue 23).
 
-Five configurations on the paper's plate (:data:`CONFIGURATIONS`): two cracks far apart,
-two overlapping parallel cracks close together, two stacked cracks, two collinear cracks
-whose facing tips interact, and three cracks. Each is solved once by the reference FE
-(:func:`holocrack.fem.solve` with several cracks, its reference mesh) and shipped in
-``holocrack/data/multi/<name>.json``: the cracks, the SIFs per crack and tip, and the
+Eight configurations on the paper's plate (:data:`CONFIGURATIONS`): two internal cracks
+far apart, two overlapping parallel cracks close together, two stacked cracks, two
+collinear cracks whose facing tips interact, three cracks; an edge crack beside an
+internal one, two edge cracks, and two edge cracks with an internal one. Each is solved
+once by the reference FE (:func:`holocrack.fem.solve` with several internal cracks,
+:func:`holocrack.edge_fem.solve_edge` with ``others`` where there is an edge crack: edge
+cracks first; its reference mesh) and shipped in ``holocrack/data/multi/<name>.json``: the
+cracks and their kinds (an edge crack's mouth first), the SIFs per crack and tip (an edge
+crack's at its tip, then NaN, written ``null``), and the
 strains at the sensors of experiment I (10) and of the 6 x 6 grid
 (:func:`holocrack.calibration.layout_sensors`), every crack at least
 :data:`~holocrack.cases.SENSOR_CLEARANCE` ``L`` from every sensor. ``make reference``
@@ -22,18 +26,20 @@ import numpy as np
 from .calibration import layout_sensors
 from .cases import SENSOR_CLEARANCE
 from .cracks import check_cracks
+from .edge import EdgeCrack
+from .edge_fem import solve_edge
 from .experiments import experiment
 from .fem import GRADING, H_BOUNDARY, H_TIP, solve
 from .io import atomic_write_text
 from .problem import Crack, Problem, Sensors
 from .version import __version__
 
-__all__ = ["CONFIGURATIONS", "LAYOUTS", "load", "make_multi_data", "problem"]
+__all__ = ["CONFIGURATIONS", "KINDS", "LAYOUTS", "load", "make_multi_data", "problem"]
 
 #: The sensor layouts of the shipped data.
 LAYOUTS = ("I", "grid")
 
-#: name -> the cracks (tips in units of L).
+#: name -> the cracks (tips, an edge crack's mouth and tip, in units of L; edge cracks first).
 CONFIGURATIONS = {
     "far_pair": (Crack(-0.62 + 0.30j, -0.30 + 0.36j), Crack(0.22 - 0.30j, 0.60 - 0.36j)),
     "near_pair": (Crack(-0.30 + 0.06j, 0.10 + 0.06j), Crack(-0.10 - 0.06j, 0.30 - 0.06j)),
@@ -41,7 +47,13 @@ CONFIGURATIONS = {
     "collinear": (Crack(-0.62 + 0.0j, -0.10 + 0.0j), Crack(0.10 + 0.0j, 0.62 + 0.0j)),
     "three": (Crack(-0.60 + 0.30j, -0.25 + 0.40j), Crack(0.10 + 0.30j, 0.45 + 0.0j),
               Crack(-0.30 - 0.60j, 0.30 - 0.62j)),
+    "edge_internal": (EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), Crack(0.22 - 0.40j, 0.58 - 0.25j)),
+    "two_edges": (EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), EdgeCrack(0.30 - 1.0j, 0.35 - 0.75j)),
+    "edges_internal": (EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), EdgeCrack(1.0 - 0.10j, 0.70 - 0.05j),
+                       Crack(0.22 - 0.40j, 0.58 - 0.25j)),
 }  # fmt: skip
+#: The kinds of crack, as the JSON names them.
+KINDS = {Crack: "internal", EdgeCrack: "edge"}
 
 
 def problem(layout: str, strains: np.ndarray | None = None) -> Problem:
@@ -51,7 +63,7 @@ def problem(layout: str, strains: np.ndarray | None = None) -> Problem:
     return Problem(base.plate, Sensors(layout_sensors(layout, base.plate.L), strains), base.search)
 
 
-def _check(name: str, cracks: tuple[Crack, ...]) -> None:
+def _check(name: str, cracks: tuple[Crack | EdgeCrack, ...]) -> None:
     """Raise ``ValueError`` unless ``cracks`` is admissible and clear of every layout's sensors."""
     for layout in LAYOUTS:
         p = problem(layout)
@@ -77,15 +89,19 @@ def make_multi_data(out_dir: str | Path | None = None,
     for name in names:
         cracks = CONFIGURATIONS[name]
         _check(name, cracks)
-        sol = solve(problem(LAYOUTS[0]).plate, cracks)
+        plate = problem(LAYOUTS[0]).plate
+        edge = isinstance(cracks[0], EdgeCrack)
+        sol = solve_edge(plate, cracks[0], others=cracks[1:]) if edge else solve(plate, cracks)
         record = {
             "name": name, "holocrack_version": __version__,
-            "model": "reference FE (holocrack.fem.solve with several cracks): gmsh, P2 triangles",
+            "model": f"reference FE (holocrack.{'edge_fem.solve_edge' if edge else 'fem.solve'} "
+                     f"with several cracks): gmsh, P2 triangles",
             "mesh": {"h_boundary": H_BOUNDARY, "h_tip": H_TIP, "grading": GRADING, "n_dofs": sol.n_dofs},
             "cracks": [[float(v) for v in c.as_array()] for c in cracks],
-            "sif": sol.sif.tolist(),
+            "kinds": [KINDS[type(c)] for c in cracks],
+            "sif": np.where(np.isnan(sol.sif), None, sol.sif).tolist(),
             "sif_convention": "sif[crack][tip] = (K_I, K_II), tip 0 tip_plus, 1 tip_minus, each "
-                              "in its tip's frame",
+                              "in its tip's frame; an edge crack's tip 0 its tip, 1 null",
             "strains": {lay: sol.at(problem(lay).sensors.z)[0].tolist() for lay in LAYOUTS},
             "seconds": sol.seconds,
         }  # fmt: skip
@@ -93,9 +109,9 @@ def make_multi_data(out_dir: str | Path | None = None,
 
 
 def load(name: str, folder: str | Path | None = None
-         ) -> tuple[tuple[Crack, ...], dict[str, np.ndarray], np.ndarray]:  # fmt: skip
+         ) -> tuple[tuple[Crack | EdgeCrack, ...], dict[str, np.ndarray], np.ndarray]:  # fmt: skip
     """The shipped configuration ``name``: its cracks, the FE strains per layout (n_s, 3)
-    and the SIFs (n, 2, 2)."""
+    and the SIFs (n, 2, 2; NaN at an edge crack's mouth)."""
     if name not in CONFIGURATIONS:
         raise ValueError(f"unknown configuration {name!r}; known: {', '.join(CONFIGURATIONS)}")
     path = _folder(folder) / f"{name}.json"
@@ -104,6 +120,7 @@ def load(name: str, folder: str | Path | None = None
     except (OSError, json.JSONDecodeError) as e:
         raise ValueError(f"{path}: cannot read the configuration's data ({e}); `make reference` "
                          f"writes it") from None
-    cracks = tuple(Crack(complex(x1, y1), complex(x2, y2)) for x1, y1, x2, y2 in record["cracks"])
+    kind = {v: k for k, v in KINDS.items()}
+    cracks = tuple(kind[k].from_array(c) for c, k in zip(record["cracks"], record["kinds"], strict=True))
     strains = {lay: np.asarray(v, dtype=float) for lay, v in record["strains"].items()}
-    return cracks, strains, np.asarray(record["sif"], dtype=float)
+    return cracks, strains, np.array(record["sif"], dtype=float)

@@ -22,9 +22,18 @@ side picked by an imaginary part of ``+-1e-300`` in the crack's frame, which sel
 branch of ``R_j``). With one crack the unpaired terms are left out and the model is the
 single crack's (:class:`holocrack.trefftz.TrefftzModel`) with a plain solver.
 
+Edge cracks (:class:`holocrack.edge.EdgeCrack`) join in their tip frame with the one-tip
+``R_j = sqrt(z_hat_j)`` of :mod:`holocrack.trefftz_edge` (its faces ``[-a_j, 0]``, both
+collocated, clustered at the tip and the mouth), and with that model's lightning poles at
+the mouth (:func:`holocrack.trefftz_edge.mouth_poles`) in two more terms of their frame,
+``chi_pole_j`` (paired as ``chi_j``, times ``R_j``) and ``gamma_pole_j`` (paired as
+``gamma``); the outer boundary's nodes are then split and graded at every mouth
+(:func:`holocrack.trefftz_edge.edge_nodes`).
+
 Accuracy: the strains at the points at degree ``K`` against ``K - 4``, as eq. (13)'s fitness
 (``change``, converged when at most ``tol``). SIFs: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)``
-at crack ``j``'s tips, as the single crack's model reads them (near crack ``j``'s tips only
+at crack ``j``'s tips (``sqrt(2 pi) chi_j(0)`` at an edge crack's one tip), as the single
+crack's models read them (near crack ``j``'s tips only
 ``chi_j R_j`` is singular in ``phi``, and the fit drives ``theta_j(+-a)`` to zero with the
 face tractions). Only strains and SIFs are given: displacements (the rigid motion of several
 cracks' faces) are refused by name.
@@ -41,10 +50,12 @@ import numpy as np
 
 from .boundary import boundary_nodes, gauss_legendre
 from .cracks import check_cracks
-from .potentials import crack_frames, rice, stresses_from_potentials
+from .edge import EdgeCrack
+from .potentials import rice, stresses_from_potentials
 from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix
+from .trefftz_edge import N_POLES, POLE_SIGMA, edge_nodes, mouth_poles, root
 
 __all__ = ["DEGREE", "SIDE", "CracksFit", "CracksTrefftz"]
 
@@ -54,39 +65,56 @@ DEGREE = 28
 TOL = 1e-6
 #: The imaginary part (crack frame) that puts a face node on the upper or lower side.
 SIDE = 1e-300
-#: The terms of a configuration (module notes), and whether each is singular on its crack.
-TERMS = {"chi": True, "theta": True, "gamma": False, "eta": False}
+#: The terms of a configuration (module notes): whether each is singular on its crack (times
+#: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
+TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
+         "eta": (False, None), "chi_pole": (True, "chi"), "gamma_pole": (False, "gamma")}
 
 
 @dataclass
 class _Frame:
-    """A crack's frame and the Arnoldi basis of its polynomials (degree ``K``)."""
+    """A crack's frame (``z_hat = rot (z - zc)``: an internal crack's centre, an edge crack's
+    tip), its ``a`` (half length; an edge crack's depth), the Arnoldi basis of its
+    polynomials (degree ``K``) and an edge crack's mouth ``poles`` (frame points)."""
 
-    crack: Crack
+    crack: Crack | EdgeCrack
     rot: np.complex128
     zc: np.complex128
     a: float
     H: np.ndarray
     D: np.ndarray
     q0: float
+    poles: np.ndarray
+
+    @property
+    def edge(self) -> bool:
+        return isinstance(self.crack, EdgeCrack)
 
     def local(self, z: np.ndarray) -> np.ndarray:
         return self.rot * (z - self.zc)
 
+    def roots(self, zh: np.ndarray):
+        """``R_j, R_j', R_j''`` at frame points ``zh``."""
+        return root(zh) if self.edge else rice(zh, self.a, np)
 
-def _frames(cracks: Sequence[Crack], zb: np.ndarray, w: np.ndarray, K: int) -> list[_Frame]:
-    rot, zc, a = crack_frames(cracks)
+
+def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, K: int) -> list[_Frame]:
     out = []
-    for k, c in enumerate(cracks):
-        _, H, q0 = arnoldi(rot[k] * (zb[None, :] - zc[k]), w, K)
-        out.append(_Frame(c, rot[k, 0], zc[k, 0], float(a[k, 0]), H, derivative_matrix(H), q0))
+    for c in cracks:
+        rot = np.complex128(np.exp(-1j * c.alpha))
+        zc = np.complex128(c.tip if isinstance(c, EdgeCrack) else c.z_c)
+        _, H, q0 = arnoldi(rot * (zb[None, :] - zc), w, K)
+        poles = mouth_poles(c, N_POLES) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
+        out.append(_Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles))
     return out
 
 
-def _terms(n: int) -> list[tuple[str, int]]:
-    """``(term, crack)`` of a configuration of ``n`` cracks, in column order (module notes)."""
+def _terms(frames: Sequence[_Frame]) -> list[tuple[str, int]]:
+    """``(term, crack)`` of a configuration, in column order (module notes)."""
+    n = len(frames)
     singular = [("chi", j) for j in range(n)] + ([("theta", j) for j in range(n)] if n > 1 else [])
-    return singular + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
+    poles = [(t, j) for j, f in enumerate(frames) if f.edge for t in ("chi_pole", "gamma_pole")]
+    return singular + poles + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
 
 
 #: Columns (index in a term's ``2 (K + 1)``: ``2k`` real, ``2k + 1`` imaginary part of the
@@ -94,37 +122,50 @@ def _terms(n: int) -> list[tuple[str, int]]:
 NULL = {"gamma": (0, 1, 3), "eta": (0, 1)}
 
 
-def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray, K: int) -> np.ndarray:
-    """Stresses ``(sxx, syy, sxy)`` (3, 2 (K + 1), P) at global points ``z`` (P,) (frame
-    points ``zh``) of each real unknown of ``term`` in frame ``f``: the real then imaginary
-    part of the coefficient of each basis polynomial, degree by degree."""
+def _basis(term: str, f: _Frame, zh: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A term's functions at frame points ``zh`` (P,): ``g, g', g''`` and the double
+    conjugates ``g_chk, g_chk'``, each (J, P): the frame's polynomials, or its poles'
+    ``1 / (z - p)``."""
+    if term.endswith("_pole"):
+        u = 1.0 / (zh[None, :] - f.poles[:, None])
+        uc = 1.0 / (zh[None, :] - f.poles.conj()[:, None])
+        return u, -u * u, 2.0 * u * u * u, uc, -uc * uc
     q, dq, ddq = (b[0] for b in basis_at(zh[None, :], f.H, f.D, f.q0, 2))
     qc, dqc = (b[0] for b in basis_at(zh[None, :], f.H.conj(), f.D.conj(), f.q0, 1))
-    if TERMS[term]:  # singular on its crack: the polynomial times R
-        R, dR, ddR = rice(zh, f.a, np)
+    return q, dq, ddq, qc, dqc
+
+
+def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray) -> np.ndarray:
+    """Stresses ``(sxx, syy, sxy)`` (3, 2 J, P) at global points ``z`` (P,) (frame points
+    ``zh``) of each real unknown of ``term`` in frame ``f``: the real then imaginary part of
+    the coefficient of each of its ``J`` functions (:func:`_basis`) in turn."""
+    q, dq, ddq, qc, dqc = _basis(term, f, zh)
+    singular, pairing = TERMS[term]
+    if singular:  # the function times R
+        R, dR, ddR = f.roots(zh)
         d1, d2, c1 = dq * R + q * dR, ddq * R + 2.0 * dq * dR + q * ddR, dqc * R + qc * dR
     else:
         d1, d2, c1 = dq, ddq, dqc
     zero = np.zeros_like(d1)
-    if term == "chi":  # phi_hat = c f R, omega_hat = conj(c) f_chk R
+    if pairing == "chi":  # phi_hat = c f R, omega_hat = conj(c) f_chk R
         variants = ((d1, d2, c1), (1j * d1, 1j * d2, -1j * c1))
-    elif term == "gamma":  # phi_hat = d g, omega_hat = -conj(d) g_chk
+    elif pairing == "gamma":  # phi_hat = d g, omega_hat = -conj(d) g_chk
         variants = ((d1, d2, -c1), (1j * d1, 1j * d2, 1j * c1))
     else:  # theta, eta: omega_hat = t f (R)
         variants = ((zero, zero, d1), (zero, zero, 1j * d1))
     cols = [np.stack(stresses_from_potentials(z, zh, f.rot, f.zc, *v)) for v in variants]
-    return np.stack(cols, axis=-2).reshape(3, 2 * (K + 1), z.size)
+    return np.stack(cols, axis=-2).reshape(3, 2 * q.shape[0], z.size)
 
 
-def _columns(frames: list[_Frame], z: np.ndarray, K: int, own: dict[int, np.ndarray] | None = None):
+def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | None = None):
     """Stresses (3, n_unknowns, P) at global points ``z`` of every kept unknown
     (:func:`_terms`, less :data:`NULL`); ``own[j]``: crack ``j``'s frame points of ``z``
     (its face nodes, with their side) instead of ``rot_j (z - z_c,j)``."""
     blocks = []
-    for term, j in _terms(len(frames)):
+    for term, j in _terms(frames):
         f = frames[j]
         zh = own[j] if own and j in own else f.local(z)
-        S = _stress_columns(term, f, z, zh, K)
+        S = _stress_columns(term, f, z, zh)
         keep = [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]
         blocks.append(S[:, keep])
     return np.concatenate(blocks, axis=1)
@@ -141,15 +182,24 @@ def _traction_rows(S: np.ndarray, nx, ny, sw) -> np.ndarray:
 
 def _face_nodes(f: _Frame, n: int):
     """Crack ``f``'s face nodes: frame points on both sides (2n,), their global points,
-    the faces' normal and ``sqrt`` of the arc-length weights."""
+    the faces' normal and ``sqrt`` of the arc-length weights. Gauss nodes in ``t``, ``x =
+    a cos(t)`` on an internal crack (clustered at both tips), ``x = -a (1 + cos(t)) / 2``
+    on an edge crack (at the tip and the mouth)."""
     t, wt = gauss_legendre(n)
     t = (t + 1.0) * np.pi / 2.0
-    x = f.a * np.cos(t)
-    w = wt * np.pi / 2.0 * f.a * np.sin(t)
+    if f.edge:
+        x, w = -f.a * (1.0 + np.cos(t)) / 2.0, wt * np.pi / 4.0 * f.a * np.sin(t)
+    else:
+        x, w = f.a * np.cos(t), wt * np.pi / 2.0 * f.a * np.sin(t)
     zh = np.concatenate([x + 1j * SIDE, x - 1j * SIDE])
     z = f.zc + np.concatenate([x, x]) / f.rot
     normal = 1j / f.rot  # i exp(i alpha): the same line for both faces (a zero target)
     return zh, z, normal, np.sqrt(np.concatenate([w, w]))
+
+
+def _length(f: _Frame) -> float:
+    """The length of crack ``f``'s segment."""
+    return f.a if f.edge else 2.0 * f.a
 
 
 @dataclass
@@ -162,7 +212,7 @@ class CracksFit:
     (measured: 1e-3 on the overlapping pair ``near_pair`` at degrees 28 and 36, whose
     strains match the FE to F = 2e-10)."""
 
-    cracks: tuple[Crack, ...]
+    cracks: tuple[Crack | EdgeCrack, ...]
     frames: list[_Frame]
     K: int
     x: np.ndarray
@@ -173,20 +223,22 @@ class CracksFit:
 
     def stresses(self, z: np.ndarray) -> np.ndarray:
         """``(sxx, syy, sxy)`` (3, P) at global points ``z`` (P,), off every crack."""
-        return np.einsum("snp,n->sp", _columns(self.frames, z, self.K), self.x)
+        return np.einsum("snp,n->sp", _columns(self.frames, z), self.x)
 
     def strains(self, z: np.ndarray, problem: Problem) -> np.ndarray:
         """Strains (P, 3) ``eps_xx, eps_yy, gamma_xy`` at global points ``z``."""
         return np.stack(strain_from_stress(problem.plate, *self.stresses(z)), axis=-1)
 
     def coefficients(self, term: str, j: int) -> np.ndarray:
-        """The complex coefficients (K + 1,) of ``term`` (:data:`TERMS`) of crack ``j``."""
+        """The complex coefficients (J,) of ``term`` (:data:`TERMS`) of crack ``j``: of its
+        ``K + 1`` polynomials, or of its poles."""
         start = 0
-        for t, k in _terms(len(self.frames)):
+        for t, k in _terms(self.frames):
             null = NULL.get(t, ())
-            size = 2 * (self.K + 1) - len(null)
+            J = self.frames[k].poles.size if t.endswith("_pole") else self.K + 1
+            size = 2 * J - len(null)
             if (t, k) == (term, j):
-                full = np.zeros(2 * (self.K + 1))
+                full = np.zeros(2 * J)
                 full[[i for i in range(full.size) if i not in null]] = self.x[start:start + size]
                 return full[0::2] + 1j * full[1::2]
             start += size
@@ -195,12 +247,18 @@ class CracksFit:
     def sif(self) -> np.ndarray:
         """``(K_I, K_II)`` (n, 2, 2) at each crack's ``tip_plus`` and ``tip_minus``, each in
         its tip's frame: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)`` (as the single crack's
-        model: near crack ``j``'s tips only its ``chi_j R_j`` is singular in ``phi``)."""
-        out = np.zeros((len(self.cracks), 2, 2))
+        model: near crack ``j``'s tips only its ``chi_j R_j`` is singular in ``phi``); an
+        edge crack's at its tip, ``sqrt(2 pi) chi_j(0)``, then NaN (its mouth)."""
+        out = np.full((len(self.cracks), 2, 2), np.nan)
         for j, f in enumerate(self.frames):
-            q = basis_at(np.array([[f.a, -f.a]], dtype=complex), f.H, f.D, f.q0, 0)[0][0]
-            k = 2.0 * math.sqrt(math.pi * f.a) * (self.coefficients("chi", j) @ q)
-            out[j] = np.stack([k.real, -k.imag], axis=-1)
+            at = np.array([0.0 if f.edge else f.a, -f.a], dtype=complex)
+            chi = self.coefficients("chi", j) @ _basis("chi", f, at)[0]
+            if f.edge:
+                chi = chi[:1] + self.coefficients("chi_pole", j) @ _basis("chi_pole", f, at[:1])[0]
+                k = math.sqrt(2.0 * math.pi) * chi
+            else:
+                k = 2.0 * math.sqrt(math.pi * f.a) * chi
+            out[j, : k.size] = np.stack([k.real, -k.imag], axis=-1)
         return out
 
 
@@ -225,17 +283,19 @@ class CracksTrefftz:
             raise ValueError(f"tol must be a positive number, got {tol!r}")
         self.problem, self.degree, self.tol = problem, int(degree), float(tol)
 
-    def fit_at(self, cracks: Sequence[Crack], K: int) -> CracksFit:
+    def fit_at(self, cracks: Sequence[Crack | EdgeCrack], K: int) -> CracksFit:
         """The least-squares fit (module notes) of configuration ``cracks`` at degree ``K``."""
         plate = self.problem.plate
-        zb, nx, ny, w, tx, ty = boundary_nodes(plate.L, K + 16, plate.traction)
+        edges = [c for c in cracks if isinstance(c, EdgeCrack)]
+        zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, N_POLES, POLE_SIGMA)
+                                 if edges else boundary_nodes(plate.L, K + 16, plate.traction))  # fmt: skip
         frames = _frames(cracks, zb, w, K)
         sw = np.sqrt(w)
-        rows = [_traction_rows(_columns(frames, zb, K), nx, ny, sw)]
+        rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
         for j, f in enumerate(frames):
             zh, z, normal, fw = _face_nodes(f, 2 * K)
-            rows.append(_traction_rows(_columns(frames, z, K, own={j: zh}), normal.real, normal.imag, fw))
+            rows.append(_traction_rows(_columns(frames, z, own={j: zh}), normal.real, normal.imag, fw))
             rhs.append(np.zeros(2 * z.size))
         A, b = np.concatenate(rows), np.concatenate(rhs)
         scale = np.linalg.norm(A, axis=0)
@@ -243,12 +303,12 @@ class CracksTrefftz:
         y, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-14)
         x = y / scale
         r = A @ x - b
-        n_b, faces = rhs[0].size, sum(4.0 * f.a for f in frames)  # both faces of each crack
+        n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in frames)  # both faces of each crack
         rel = math.sqrt(float(r @ r) / (float(np.sum(w)) + faces)) / abs(plate.traction)
         face = math.sqrt(float(r[n_b:] @ r[n_b:]) / faces) / abs(plate.traction)
         return CracksFit(tuple(cracks), frames, K, x, rel, face)
 
-    def fit(self, cracks: Sequence[Crack], points: np.ndarray) -> tuple[CracksFit, np.ndarray]:
+    def fit(self, cracks: Sequence[Crack | EdgeCrack], points: np.ndarray) -> tuple[CracksFit, np.ndarray]:
         """The fit of ``cracks`` at the model's degree, its change from ``K - 4`` at
         ``points`` (and whether it converged), and the strains there (P, 3)."""
         check_cracks(self.problem, cracks)
@@ -261,7 +321,7 @@ class CracksTrefftz:
         fit.converged = fit.change <= self.tol
         return fit, eps
 
-    def evaluate(self, configurations: Sequence[Sequence[Crack]], *, points: np.ndarray | None = None,
+    def evaluate(self, configurations: Sequence[Sequence[Crack | EdgeCrack]], *, points: np.ndarray | None = None,
                  outputs: Collection[str] | None = None) -> Responses:  # fmt: skip
         """Strains (N, P, 3) at ``points`` (default the sensors) and SIFs (N, n, 2, 2) of
         ``N`` configurations of ``n`` cracks each; ``loss`` the squared relative traction

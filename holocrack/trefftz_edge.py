@@ -76,25 +76,37 @@ def _graded(a: complex, b: complex, n: int, grades: int, sigma: float):
     return np.concatenate(z), np.concatenate(w)
 
 
-def edge_nodes(L: float, crack: EdgeCrack, n_segment: int, traction: float, grades: int = 0,
-               sigma: float = POLE_SIGMA):  # fmt: skip
-    """Quadrature nodes on the boundary of ``[-L, L]^2``, the mouth's edge split at the mouth:
-    Gauss-Legendre, ``n_segment`` on each side and on each part of the mouth's side, those two
-    parts composite on ``grades`` intervals graded toward the mouth (:func:`_graded`, the
-    clustering of the poles relative to each part's length; more nodes then). Returns, each
-    (M,): ``z`` complex, outward normals ``nx, ny``, arc-length weights ``w`` (summing to the
-    perimeter ``8 L``) and the tractions ``tx, ty`` (``(0, +T)`` on top, ``(0, -T)`` on the
-    bottom, free sides)."""
+def _parts(p: complex, q: complex, mouths: list[complex]) -> list[tuple[complex, complex]]:
+    """The side from ``p`` to ``q`` split at ``mouths`` (on it), each part running from a
+    mouth (toward which it is graded); between two mouths the part is halved."""
+    if not mouths:
+        return [(p, q)]
+    m = sorted(mouths, key=lambda z: abs(z - p))
+    parts = [(m[0], p), (m[-1], q)]
+    for u, v in zip(m[:-1], m[1:]):
+        parts += [(u, (u + v) / 2.0), (v, (u + v) / 2.0)]
+    return parts
+
+
+def edge_nodes(L: float, crack: EdgeCrack | Sequence[EdgeCrack], n_segment: int, traction: float,
+               grades: int = 0, sigma: float = POLE_SIGMA):  # fmt: skip
+    """Quadrature nodes on the boundary of ``[-L, L]^2``, each mouth's edge split at the
+    mouth (``crack``: one edge crack or several): Gauss-Legendre, ``n_segment`` on each side
+    and on each part of a mouth's side, those parts composite on ``grades`` intervals graded
+    toward the mouth (:func:`_graded`, the clustering of the poles relative to each part's
+    length; more nodes then). Returns, each (M,): ``z`` complex, outward normals ``nx, ny``,
+    arc-length weights ``w`` (summing to the perimeter ``8 L``) and the tractions ``tx, ty``
+    (``(0, +T)`` on top, ``(0, -T)`` on the bottom, free sides)."""
     sides = {"top": (complex(-L, L), complex(L, L), 1j),
              "bottom": (complex(-L, -L), complex(L, -L), -1j),
              "left": (complex(-L, -L), complex(-L, L), -1),
              "right": (complex(L, -L), complex(L, L), 1)}  # fmt: skip
-    mouth_side = crack.edge(L, L)
+    cracks = [crack] if isinstance(crack, EdgeCrack) else list(crack)
     z, n, w = [], [], []
     for name, (p, q, normal) in sides.items():
-        parts = [(crack.mouth, p), (crack.mouth, q)] if name == mouth_side else [(p, q)]
-        for a, b in parts:
-            zs, ws = _graded(a, b, n_segment, grades if name == mouth_side else 0, sigma)
+        mouths = [c.mouth for c in cracks if c.edge(L, L) == name]
+        for a, b in _parts(p, q, mouths):
+            zs, ws = _graded(a, b, n_segment, grades if mouths else 0, sigma)
             z.append(zs)
             w.append(ws)
             n.append(np.full(zs.size, normal, dtype=complex))

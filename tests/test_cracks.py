@@ -11,11 +11,14 @@ import pytest
 
 from holocrack import Crack, experiment
 from holocrack.cracks import check_cracks, segment_distance
+from holocrack.edge import EdgeCrack
+from holocrack.edge_fem import solve_edge, tada_sen
 from holocrack.fem import solve
 from holocrack.multi_cases import CONFIGURATIONS, load, make_multi_data, problem
 from holocrack.objective import fitness
 from holocrack.trefftz import TrefftzModel
 from holocrack.trefftz_cracks import CracksTrefftz
+from holocrack.trefftz_edge import EdgeTrefftzModel
 
 PAIR = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
 
@@ -26,6 +29,10 @@ PAIR = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
     (Crack(-0.5 + 0j, 0.5 + 0j), Crack(0 - 0.5j, 0 + 0.5j), 0.0),  # crossing
     (Crack(-0.5 + 0j, 0.5 + 0j), Crack(0.2 + 0.1j, 0.2 + 0.5j), 0.1),  # a tip above a crack
     (Crack(0j, 0.3 + 0.4j), Crack(0.6 + 0.8j, 0.6 + 1.8j), 0.5),  # tip to tip
+    (EdgeCrack(-1 + 0j, -0.5 + 0j), Crack(-0.3 - 0.2j, -0.3 + 0.2j), 0.2),  # edge tip to a crack
+    (EdgeCrack(-1 + 0j, -0.5 + 0j), Crack(-0.7 + 0.1j, -0.2 + 0.1j), 0.1),  # parallel to an edge crack
+    (EdgeCrack(-1 + 0j, -0.5 + 0j), Crack(-0.7 - 0.1j, -0.7 + 0.1j), 0.0),  # crossing it
+    (EdgeCrack(-1 + 0j, -0.5 + 0j), EdgeCrack(0.5 - 1j, 0.5 - 0.3j), math.hypot(1.0, 0.3)),
 ])  # fmt: skip
 def test_segment_distance_closed_forms(p, q, expected):
     assert segment_distance(p, q) == pytest.approx(expected, abs=1e-15)
@@ -34,7 +41,10 @@ def test_segment_distance_closed_forms(p, q, expected):
 
 @pytest.mark.parametrize(("cracks", "message"), [
     ((), "cracks: a configuration needs at least one crack"),
-    ((PAIR[0], "crack"), "cracks[1] must be a Crack, got str"),
+    ((PAIR[0], "crack"), "cracks[1] must be a Crack or an EdgeCrack, got str"),
+    ((PAIR[0], EdgeCrack(-1 + 0j, -0.5 + 0.99j)), "cracks[1]: EdgeCrack.tip (-0.5+0.99j) must lie inside"),
+    ((PAIR[0], EdgeCrack(-0.9 + 0j, -0.5 + 0j)), "cracks[1]: EdgeCrack.mouth (-0.9+0j) must lie on one edge"),
+    ((EdgeCrack(-1 + 0j, -0.5 + 0j), Crack(-0.7 - 0.1j, -0.7 + 0.1j)), "cracks[0] and cracks[1] cross"),
     ((PAIR[0], Crack(0.5 + 0j, 0.995 + 0j)), "cracks[1] tip (0.995+0j) is 0.005 from the plate's boundary"),
     ((Crack(-0.5 + 0j, 0.5 + 0j), Crack(0 - 0.5j, 0 + 0.5j)), "cracks[0] and cracks[1] cross"),
     ((Crack(-0.5 + 0j, 0.5 + 0j), Crack(-0.5 + 0.01j, 0.5 + 0.01j)),
@@ -77,13 +87,43 @@ def test_the_shipped_data_are_what_make_reference_writes(tmp_path):
 @pytest.mark.parametrize("name", list(CONFIGURATIONS))
 @pytest.mark.parametrize("layout", ["I", "grid"])
 def test_the_trefftz_model_of_several_cracks_matches_the_fe(name, layout):
-    """Issue 23's bar: F at most 1e-6 against the reference FE (measured 2e-10 to 2.6e-7);
-    the SIFs within 1e-4 of the FE's (measured 6e-6 to 1.3e-4, the FE's own error)."""
+    """Issue 23's bar: F at most 1e-6 against the reference FE (measured 2e-10 to 2.6e-7,
+    edge cracks among them included); the SIFs within 2e-4 of the FE's (measured 6e-6 to
+    1.3e-4, the FE's own error), NaN at every edge crack's mouth in both."""
     cracks, strains, sif = load(name)
     r = CracksTrefftz(problem(layout)).evaluate([cracks])
     assert fitness(r.strains[0], strains[layout]) <= 1e-6
     assert r.converged[0]
-    assert np.abs(r.sif[0] - sif).max() <= 2e-4 * np.abs(sif).max()
+    assert np.array_equal(np.isnan(r.sif[0]), np.isnan(sif))
+    assert np.isnan(sif).sum() == 2 * sum(isinstance(c, EdgeCrack) for c in cracks)
+    assert np.nanmax(np.abs(r.sif[0] - sif)) <= 2e-4 * np.nanmax(np.abs(sif))
+
+
+def _face_tractions(fit, crack, n: int = 41) -> np.ndarray:
+    """The traction (tx, ty) (2, 2n) on both faces of ``crack`` (1e-9 L off each face),
+    at ``n`` points inside its 5-95 % stretch."""
+    if isinstance(crack, EdgeCrack):
+        a, b = crack.mouth, crack.tip
+    else:
+        a, b = crack.tip_minus, crack.tip_plus
+    t = np.linspace(0.05, 0.95, n)
+    normal = 1j * (b - a) / abs(b - a)
+    z = a + (b - a) * t
+    sxx, syy, sxy = fit.stresses(np.concatenate([z + 1e-9 * normal, z - 1e-9 * normal]))
+    nx, ny = normal.real, normal.imag
+    return np.array([sxx * nx + sxy * ny, sxy * nx + syy * ny])
+
+
+@pytest.mark.parametrize("name", ["three", "edges_internal"])
+def test_every_crack_face_is_traction_free(name):
+    """Issue 23: the faces of every crack free, each crack's own term by construction and
+    the others' loads cancelled by least squares: the traction on every face at most 1e-3 T
+    (measured 3e-6 to 7e-5 T) against the load T on the plate's edges."""
+    cracks, _, _ = load(name)
+    p = problem("grid")
+    fit = CracksTrefftz(p).evaluate([cracks]).states[0]
+    for c in cracks:
+        assert np.max(np.abs(_face_tractions(fit, c))) <= 1e-3 * p.plate.traction
 
 
 def test_one_crack_is_the_single_crack_model():
@@ -117,6 +157,24 @@ def test_far_apart_small_cracks_do_not_interact():
     assert np.allclose(both[..., 0], alone[..., 0], rtol=1e-2)
     assert np.allclose(both[..., 1], alone[..., 1], rtol=0, atol=1e-2 * alone[0, 0, 0])
     assert both[0, 0, 0] == pytest.approx(math.sqrt(math.pi * 0.05), rel=0.05)  # T sqrt(pi a)
+
+
+def test_an_edge_crack_far_from_an_internal_one_is_as_alone():
+    """A short edge crack and a short internal crack far apart: each crack's SIF is its
+    own alone's, within the interaction's order (a / d)^2 = 1e-2 (measured: K_I within 3e-3,
+    K_II within 5e-3 K_I); the edge crack's K_I within 2 % of Tada's strip of the plate's width (a / b =
+    0.05; measured 1.2 % above it: the square's finite height), the FE's SIFs of the pair
+    within 2e-4 of the model's (measured 5e-5)."""
+    p = problem("I")
+    edge, crack = EdgeCrack(-1.0 + 0.3j, -0.9 + 0.3j), Crack(0.45 - 0.4j, 0.55 - 0.4j)
+    both = CracksTrefftz(p).evaluate([(edge, crack)]).sif[0]
+    for k, alone in ((both[0, :1], EdgeTrefftzModel(p).evaluate([edge]).sif[0]),
+                     (both[1], TrefftzModel(p, degree=28).evaluate([crack]).sif[0])):  # fmt: skip
+        assert np.allclose(k[:, 0], alone[:, 0], rtol=1e-2)
+        assert np.allclose(k[:, 1], alone[:, 1], rtol=0, atol=1e-2 * alone[0, 0])
+    assert both[0, 0, 0] == pytest.approx(tada_sen(0.05) * math.sqrt(math.pi * 0.1), rel=0.02)
+    fe = solve_edge(p.plate, edge, others=(crack,)).sif
+    assert np.nanmax(np.abs(fe - both)) <= 2e-4 * np.nanmax(np.abs(fe))
 
 
 @pytest.mark.parametrize(("call", "message"), [
