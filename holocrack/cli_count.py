@@ -1,5 +1,5 @@
 """``python -m holocrack detect --count``: how many cracks the data hold and of which kind
-(none, one internal, one edge, two internal, up to ``--max-cracks``;
+(none, one internal, one edge, two cracks each internal or edge, up to ``--max-cracks``;
 :func:`holocrack.several.count_cracks`),
 decided by Schwarz's evidence at the noise level in use: the problem JSON's (``given``),
 else ``--noise`` (``added``), else ``--assumed-noise`` (``assumed``: the data's own level
@@ -23,6 +23,7 @@ import json
 
 import numpy as np
 
+from .cracks import ends
 from .edge import EdgeCrack
 from .problem import Crack, Problem
 from .several import MAX_CRACKS, CrackCount, count_cracks
@@ -37,7 +38,7 @@ NOT_WITH_COUNT = {"strategy": None, "max_generations": None, "refine": None, "po
 
 def _endpoints(c: Crack | EdgeCrack) -> list[list[float]]:
     """An internal crack's tips, an edge crack's mouth and tip."""
-    a, b = (c.tip_plus, c.tip_minus) if isinstance(c, Crack) else (c.mouth, c.tip)
+    a, b = ends(c)
     return [[float(a.real), float(a.imag)], [float(b.real), float(b.imag)]]
 
 

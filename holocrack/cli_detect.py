@@ -23,7 +23,8 @@ plate (:func:`holocrack.checks.check_scale`: their RMS more than
 under the problem's load and material; per cent, per mille or microstrain data), named by
 their file (:func:`holocrack.detection.detect` refuses both too).
 
-``--count``: how many cracks and of which kind, none, one internal, one edge or two internal
+``--count``: how many cracks and of which kind, none, one internal, one edge or two (each
+internal or edge)
 (:mod:`holocrack.cli_count`), in place of the single crack's search; ``--max-cracks`` (with
 ``--count`` only) bounds the hypotheses' cracks.
 
@@ -106,7 +107,8 @@ def add_detect_arguments(parser: argparse.ArgumentParser) -> None:
                              "printed): the search stops as on data without a target")
     parser.add_argument("--count", action="store_true",
                         help="how many cracks and of which kind: none, one internal, one edge or "
-                             "two internal, decided by their evidence at the noise level in use "
+                             "two (each internal or edge), decided by their evidence at the noise "
+                             "level in use "
                              "(holocrack.cli_count)")
     parser.add_argument("--max-cracks", type=int, default=None, metavar="N",
                         help=f"with --count: the most cracks a hypothesis holds, 0, 1 or "

@@ -1,12 +1,13 @@
 """How often the count decides the number and kind of cracks right (issue 23's chapter).
 
 One run (:class:`CountRun`) is a configuration of one :data:`KINDS` (no crack, one internal
-crack, one edge crack, two internal cracks), drawn at random (:func:`configurations`), a
+crack, one edge crack, two internal cracks, an edge crack and an internal one, two edge
+cracks), drawn at random (:func:`configurations`), a
 layout of sensors (:data:`holocrack.calibration.LAYOUTS`) and a noise level:
 
 * Data: the reference FE strains of the configuration at the layout's sensors (one solve per
   configuration for every layout: :func:`holocrack.fem.solve` of its internal cracks,
-  :func:`holocrack.edge_fem.solve_edge` of an edge crack; the uncracked plate's uniform
+  :func:`holocrack.edge_fem.solve_edge` where there is an edge crack; the uncracked plate's uniform
   strain, exact, where there is none), with the noise of eq. (19) at the run's level drawn
   from a hash of the run (:func:`run_seed`).
 * The count (:func:`holocrack.several.count_cracks`, seed 0) as ``holocrack count`` gives
@@ -26,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -51,9 +53,10 @@ __all__ = ["CLEAN_LEVEL", "KINDS", "MODULES", "SEEDS", "CountRun", "CountStudyEr
            "configurations", "count_study", "count_table", "crack_errors", "run_seed"]
 
 #: The configurations' kinds, and the kinds of cracks each holds (the count's hypotheses).
-KINDS = {"none": (), "internal": ("internal",), "edge": ("edge",), "two": ("internal", "internal")}
+KINDS = {"none": (), "internal": ("internal",), "edge": ("edge",), "two": ("internal", "internal"),
+         "edge_internal": ("edge", "internal"), "two_edges": ("edge", "edge")}
 #: The seed of each kind's random configurations.
-SEEDS = {"none": 0, "internal": 2301, "edge": 2302, "two": 2303}
+SEEDS = {"none": 0, "internal": 2301, "edge": 2302, "two": 2303, "edge_internal": 2304, "two_edges": 2305}
 #: The noise level the count is given on clean data.
 CLEAN_LEVEL = 0.01
 #: Draws of crack pairs per wanted pair before :func:`configurations` gives up.
@@ -69,28 +72,34 @@ class CountStudyError(RuntimeError):
 def configurations(kind: str, n: int, layouts: Sequence[str] = LAYOUTS) -> list[tuple]:
     """``n`` random configurations of ``kind`` (:data:`KINDS`), each a tuple of cracks clear
     of every sensor of ``layouts``: internal cracks of :func:`random_admissible_cracks`, edge
-    cracks of :func:`random_edge_cracks`, pairs of internal cracks that
-    :func:`holocrack.cracks.check_cracks` admits (neither crossing nor touching); ``none``:
-    ``n`` empty tuples (the noise draws differ)."""
+    cracks of :func:`random_edge_cracks`, pairs of them (in :data:`KINDS`' order, drawn in
+    turn from one stream of each kind) that :func:`holocrack.cracks.check_cracks` admits
+    (neither crossing nor touching); ``none``: ``n`` empty tuples (the noise draws differ)."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {list(KINDS)}, got {kind!r}")
-    if kind == "none":
-        return [()] * n
-    if kind == "internal":
-        return [(c,) for c in random_admissible_cracks(n, SEEDS[kind], layouts)]
-    if kind == "edge":
-        return [(c,) for c in random_edge_cracks(n, SEEDS[kind], layouts)]
-    pool = iter(random_admissible_cracks(2 * MAX_DRAWS * max(n, 1), SEEDS[kind], layouts))
+    kinds = KINDS[kind]
+    if len(kinds) < 2:
+        return [()] * n if not kinds else [(c,) for c in _draws(kinds[0], n, SEEDS[kind], layouts)]
+    m = MAX_DRAWS * max(n, 1)
+    pools = {k: iter(_draws(k, m * kinds.count(k), SEEDS[kind], layouts)) for k in set(kinds)}
     problem, out = layout_problem(layouts[0]), []
-    for a, b in zip(pool, pool):
+    for _ in range(m):
+        pair = tuple(next(pools[k]) for k in kinds)
         try:
-            check_cracks(problem, (a, b))
+            check_cracks(problem, pair)
         except ValueError:
             continue
-        out.append((a, b))
+        out.append(pair)
         if len(out) == n:
             return out
-    raise RuntimeError(f"configurations: {2 * MAX_DRAWS * n} random cracks gave {len(out)} of {n} pairs")
+    raise RuntimeError(f"configurations: {m} random pairs of {kind} gave {len(out)} of {n}")
+
+
+def _draws(kind: str, n: int, seed: int, layouts: Sequence[str]) -> list:
+    """``n`` random cracks of ``kind`` (``internal`` or ``edge``) clear of the sensors."""
+    if kind == "edge":
+        return random_edge_cracks(n, seed, layouts)
+    return random_admissible_cracks(n, seed, layouts)
 
 
 @dataclass(frozen=True)
@@ -112,8 +121,8 @@ def run_seed(run: CountRun) -> int:
 
 
 def _cracks(kind: str, arrays) -> tuple:
-    cls = EdgeCrack if kind == "edge" else Crack
-    return tuple(cls.from_array(a) for a in arrays)
+    return tuple((EdgeCrack if k == "edge" else Crack).from_array(a)
+                 for k, a in zip(KINDS[kind], arrays, strict=True))  # fmt: skip
 
 
 def _data_record(key: str, kind: str, cracks: list, layouts: list[str], plate: dict) -> dict:
@@ -121,7 +130,8 @@ def _data_record(key: str, kind: str, cracks: list, layouts: list[str], plate: d
     c0 = time.process_time()
     p = Plate(**plate)
     found = _cracks(kind, cracks)
-    sol = solve_edge(p, found[0]) if kind == "edge" else solve(p, list(found))
+    edge = isinstance(found[0], EdgeCrack)
+    sol = solve_edge(p, found[0], others=found[1:]) if edge else solve(p, list(found))
     strains = {lay: sol.at(layout_sensors(lay, p.L))[0].tolist() for lay in layouts}
     return {"key": key, "kind": "count data", "config": kind, "cracks": cracks, "strains": strains,
             "cpu_seconds": time.process_time() - c0, "provenance": provenance("fem", MODULES, None)}
@@ -197,6 +207,8 @@ def crack_errors(truth: tuple, found: tuple) -> list[float]:
     it, the matching the one of least total error; an edge crack's ``E`` sums its mouth's and
     its tip's distances. ``truth`` and ``found`` hold the same kinds of cracks."""
     def error(t, f) -> float:
+        if type(t) is not type(f):
+            return math.inf
         if isinstance(t, EdgeCrack):
             return float(abs(t.mouth - f.mouth) + abs(t.tip - f.tip))
         return detection_error(f, t)

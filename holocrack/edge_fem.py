@@ -35,8 +35,8 @@ import numpy as np
 import skfem
 from skfem.models.elasticity import linear_elasticity
 
-from .edge import EdgeCrack
 from .cracks import segment_distance
+from .edge import EdgeCrack
 from .fem import (
     GRADING,
     H_BOUNDARY,
@@ -216,8 +216,9 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     strip = dataclasses.replace(plate, H=H)  # the paper's tension on a plate of height 2H
     u, reaction = _solve_supported(basis, K, load_vector(basis, strip), W, H)
     u = _remove_rigid_motion(basis, u)
-    sifs = [np.stack([tip_sif(basis, u, plate, c.tip, c.alpha, 0.8 * min(c.a / 2.0, g)), np.full(2, np.nan)])
-            if isinstance(c, EdgeCrack) else _sif(basis, u, plate, c, g) for c, g in zip(cracks, gaps)]  # fmt: skip
+    sifs = [np.stack([tip_sif(basis, u, plate, c.tip, c.alpha, 0.8 * min(c.a / 2.0, g)),
+                      np.full(2, np.nan)]) if isinstance(c, EdgeCrack) else _sif(basis, u, plate, c, g)
+            for c, g in zip(cracks, gaps)]  # fmt: skip
     sif = np.stack(sifs) if others else sifs[0][:1]
     return FESolution(plate, cracks if others else crack, cm, basis, u, reaction, sif,
                       time.perf_counter() - t0)  # fmt: skip

@@ -49,8 +49,8 @@ from .problem import MIN_GAP, ON_CRACK_TOL, Crack, Problem
 from .trefftz_edge import EdgeTrefftzModel
 
 __all__ = ["CANDIDATES", "COARSE", "CORNER", "DEPTHS", "DIFF_STEP", "FINAL", "MAX_NFEV", "PENALTY",
-           "ROBUST_SCALE", "ROUNDS", "SCAN_ANGLES", "SCAN_DEPTHS", "SPREAD", "edge_crack", "edge_parameters",
-           "fit_edge_crack", "starts_from"]
+           "ROBUST_SCALE", "ROUNDS", "SCAN_ANGLES", "SCAN_DEPTHS", "SPREAD", "admissible", "edge_crack",
+           "edge_parameters", "fit_edge_crack", "starts_from"]
 
 #: The scale of the coarse refinement's robust loss (weighted residuals, module notes).
 ROBUST_SCALE = 10.0
@@ -91,7 +91,8 @@ def edge_crack(p: np.ndarray, L: float) -> EdgeCrack:
     return EdgeCrack(mouth, mouth + depth * normal * complex(math.cos(angle), math.sin(angle)))
 
 
-def _admissible(problem: Problem, p: np.ndarray) -> bool:
+def admissible(problem: Problem, p: np.ndarray) -> bool:
+    """Whether the edge crack of ``p = (s, depth, angle)`` is searched (module notes)."""
     L = problem.plate.L
     side = float(p[0]) % (2.0 * L)
     if min(side, 2.0 * L - side) < CORNER * L:
@@ -126,7 +127,7 @@ def _residuals(problem: Problem, measured: np.ndarray, noise: float, model: Edge
     flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
 
     def residuals(p: np.ndarray) -> np.ndarray:
-        if not _admissible(problem, p):
+        if not admissible(problem, p):
             return flat
         eps = model.evaluate([edge_crack(p, problem.plate.L)], outputs=("strains",)).strains[0]
         return weighted_residuals(eps, measured, noise).ravel()
@@ -159,7 +160,7 @@ def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     scan = np.array([(s, d * L, a) for s in np.arange(0.5, 32.0) * L / 4 for d in SCAN_DEPTHS
                      for a in SCAN_ANGLES])  # fmt: skip
-    ok = [x for x in scan if _admissible(problem, x)]
+    ok = [x for x in scan if admissible(problem, x)]
     eps = coarse.evaluate([edge_crack(x, L) for x in ok], outputs=("strains",)).strains
     r = weighted_residuals(eps, measured, noise)
     costs = (np.sum(r**2, axis=1), np.sum(np.log1p((r / ROBUST_SCALE) ** 2), axis=1))

@@ -1,5 +1,5 @@
-"""How many cracks, and of which kind: none, one internal, one edge or two internal cracks,
-decided from the data (issue 23, part 3).
+"""How many cracks, and of which kind: none, one internal, one edge or two cracks (each
+internal or edge), decided from the data (issue 23, part 3).
 
 Each hypothesis gets its best fit to the measured strains (n_s, 3) and, from it, Schwarz's
 approximation of its log evidence (:func:`holocrack.hypotheses.bic_log_evidence`; the
@@ -34,15 +34,16 @@ chi-square of the residuals weighted by the noise of eq. (19) at the given level
   3. up to :data:`ROUNDS` rounds that search each crack of the best pair again with the
      other fixed (:func:`_second_crack`), while the chi-square falls;
   4. the best pair refined once more at the model's default degree (its final fit's).
+* **Two cracks, one or both edge cracks** (7 and 6 unknowns): started from the fits above
+  and the crack that best explains the data beside each, refined with the several-crack
+  model (:func:`holocrack.several_edge.fit_mixed`).
 
 An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
 search space's minimum length or through a sensor) costs :data:`PENALTY` in the evolutions and
 a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
 each refinement by :data:`MAX_NFEV` evaluations. ``max_cracks`` (default and at most
 :data:`MAX_CRACKS`) bounds the hypotheses' number of cracks: 1 leaves out the two cracks (and
-their cost), 0 tests the uncracked plate alone. Two cracks of which one or both are edge
-cracks are not among the hypotheses yet: the several-crack Trefftz model carries internal
-cracks only.
+their cost), 0 tests the uncracked plate alone.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ from scipy.optimize import differential_evolution, least_squares
 from .adequacy import ALPHA
 from .cracks import check_cracks
 from .detection import detect
+from .edge import EdgeCrack
 from .edge_search import fit_edge_crack, starts_from
 from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
 from .noise import check_level, weighted_residuals
@@ -68,6 +70,7 @@ from .run import GENES
 from .stops import StopRules
 from .trefftz import TrefftzModel
 from .trefftz_cracks import DEGREE, CracksTrefftz
+from .trefftz_edge import N_POLES
 
 __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
            "count_cracks", "uncracked_strains"]
@@ -103,7 +106,8 @@ PENALTY = 1e12
 @dataclass
 class CrackCount:
     """The decision (:class:`holocrack.hypotheses.Decision`), and per hypothesis (by its
-    kinds: ``()``, ``("internal",)``, ``("edge",)``, ``("internal", "internal")``) its best
+    kinds: ``()``, ``("internal",)``, ``("edge",)``, ``("internal", "internal")``,
+    ``("edge", "internal")``, ``("edge", "edge")``) its best
     ``fits[kinds]`` (a tuple of cracks: :class:`~holocrack.problem.Crack` or
     :class:`~holocrack.edge.EdgeCrack`), ``chi2[kinds]`` and ``cpu_seconds[kinds]``;
     ``n_data`` the measured values."""
@@ -143,17 +147,18 @@ def uncracked_strains(problem: Problem) -> np.ndarray:
     return np.broadcast_to(eps, (problem.sensors.n, 3)).copy()
 
 
-def _cracks(problem: Problem, genes: np.ndarray) -> tuple[Crack, ...] | None:
-    """The cracks of ``genes`` (4 k,) where the searches admit them (each crack in the search
-    space and off every sensor, the rules of :func:`holocrack.cracks.check_cracks`), else
-    ``None``: a crack shorter than the search space's minimum too, a zero-length one
-    included (an evolution's step clipped to its bounds can put both tips in one corner)."""
+def _cracks(problem: Problem, genes: np.ndarray, fixed: tuple = ()) -> tuple[Crack, ...] | None:
+    """The cracks of ``genes`` (4 k,) where the searches admit them beside the cracks
+    ``fixed`` (each crack of ``genes`` in the search space and off every sensor, the rules
+    of :func:`holocrack.cracks.check_cracks` for all), else ``None``: a crack shorter than
+    the search space's minimum too, a zero-length one included (an evolution's step clipped
+    to its bounds can put both tips in one corner)."""
     g = np.asarray(genes, dtype=float).reshape(-1, 4)
     if np.any(np.hypot(g[:, 0] - g[:, 2], g[:, 1] - g[:, 3]) < problem.search.min_length):
         return None
     cracks = tuple(Crack.from_array(x) for x in g)
     try:
-        check_cracks(problem, cracks)
+        check_cracks(problem, (*fixed, *cracks))
     except ValueError:
         return None
     clear = all(problem.search.admits(c) and not np.any(problem.on_crack(c)) for c in cracks)
@@ -244,20 +249,22 @@ def _scan(problem: Problem, chi2) -> np.ndarray:
     return genes[np.argsort([chi2(g) for g in genes], kind="stable")]
 
 
-def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack, seed: int) -> Crack:
-    """The crack that, beside ``fixed``, best explains ``measured``, with the several-crack
-    model at :data:`SURROGATE_DEGREE` (the cracks' interaction included: a crack whose tip
-    nears the other's faces leaves a residual no single crack explains): a differential
-    evolution over its tips (seeded, :data:`SECOND_GENERATIONS` generations), its first
-    population half the best of the scan (:func:`_scan`), half random."""
+def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack | EdgeCrack,
+                  seed: int, n_poles: int = N_POLES) -> Crack:  # fmt: skip
+    """The internal crack that, beside ``fixed`` (internal or edge), best explains
+    ``measured``, with the several-crack model at :data:`SURROGATE_DEGREE` (``n_poles`` at
+    an edge crack's mouth; the cracks' interaction included: a crack whose tip nears the
+    other's faces leaves a residual no single crack explains): a differential evolution
+    over its tips (seeded, :data:`SECOND_GENERATIONS` generations), its first population
+    half the best of the scan (:func:`_scan`), half random."""
     s, rng = problem.search, np.random.default_rng(seed)
-    model = CracksTrefftz(problem, degree=SURROGATE_DEGREE)
+    model = CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=n_poles)
 
     def chi2(x: np.ndarray) -> float:
-        pair = _cracks(problem, np.r_[fixed.as_array(), x])
-        if pair is None:
+        new = _cracks(problem, x, (fixed,))
+        if new is None:
             return PENALTY
-        eps = model.fit_at(pair, SURROGATE_DEGREE).strains(problem.sensors.z, problem)
+        eps = model.fit_at((fixed, *new), SURROGATE_DEGREE).strains(problem.sensors.z, problem)
         return float(np.sum(weighted_residuals(eps, measured, noise) ** 2))
 
     bounds = [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2
@@ -332,7 +339,7 @@ def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tupl
 def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
                  generations: int = 40, popsize: int = 10,
                  max_cracks: int = MAX_CRACKS) -> CrackCount:  # fmt: skip
-    """Decide between no crack, one internal, one edge and two internal cracks on
+    """Decide between no crack, one internal, one edge and two cracks (each internal or edge) on
     ``measured`` strains (n_s, 3) at ``problem.sensors``, with the noise level ``noise`` of
     eq. (19) (module notes); ``seed`` fixes the searches, ``generations`` and ``popsize``
     (times 8, the population) bound the evolution, ``max_cracks`` (0, 1 or 2) the cracks
@@ -367,6 +374,12 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
         c0 = time.process_time()
         fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), fits[two])
         cpu[one] += time.process_time() - c0
+        from .several_edge import MIXED, fit_mixed  # it builds on this module's searches
+
+        for kinds in MIXED:
+            c0 = time.process_time()
+            fits[kinds], chi2[kinds] = fit_mixed(problem, measured, noise, kinds, fits, seed)
+            cpu[kinds] = time.process_time() - c0
     hyps = [Hypothesis(k, bic_log_evidence(chi2[k], measured.size, Hypothesis(k, 0.0).parameters),
                        method="bic") for k in fits]  # fmt: skip
     return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

@@ -98,13 +98,14 @@ class _Frame:
         return root(zh) if self.edge else rice(zh, self.a, np)
 
 
-def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, K: int) -> list[_Frame]:
+def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, K: int,
+            n_poles: int) -> list[_Frame]:  # fmt: skip
     out = []
     for c in cracks:
         rot = np.complex128(np.exp(-1j * c.alpha))
         zc = np.complex128(c.tip if isinstance(c, EdgeCrack) else c.z_c)
         _, H, q0 = arnoldi(rot * (zb[None, :] - zc), w, K)
-        poles = mouth_poles(c, N_POLES) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
+        poles = mouth_poles(c, n_poles) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
         out.append(_Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles))
     return out
 
@@ -113,7 +114,7 @@ def _terms(frames: Sequence[_Frame]) -> list[tuple[str, int]]:
     """``(term, crack)`` of a configuration, in column order (module notes)."""
     n = len(frames)
     singular = [("chi", j) for j in range(n)] + ([("theta", j) for j in range(n)] if n > 1 else [])
-    poles = [(t, j) for j, f in enumerate(frames) if f.edge for t in ("chi_pole", "gamma_pole")]
+    poles = [(t, j) for j, f in enumerate(frames) if f.poles.size for t in ("chi_pole", "gamma_pole")]
     return singular + poles + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
 
 
@@ -254,7 +255,8 @@ class CracksFit:
             at = np.array([0.0 if f.edge else f.a, -f.a], dtype=complex)
             chi = self.coefficients("chi", j) @ _basis("chi", f, at)[0]
             if f.edge:
-                chi = chi[:1] + self.coefficients("chi_pole", j) @ _basis("chi_pole", f, at[:1])[0]
+                chi = chi[:1] + (self.coefficients("chi_pole", j) @ _basis("chi_pole", f, at[:1])[0]
+                                 if f.poles.size else 0.0)  # fmt: skip
                 k = math.sqrt(2.0 * math.pi) * chi
             else:
                 k = 2.0 * math.sqrt(math.pi * f.a) * chi
@@ -273,23 +275,28 @@ class CracksTrefftz:
     degree : polynomial degree ``K`` of every term (at least 6, default :data:`DEGREE`),
         checked against ``K - 4``.
     tol : tolerance of that check (default 1e-6).
+    n_poles : lightning poles at each edge crack's mouth (default
+        :data:`holocrack.trefftz_edge.N_POLES`; fewer make a cheaper, coarser model).
     """
 
-    def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL) -> None:
+    def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL,
+                 n_poles: int = N_POLES) -> None:  # fmt: skip
         problem.plate.check_paper("the several-crack Trefftz model")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 6 <= degree <= 64:
             raise ValueError(f"degree must be an integer in [6, 64], got {degree!r}")
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (math.isfinite(tol) and tol > 0):
             raise ValueError(f"tol must be a positive number, got {tol!r}")
-        self.problem, self.degree, self.tol = problem, int(degree), float(tol)
+        if isinstance(n_poles, bool) or not isinstance(n_poles, (int, np.integer)) or n_poles < 0:
+            raise ValueError(f"n_poles must be a non-negative integer, got {n_poles!r}")
+        self.problem, self.degree, self.tol, self.n_poles = problem, int(degree), float(tol), int(n_poles)
 
     def fit_at(self, cracks: Sequence[Crack | EdgeCrack], K: int) -> CracksFit:
         """The least-squares fit (module notes) of configuration ``cracks`` at degree ``K``."""
         plate = self.problem.plate
         edges = [c for c in cracks if isinstance(c, EdgeCrack)]
-        zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, N_POLES, POLE_SIGMA)
+        zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, self.n_poles, POLE_SIGMA)
                                  if edges else boundary_nodes(plate.L, K + 16, plate.traction))  # fmt: skip
-        frames = _frames(cracks, zb, w, K)
+        frames = _frames(cracks, zb, w, K, self.n_poles)
         sw = np.sqrt(w)
         rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
@@ -321,7 +328,8 @@ class CracksTrefftz:
         fit.converged = fit.change <= self.tol
         return fit, eps
 
-    def evaluate(self, configurations: Sequence[Sequence[Crack | EdgeCrack]], *, points: np.ndarray | None = None,
+    def evaluate(self, configurations: Sequence[Sequence[Crack | EdgeCrack]], *,
+                 points: np.ndarray | None = None,
                  outputs: Collection[str] | None = None) -> Responses:  # fmt: skip
         """Strains (N, P, 3) at ``points`` (default the sensors) and SIFs (N, n, 2, 2) of
         ``N`` configurations of ``n`` cracks each; ``loss`` the squared relative traction

@@ -26,9 +26,10 @@ def test_configurations_are_admissible_reproducible_and_of_their_kind(kind):
     assert a == b and len(a) == 4
     for cracks in a:
         assert tuple("edge" if isinstance(c, EdgeCrack) else "internal" for c in cracks) == KINDS[kind]
-        if kind in ("internal", "two"):
-            for lay in ("I", "II", "grid"):
+        for lay in ("I", "II", "grid"):
+            if cracks:
                 check_cracks(layout_problem(lay), cracks)
+                assert not any(np.any(layout_problem(lay).on_crack(c)) for c in cracks)
     with pytest.raises(ValueError, match="kind must be one of"):
         configurations("three", 1)
 
@@ -43,6 +44,11 @@ def test_crack_errors_match_the_cracks_by_least_total_error():
     e = EdgeCrack(-1 + 0.3j, -0.6 + 0.3j)
     assert crack_errors((e,), (EdgeCrack(-1 + 0.33j, -0.6 + 0.34j),)) == pytest.approx([0.07])
     assert crack_errors((), ()) == []
+    # an edge crack and an internal one, found in the other order: each matched to its kind,
+    # though the internal crack lies nearer the true edge crack
+    near = Crack(-0.95 + 0.3j, -0.6 + 0.3j)
+    assert crack_errors((e, a), (a, EdgeCrack(-1 + 0.3j, -0.6 + 0.32j))) == pytest.approx([0.02, 0.0])
+    assert crack_errors((e, near), (near, e)) == pytest.approx([0.0, 0.0])
 
 
 def _record(kinds_found: list[str], endpoints: list) -> dict:

@@ -62,7 +62,7 @@ def test_two_far_apart_cracks_are_counted_and_found():
     cracks, strains, _ = load("far_pair")
     p = problem("grid", strains["grid"])
     r = count_cracks(p, strains["grid"], 0.01)
-    assert r.decision.decided and len(r.decision.best.kinds) == 2 and r.adequate
+    assert r.decision.decided and r.decision.best.kinds == ("internal", "internal") and r.adequate
     for c in r.cracks:
         assert min(detection_error(c, t) for t in cracks) <= 0.01
 
@@ -79,17 +79,19 @@ def test_the_count_on_the_command_line_refuses_what_it_does_not_take(capsys):
 
 def _count(pair, chi2s):
     """A count on 108 values decided from constructed chi-squares of no crack, one internal,
-    one edge (mouth on the left edge) and two internal cracks."""
+    one edge (mouth on the left edge), two internal cracks, that edge crack and the pair's
+    second crack, and two edge cracks (the second's mouth on the bottom)."""
     from holocrack.edge import EdgeCrack
     from holocrack.hypotheses import Hypothesis, bic_log_evidence, decide
     from holocrack.several import CrackCount
 
-    kinds = [(), ("internal",), ("edge",), ("internal", "internal")]
-    fits = dict(zip(kinds, [(), pair[:1], (EdgeCrack(-1.0 + 0.2j, -0.6 + 0.25j),), pair]))
+    edge, other = EdgeCrack(-1.0 + 0.2j, -0.6 + 0.25j), EdgeCrack(0.3 - 1.0j, 0.35 - 0.7j)
+    kinds = [(), ("internal",), ("edge",), ("internal", "internal"), ("edge", "internal"), ("edge", "edge")]
+    fits = dict(zip(kinds, [(), pair[:1], (edge,), pair, (edge, pair[1]), (edge, other)]))
     chi2 = dict(zip(kinds, chi2s))
     hyps = [Hypothesis(k, bic_log_evidence(chi2[k], 108, Hypothesis(k, 0.0).parameters),
                        method="bic") for k in kinds]  # fmt: skip
-    return CrackCount(decide(hyps), fits, chi2, dict(zip(kinds, [0.0, 2.0, 20.0, 50.0])), 108)
+    return CrackCount(decide(hyps), fits, chi2, dict(zip(kinds, [0.0, 2.0, 20.0, 50.0, 40.0, 20.0])), 108)
 
 
 def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
@@ -97,11 +99,11 @@ def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
 
     from holocrack.cli_count import _print_text, count_outcome
     pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
-    r = _count(pair, [5000.0, 800.0, 900.0, 30.0])
+    r = _count(pair, [5000.0, 800.0, 900.0, 30.0, 600.0, 700.0])
     out = json.loads(json.dumps(count_outcome(r, 0.01, "given"), allow_nan=False))
     assert out["adequacy"]["adequate"] and out["adequacy"]["p_value"] > 0.99  # chi2 30, 100 dof
     assert out["decision"]["decided"] and out["decision"]["best"] == "two cracks (internal, internal)"
-    assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 1, 2]
+    assert [h["cracks"] for h in out["hypotheses"]] == [0, 1, 1, 2, 2, 2]
     assert out["hypotheses"][2]["fit"] == [[[-1.0, 0.2], [-0.6, 0.25]]]  # an edge crack: mouth first
     assert out["cracks"][1] == {"kind": "internal", "endpoints": [[0.2, -0.4], [0.55, -0.3]]}
     _print_text(out)
@@ -109,6 +111,12 @@ def test_the_count_outcome_is_the_decision_first_and_strict_json(capsys):
     assert lines[0].startswith("decision      The data decide: two cracks")
     assert lines[1] == "noise         0.01 (given by the problem JSON)"
     assert lines[-1] == "crack 2       internal: z+ = (0.2000, -0.4000), z- = (0.5500, -0.3000)"
+    # an edge crack beside an internal one decided (its chi-square 20 below the internal
+    # pair's, with 7 unknowns against 8): the edge crack first, its mouth first
+    mixed = count_outcome(_count(pair, [5000.0, 800.0, 900.0, 50.0, 30.0, 700.0]), 0.01, "given")
+    assert mixed["decision"]["best"] == "two cracks (edge, internal)"
+    assert mixed["cracks"][0] == {"kind": "edge", "endpoints": [[-1.0, 0.2], [-0.6, 0.25]]}
+    assert mixed["cracks"][1]["kind"] == "internal"
 
 
 def test_a_decided_fit_that_does_not_explain_the_data_is_said_first(capsys):
@@ -116,7 +124,7 @@ def test_a_decided_fit_that_does_not_explain_the_data_is_said_first(capsys):
     108 values: the search missed the pair): the count says first not to trust the cracks."""
     from holocrack.cli_count import _print_text, count_outcome
     pair = (Crack(-0.5 + 0.3j, -0.2 + 0.35j), Crack(0.2 - 0.4j, 0.55 - 0.3j))
-    r = _count(pair, [16849.0, 5128.0, 6000.0, 848.0])
+    r = _count(pair, [16849.0, 5128.0, 6000.0, 848.0, 5000.0, 5000.0])
     assert r.decision.decided and not r.adequate and r.p_value < 1e-100
     _print_text(count_outcome(r, 0.05, "given"))
     first = capsys.readouterr().out.splitlines()[0]

@@ -1,7 +1,8 @@
 """The paper's outlook, the number of cracks: how often the count
 (:func:`holocrack.several.count_cracks`) decides the number and kind of cracks right on random
-configurations of no crack, one internal, one edge and two internal cracks
-(:mod:`holocrack.count_study`), and how close the cracks it finds lie.
+configurations of no crack, one internal, one edge, two internal cracks, an edge crack beside
+an internal one and two edge cracks (:mod:`holocrack.count_study`), and how close the cracks
+it finds lie.
 
 :func:`compute` reads (or computes) the study's records in ``<store>/count``.
 """
@@ -25,19 +26,23 @@ from ..figure import Figure
 from ..plotting import COLORS
 from ..verdicts import LEVEL, interval_text, unresolved
 
-__all__ = ["FIGURE", "MERGED", "RIGHT_BAR", "TOL", "compute", "count_figure", "count_numbers",
+__all__ = ["FIGURE", "LABELS", "NAMES", "RIGHT_BAR", "TOL", "compute", "count_figure", "count_numbers",
            "summary_table"]
 
 FIGURE = Figure(
     "count",
-    # the configurations per layout the committed store holds (the study resumes: count_study)
-    paper={"kinds": ["none", "internal", "edge", "two"], "configurations": {"grid": 10, "I": 6},
+    # the configurations per layout and kind the committed store holds (the study resumes:
+    # count_study)
+    paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
+                                       "edge_internal": 5, "two_edges": 5},
+                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6}},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
-    quick={"kinds": ["internal"], "configurations": {"grid": 1}, "levels": [0.05]},
-    # 4 kinds x 10 (grid) and 6 (I) configurations x 2 levels (one at 0 % without a crack):
-    # 71 + 43 counts of about 140 and 70 CPU-s and 30 FE solves, two processes
-    fresh_s=7000,
+    quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05]},
+    # 4 kinds x 10 (grid) and 6 (I) configurations and 2 mixed kinds x 5 (grid), 2 levels
+    # (one at 0 % without a crack): 91 + 43 counts of 70 to 300 CPU-s and 40 FE solves, two
+    # processes
+    fresh_s=12000,
     files=("count",),
     numbers="count",
     book_figures=("count",),
@@ -46,20 +51,34 @@ FIGURE = Figure(
 #: The issue's bars: ``E`` per crack at most this (times L) on clean data, and the count right
 #: in at least this fraction of the runs at 5 % noise.
 TOL, RIGHT_BAR = 0.01, 0.9
-#: The number of cracks of a decision, by its kinds (``"internal+internal"`` is two).
-MERGED = {"none": 0, "internal": 1, "edge": 1, "internal+internal": 2}
+#: The configurations' kinds (:data:`holocrack.count_study.KINDS`) in words.
+NAMES = {"none": "no crack", "internal": "one internal crack", "edge": "one edge crack",
+         "two": "two internal cracks", "edge_internal": "an edge crack and an internal one",
+         "two_edges": "two edge cracks"}
+
+#: The kinds' short labels on the figure's axes.
+LABELS = {"none": "none", "internal": "internal", "edge": "edge", "two": "2 internal",
+          "edge_internal": "edge +\ninternal", "two_edges": "2 edge"}
+
+
+def _number(decided: str) -> int:
+    """The number of cracks of a decision by its kinds (``"edge+internal"`` is two)."""
+    return 0 if decided == "none" else len(decided.split("+"))
 
 
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """The page for its settings ``p`` (:func:`holocrack.companion.settings` of ``"count"``):
-    ``runs`` (:func:`holocrack.count_study.count_table`; ``p.configurations`` of each kind per
-    layout), ``table``, ``numbers``, ``texts``."""
-    if not p.configurations or not set(p.configurations) <= set(LAYOUT_LABELS):
-        raise ValueError(f"configurations must map layouts of {list(LAYOUT_LABELS)} to numbers "
-                         f"of configurations, got {p.configurations!r}")
-    runs = pd.concat([cs.count_study(p.kinds, n, [lay], p.levels, Path(store) / "count", processes)
-                      for lay, n in p.configurations.items()], ignore_index=True)
-    runs["count_right"] = [MERGED[d] == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
+    ``runs`` (:func:`holocrack.count_study.count_table`; ``p.configurations[layout][kind]``
+    configurations of each kind per layout), ``table``, ``numbers``, ``texts``."""
+    per = p.configurations
+    if not per or not set(per) <= set(LAYOUT_LABELS) or not all(
+            isinstance(v, dict) and v and set(v) <= set(cs.KINDS) for v in per.values()):  # fmt: skip
+        raise ValueError(f"configurations must map layouts of {list(LAYOUT_LABELS)} to "
+                         f"{{kind: number of configurations}}, kinds of {list(cs.KINDS)}, "
+                         f"got {per!r}")  # fmt: skip
+    runs = pd.concat([cs.count_study([kind], n, [lay], p.levels, Path(store) / "count", processes)
+                      for lay, kinds in per.items() for kind, n in kinds.items()], ignore_index=True)
+    runs["count_right"] = [_number(d) == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
     numbers, texts = count_numbers(runs, p)
     return SimpleNamespace(runs=runs, table=summary_table(runs), numbers=numbers, texts=texts)
 
@@ -84,7 +103,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
     e_max = float(clean.E_max.max()) if clean.E_max.notna().any() else math.nan
     single = runs[runs.kind == "internal"]
     as_two = fraction(single.decided_kinds == "internal+internal")
-    pairs = runs[(runs.kind == "two") & (runs.decided_kinds != "internal+internal")]
+    pairs = runs[runs.kind.map(lambda k: len(cs.KINDS[k]) == 2) & ~runs.right]
     numbers = {"clean_right": c["k"], "clean_runs": c["n"],
                "clean_E_max": e_max, "noisy_right": m["k"], "noisy_runs": m["n"],
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
@@ -95,15 +114,16 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
     texts = {"clean_bar": "not run" if not c["n"] else "met" if clean_ok else "not met",
              "noisy_bar": _bar_word(m, RIGHT_BAR),
              "noisy_interval": interval_text(100 * m["low"], 100 * m["high"], ".0f") + " %",
-             "pairs_as_one": ", ".join(f"configuration {r.index + 1} at {100 * r.noise:g} % "
-                                       f"({r.decided_kinds})" for r in pairs.itertuples()) or "none",
-             "configurations": "; ".join(f"{n} on the {LAYOUT_LABELS[lay]}"
-                                         for lay, n in p.configurations.items()),
+             "pairs_as_one": ", ".join(f"{NAMES[r.kind]}, configuration {r.index + 1} at "
+                                       f"{100 * r.noise:g} % ({r.decided_kinds})"
+                                       for r in pairs.itertuples()) or "none",
+             "configurations": "; ".join(
+                 f"on the {LAYOUT_LABELS[lay]}, " + ", ".join(f"{n} of {NAMES[k]}" for k, n in kinds.items())
+                 for lay, kinds in p.configurations.items()),
              "other_layouts": _other_layouts(runs),
              "clean_misses": _clean_misses(clean, p),
-             "kinds": ", ".join({"none": "no crack", "internal": "one internal crack",
-                                 "edge": "one edge crack", "two": "two internal cracks"}[k]
-                                for k in p.kinds)}
+             "kinds": ", ".join(NAMES[k] for k in dict.fromkeys(
+                 k for kinds in p.configurations.values() for k in kinds))}
     return numbers, texts
 
 
@@ -114,17 +134,17 @@ def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
     several-crack model on the plate's edges and the cracks' faces there (its ``residual`` at
     :data:`holocrack.trefftz_cracks.DEGREE`, times the load)."""
     out, problem = [], layout_problem("grid", Plate())
-    names = {"internal": "one internal crack", "edge": "one edge crack", "two": "two cracks"}
     misses = clean[clean.E_max > TOL]
-    pairs = cs.configurations("two", p.configurations["grid"]) if (misses.kind == "two").any() else []
+    truths = {k: cs.configurations(k, p.configurations["grid"][k]) for k in set(misses.kind)
+              if len(cs.KINDS[k]) == 2}  # fmt: skip
     for r in misses.itertuples():
         why = "" if r.explained else ", its fit not explained"
-        if r.kind == "two":
-            truth = pairs[r.index]
+        if r.kind in truths:
+            truth = truths[r.kind][r.index]
             misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
             why += (f"; a tip {segment_distance(*truth) / problem.plate.L:.2g} L from the other "
                     f"crack's faces, where the model's traction misfit is {100 * misfit:.1f} % of the load")
-        out.append(f"{names[r.kind]}, configuration {r.index + 1} (E {r.E_max:.2g} L{why})")
+        out.append(f"{NAMES[r.kind]}, configuration {r.index + 1} (E {r.E_max:.2g} L{why})")
     return "; ".join(out) or "none"
 
 
@@ -174,12 +194,13 @@ def count_figure(r: SimpleNamespace) -> tuple[plt.Figure, pd.DataFrame]:
         ok = runs[(runs.noise == m) & runs.E_max.notna()]
         b.semilogy([kinds.index(k) + (j - (len(levels) - 1) / 2) * width for k in ok.kind],
                    np.maximum(ok.E_max, 1e-6), "o", ms=4, color=f"C{j}", mfc="white")
-    a.set_xticks(range(len(kinds)), kinds)
+    labels = [LABELS[k] for k in kinds]
+    a.set_xticks(range(len(kinds)), labels, fontsize=7)
     a.set(ylim=(0, 1.3), yticks=np.linspace(0, 1, 6), ylabel="number and kind right (fraction)",
           title="(a)")
     a.legend(fontsize=7, loc="upper center", ncol=len(levels))  # above the bars
     b.axhline(TOL, color=COLORS["sensor"], ls="--", lw=0.8, label=f"{TOL:g} L")
-    b.set_xticks(range(len(kinds)), kinds)
+    b.set_xticks(range(len(kinds)), labels, fontsize=7)
     b.set(ylabel="largest $E$ per crack (L)", title="(b)")
     b.legend(fontsize=7)
     fig.tight_layout()

@@ -1,0 +1,205 @@
+"""Two cracks of which one or both are edge cracks: the count's mixed hypotheses (issue 23).
+
+The hypotheses ``("edge", "internal")`` (7 unknowns: the edge crack's mouth, depth and
+direction, :func:`holocrack.edge_search.edge_crack`, and the internal crack's tips) and
+``("edge", "edge")`` (6 unknowns), each fitted with the several-crack Trefftz model
+(:class:`holocrack.trefftz_cracks.CracksTrefftz`, the cracks' interaction included) by
+minimising the chi-square of the residuals weighted by the noise of eq. (19)
+(:func:`holocrack.noise.weighted_residuals`):
+
+1. starts: a fit the count already has (the one edge crack's, the one internal crack's)
+   with the crack that best explains the data beside it (:func:`second_crack`: for an
+   internal crack :func:`holocrack.several._second_crack`, for an edge crack a scan of
+   mouths, depths and directions and a seeded evolution over them), and the configurations
+   the count's other two-crack fits may stand for, a crack moved to an edge crack by
+   :func:`holocrack.edge_search.starts_from`;
+2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded:
+   the search box, :data:`holocrack.edge_search.DEPTHS`, :data:`~holocrack.edge_search.SPREAD`;
+   at most :data:`MAX_NFEV` evaluations) on the coarse model (degree
+   :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES` poles at each mouth),
+   the best :data:`FINAL` again at the model's defaults, the best of those kept.
+
+An inadmissible configuration (a crack out of its bounds or through a sensor, cracks that
+cross or touch: :func:`holocrack.cracks.check_cracks`) costs :data:`PENALTY`, a flat
+residual in the refinement. Deterministic under ``seed``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from .cracks import check_cracks
+from .edge import EdgeCrack
+from .edge_search import DEPTHS, SPREAD, admissible, edge_crack, edge_parameters, starts_from
+from .noise import weighted_residuals
+from .problem import Crack, Problem
+from .several import PENALTY, SURROGATE_DEGREE, _cracks, _second_crack
+from .trefftz_cracks import CracksTrefftz
+
+__all__ = ["FINAL", "MAX_NFEV", "MIXED", "SURROGATE_POLES", "configuration", "fit_mixed",
+           "parameters", "second_crack"]
+
+#: The mixed hypotheses, by their kinds (edge cracks first).
+MIXED = (("edge", "internal"), ("edge", "edge"))
+#: Unknowns per crack of each kind.
+SIZES = {"internal": 4, "edge": 3}
+#: Poles at each mouth of the coarse model (the strains within 1e-6 of the full model's).
+SURROGATE_POLES = 6
+#: The edge crack's scan beside a fixed crack: the mouth every ``SCAN_STEP L`` of the
+#: boundary, the depths (times L) and the angles (rad from the inward normal).
+SCAN_STEP, SCAN_DEPTHS, SCAN_ANGLES = 0.25, (0.15, 0.3, 0.5), (-0.8, 0.0, 0.8)
+#: Generations of the edge crack's evolution, and its population over 3 (scipy's ``popsize``).
+GENERATIONS, POPSIZE = 20, 10
+#: Bound on each refinement's model evaluations.
+MAX_NFEV = 150
+#: Relative steps of the refinement's finite-difference Jacobian, per unknown of each kind
+#: (an edge crack's as :data:`holocrack.edge_search.DIFF_STEP`, an internal crack's as
+#: :data:`holocrack.several.DIFF_STEP`).
+DIFF_STEPS = {"internal": 1e-4, "edge": 1e-3}
+#: Starts refined on the full model.
+FINAL = 2
+
+
+def _bounds(problem: Problem, kinds: Sequence[str]) -> list[tuple[float, float]]:
+    """Each unknown's bounds (module notes)."""
+    s, L = problem.search, problem.plate.L
+    per = {"internal": [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2,
+           "edge": [(0.0, 8.0 * L), (DEPTHS[0] * L, DEPTHS[1] * L), (-SPREAD, SPREAD)]}  # fmt: skip
+    return [b for k in kinds for b in per[k]]
+
+
+def configuration(problem: Problem, kinds: Sequence[str], p: np.ndarray,
+                  fixed: tuple = ()) -> tuple | None:  # fmt: skip
+    """The cracks of ``kinds`` of unknowns ``p`` after the cracks ``fixed``, where the
+    searches admit them all (module notes), else ``None``."""
+    out, i = list(fixed), 0
+    for k in kinds:
+        q = np.asarray(p[i : i + SIZES[k]], dtype=float)
+        i += SIZES[k]
+        if k == "edge":
+            if not admissible(problem, q):
+                return None
+            out.append(edge_crack(q, problem.plate.L))
+        else:
+            c = _cracks(problem, q, tuple(out))
+            if c is None:
+                return None
+            out.append(c[0])
+    try:
+        check_cracks(problem, out)
+    except ValueError:
+        return None
+    return tuple(out)
+
+
+def parameters(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
+    """The unknowns of ``cracks`` (the inverse of :func:`configuration`)."""
+    return np.concatenate([edge_parameters(c, L) if isinstance(c, EdgeCrack) else c.as_array()
+                           for c in cracks])  # fmt: skip
+
+
+def _kinds(cracks: Sequence) -> tuple[str, ...]:
+    return tuple("edge" if isinstance(c, EdgeCrack) else "internal" for c in cracks)
+
+
+def _residuals(problem: Problem, measured: np.ndarray, noise: float, kinds: Sequence[str],
+               model: CracksTrefftz, fixed: tuple = ()):  # fmt: skip
+    """Weighted residuals (3 n_s,) of unknowns ``p``, flat where inadmissible."""
+    flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
+
+    def residuals(p: np.ndarray) -> np.ndarray:
+        cracks = configuration(problem, kinds, p, fixed)
+        if cracks is None:
+            return flat
+        eps = model.fit_at(cracks, model.degree).strains(problem.sensors.z, problem)
+        return weighted_residuals(eps, measured, noise).ravel()
+
+    return residuals
+
+
+def _coarse(problem: Problem) -> CracksTrefftz:
+    return CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=SURROGATE_POLES)
+
+
+def _second_edge(problem: Problem, measured: np.ndarray, noise: float, fixed: tuple, seed: int) -> EdgeCrack:
+    """The edge crack that, beside ``fixed``, best explains ``measured`` on the coarse
+    model: a scan (:data:`SCAN_STEP`, :data:`SCAN_DEPTHS`, :data:`SCAN_ANGLES`), then a
+    differential evolution (seeded, :data:`GENERATIONS`) whose first population holds the
+    scan's best half and random cracks."""
+    L, rng = problem.plate.L, np.random.default_rng(seed)
+    r = _residuals(problem, measured, noise, ("edge",), _coarse(problem), fixed)
+
+    def chi2(p: np.ndarray) -> float:
+        return float(np.sum(r(p) ** 2))
+
+    mouths = np.arange(0.5 * SCAN_STEP, 8.0, SCAN_STEP) * L
+    scan = np.array([(s, d * L, a) for s, d, a in itertools.product(mouths, SCAN_DEPTHS, SCAN_ANGLES)])
+    scan = scan[np.argsort([chi2(p) for p in scan], kind="stable")]
+    bounds = _bounds(problem, ("edge",))
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(3 * POPSIZE, 3))
+    init[: 3 * POPSIZE // 2] = scan[: 3 * POPSIZE // 2]
+    de = differential_evolution(chi2, bounds, init=init, maxiter=GENERATIONS, seed=rng,
+                                polish=False, updating="deferred", tol=0)  # fmt: skip
+    return edge_crack(de.x, L)
+
+
+def second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack | EdgeCrack,
+                 kind: str, seed: int) -> Crack | EdgeCrack:  # fmt: skip
+    """The crack of ``kind`` that, beside ``fixed``, best explains ``measured`` (module notes)."""
+    if kind == "internal":
+        return _second_crack(problem, measured, noise, fixed, seed, n_poles=SURROGATE_POLES)
+    return _second_edge(problem, measured, noise, (fixed,), seed)
+
+
+def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
+             model: CracksTrefftz) -> tuple[tuple, float]:  # fmt: skip
+    """``cracks`` refined by least squares on ``model`` (module notes), and the chi-square."""
+    kinds = _kinds(cracks)
+    b = _bounds(problem, kinds)
+    lo, hi = np.array([x[0] for x in b]), np.array([x[1] for x in b])
+    start = np.clip(parameters(cracks, problem.plate.L), lo, hi)
+    steps = np.concatenate([np.full(SIZES[k], DIFF_STEPS[k]) for k in kinds])
+    sol = least_squares(_residuals(problem, measured, noise, kinds, model), start, bounds=(lo, hi),
+                        method="trf", x_scale=0.1 * problem.plate.L, diff_step=steps,
+                        max_nfev=MAX_NFEV)  # fmt: skip
+    found = configuration(problem, kinds, sol.x)
+    return (found, float(np.sum(sol.fun**2))) if found is not None else (cracks, PENALTY)
+
+
+def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
+            fits: dict, seed: int) -> list[tuple]:  # fmt: skip
+    """The starts of ``kinds`` (module notes) from the count's ``fits`` (by their kinds)."""
+    L, out = problem.plate.L, []
+    for one in (("edge",), ("internal",)):
+        if one in fits and one[0] in kinds:
+            other = kinds[1] if kinds[0] == one[0] else kinds[0]
+            c = fits[one][0]
+            out.append((c, second_crack(problem, measured, noise, c, other, seed)))
+    for pair in (fits[k] for k in fits if len(k) == 2 and k != kinds):
+        for i, c in enumerate(pair):
+            moved = starts_from(c, L) if isinstance(c, Crack) else [c]
+            out += [(m, pair[1 - i]) for m in moved]
+    ordered = [tuple(sorted(s, key=lambda c: not isinstance(c, EdgeCrack))) for s in out]
+    return [s for s in ordered if _kinds(s) == kinds]
+
+
+def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
+              fits: dict, seed: int = 0) -> tuple[tuple, float]:  # fmt: skip
+    """The best configuration of ``kinds`` (one of :data:`MIXED`) and its chi-square
+    (module notes), started from the count's ``fits`` (by their kinds)."""
+    if kinds not in MIXED:
+        raise ValueError(f"kinds must be one of {MIXED}, got {kinds!r}")
+    starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
+              if configuration(problem, kinds, parameters(s, problem.plate.L)) is not None]  # fmt: skip
+    if not starts:
+        return (), PENALTY
+    coarse = sorted((_refined(problem, measured, noise, s, _coarse(problem)) for s in starts),
+                    key=lambda r: r[1])  # fmt: skip
+    full = CracksTrefftz(problem)
+    return min((_refined(problem, measured, noise, c, full) for c, _ in coarse[:FINAL]),
+               key=lambda r: r[1])  # fmt: skip
