@@ -1,4 +1,4 @@
-"""The outlook page (beyond the paper, issues 22 and 23): the edge crack.
+"""The outlook page (beyond the paper, issues 22 and 23): the edge crack, and several cracks.
 
 * :func:`sif_figure`: K_I of an edge crack by the reference FE, in a tall strip and in the
   paper's square, beside Tada's strip formula (:func:`holocrack.edge_study.edge_sif`).
@@ -7,6 +7,9 @@
   edge cracks, with its lightning poles and without.
 * :func:`verdict_figure`: what the single internal crack model reports on those data
   (:func:`holocrack.edge_study.edge_runs`), and whether the adequacy check says so.
+* :func:`several_rows`: the several-crack Trefftz model (:mod:`holocrack.trefftz_cracks`) at
+  the shipped configurations of several cracks, internal and edge, against their reference FE
+  data (:mod:`holocrack.multi_cases`).
 * :func:`page_numbers`: what the prose glues (the page's computation is
   :func:`holocrack.companion.figures.outlook.compute`).
 """
@@ -22,16 +25,19 @@ import numpy as np
 import pandas as pd
 
 from .. import edge_study as es
+from .. import multi_cases as mc
 from ..calibration import LAYOUT_LABELS, layout_problem
 from ..edge import EdgeCrack
 from ..edge_fem import TADA_ACCURACY, tada_sen
 from ..objective import fitness
+from ..problem import MIN_GAP
+from ..trefftz_cracks import CracksTrefftz
 from ..trefftz_edge import N_POLES, EdgeTrefftzModel
 from .plotting import COLORS, draw_crack, draw_plate
 from .verdicts import F_BAR, clopper_pearson
 
-__all__ = ["accuracy_figure", "accuracy_rows", "page_numbers", "sif_figure",
-           "verdict_figure"]
+__all__ = ["accuracy_figure", "accuracy_rows", "page_numbers", "several_numbers", "several_rows",
+           "sif_figure", "verdict_figure"]
 
 _LAYOUT_COLORS = {"I": "C0", "II": "C1", "grid": "C2"}
 
@@ -72,6 +78,37 @@ def accuracy_rows(cracks: Sequence[EdgeCrack], data: Sequence[dict], layouts: Se
                              "degree": r.states[0].degree, "converged": bool(r.converged[0]),
                              "K_I_error": abs(r.sif[0, 0, 0] - k_fe) / abs(k_fe), "ms": ms})  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def several_rows() -> pd.DataFrame:
+    """Per shipped configuration of several cracks and layout of its data: the cracks'
+    kinds, ``F`` (eq. (13)) of the several-crack Trefftz model at its default degree against
+    the reference FE's strains, the largest error of its SIFs over the largest FE SIF,
+    whether its degree check converged, and the CPU milliseconds of the evaluation."""
+    rows = []
+    for name in mc.CONFIGURATIONS:
+        cracks, strains, sif = mc.load(name)
+        for lay in mc.LAYOUTS:
+            r = CracksTrefftz(mc.problem(lay)).evaluate([cracks])
+            rows.append({"configuration": name, "layout": LAYOUT_LABELS[lay],
+                         "cracks": " + ".join("edge" if isinstance(c, EdgeCrack) else "internal"
+                                              for c in cracks),
+                         "F": fitness(r.strains[0], strains[lay]),
+                         "K_error": float(np.nanmax(np.abs(r.sif[0] - sif)) / np.nanmax(np.abs(sif))),
+                         "converged": bool(r.converged[0]), "ms": 1e3 * r.cpu_seconds})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def several_numbers(several: pd.DataFrame) -> dict[str, float]:
+    """The several-crack rows' numbers the page glues: configurations, largest ``F`` and SIF
+    error, those with an edge crack apart, how many meet :data:`F_BAR`, the median time."""
+    edge = several[several.cracks.str.contains("edge")]
+    return {"several_configurations": int(several.configuration.nunique()),
+            "several_edge_configurations": int(edge.configuration.nunique()),
+            "several_F_max": float(several.F.max()), "several_F_edge_max": float(edge.F.max()),
+            "several_below_bar": int((several.F <= F_BAR).sum()), "several_cases": int(len(several)),
+            "several_K_error_max_pct": float(100 * several.K_error.max()),
+            "several_ms_median": float(several.ms.median()), "min_gap": MIN_GAP}  # fmt: skip
 
 
 def hnn_rows(cracks: Sequence[EdgeCrack], hnn: Sequence[dict], data: Sequence[dict],

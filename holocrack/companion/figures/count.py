@@ -35,13 +35,14 @@ FIGURE = Figure(
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
                                        "edge_internal": 5, "two_edges": 5},
-                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6}},
+                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6},
+                              "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05]},
-    # 4 kinds x 10 (grid) and 6 (I) configurations and 2 mixed kinds x 5 (grid), 2 levels
-    # (one at 0 % without a crack): 91 + 43 counts of 70 to 300 CPU-s and 40 FE solves, two
-    # processes
+    # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 5 (grid), 2
+    # levels (one at 0 % without a crack): 91 + 43 + 8 counts of 70 to 300 CPU-s and 40 FE
+    # solves, two processes
     fresh_s=12000,
     files=("count",),
     numbers="count",

@@ -1,5 +1,6 @@
 """The paper's outlook: the edge crack in the reference FE, the Trefftz model and the HNN,
-and what the internal crack model says of an edge crack's data.
+what the internal crack model says of an edge crack's data, and the several-crack Trefftz
+model against the reference FE.
 
 :func:`compute` reads (or computes) the edge study's records (:mod:`holocrack.edge_study`)
 and the page's numbers; :mod:`holocrack.companion.outlook` draws them.
@@ -12,7 +13,7 @@ from types import SimpleNamespace
 
 from ... import edge_study as es
 from ..figure import Figure
-from ..outlook import accuracy_rows, hnn_rows, internal_hnn, page_numbers
+from ..outlook import accuracy_rows, hnn_rows, internal_hnn, page_numbers, several_numbers, several_rows
 from ..page_store import stored
 
 __all__ = ["FIGURE", "compute", "edge_accuracy"]
@@ -44,8 +45,8 @@ FIGURE = Figure(
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """Everything the page shows for its settings ``p`` (:func:`holocrack.companion.settings`
     of ``"outlook"``), the edge study's records read from (or computed into)
-    ``<store>/edge``: ``sif``, ``cracks``, ``data``, ``runs``, ``acc``, ``hnn``, ``internal``
-    (:mod:`holocrack.companion.outlook`), ``numbers`` and ``texts``."""
+    ``<store>/edge``: ``sif``, ``cracks``, ``data``, ``runs``, ``acc``, ``hnn``, ``internal``,
+    ``several`` (:mod:`holocrack.companion.outlook`), ``numbers`` and ``texts``."""
     where = Path(store) / "edge"
     cracks = es.random_edge_cracks(p.edge_cracks, p.crack_seed)
     data = es.edge_data(cracks, p.layouts, where, processes, fe_mesh=p.fe_mesh)
@@ -58,6 +59,8 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     r.hnn = hnn_rows(cracks, es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes),
                      data, p.layouts)
     r.numbers, r.texts = page_numbers(r.sif, r.acc, r.runs, r.hnn, r.internal)
+    r.several = stored(several_rows, store, {})
+    r.numbers |= several_numbers(r.several)
     return r
 
 
