@@ -80,6 +80,7 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     runs = pd.concat([cs.count_study([kind], n, [lay], p.levels, Path(store) / "count", processes)
                       for lay, kinds in per.items() for kind, n in kinds.items()], ignore_index=True)
     runs["count_right"] = [_number(d) == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
+    runs["hypotheses"] = runs.filter(like="log_evidence_").notna().sum(axis=1)
     numbers, texts = count_numbers(runs, p)
     return SimpleNamespace(runs=runs, table=summary_table(runs), numbers=numbers, texts=texts)
 
@@ -110,7 +111,10 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
                "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL, "level": 100 * LEVEL,
                "one_as_two": as_two["k"], "one_runs": as_two["n"],
-               "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max())}
+               "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max()),
+               "runs": len(runs), "hypotheses_max": int(runs.hypotheses.max()),
+               "runs_all_hypotheses": int((runs.hypotheses == runs.hypotheses.max()).sum()),
+               "hypotheses_min": int(runs.hypotheses.min())}
     clean_ok = c["n"] > 0 and c["k"] == c["n"] and not e_max > TOL
     texts = {"clean_bar": "not run" if not c["n"] else "met" if clean_ok else "not met",
              "noisy_bar": _bar_word(m, RIGHT_BAR),
@@ -163,7 +167,8 @@ def _other_layouts(runs: pd.DataFrame) -> str:
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per layout, noise level and kind: the runs, the number and kinds right (``k/n``, 95 %
     interval), the evidence decisive, the decided fit explained, the median and largest
-    ``E`` per crack where right, the median CPU seconds."""
+    ``E`` per crack where right, the median CPU seconds, the hypotheses the runs weighed
+    (their number, or its range)."""
     rows = []
     for (lay, m, kind), g in runs.groupby(["layout", "noise", "kind"], sort=False):
         f = fraction(g.right)
@@ -173,7 +178,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
                      "explained": f"{int(g.explained.sum())}/{len(g)}",
                      "median E (L)": f"{g.E_max.median():.2g}" if g.E_max.notna().any() else "-",
                      "largest E (L)": f"{g.E_max.max():.2g}" if g.E_max.notna().any() else "-",
-                     "median CPU (s)": f"{g.cpu_seconds.median():.0f}"})
+                     "median CPU (s)": f"{g.cpu_seconds.median():.0f}",
+                     "hypotheses": "-".join(map(str, sorted({g.hypotheses.min(), g.hypotheses.max()})))})
     return pd.DataFrame(rows)
 
 
