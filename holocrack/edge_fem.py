@@ -35,7 +35,6 @@ import numpy as np
 import skfem
 from skfem.models.elasticity import linear_elasticity
 
-from .cracks import segment_distance
 from .edge import EdgeCrack
 from .fem import (
     GRADING,
@@ -206,8 +205,7 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     h_boundary = H_BOUNDARY * W if h_boundary is None else float(h_boundary)
     h_tip = H_TIP * W if h_tip is None else float(h_tip)
     cracks = (crack, *others)
-    gaps = [_edge_gap(k, cracks, W, H, h_tip) if isinstance(c, EdgeCrack) else _gap(k, cracks, W, H, h_tip)
-            for k, c in enumerate(cracks)]  # fmt: skip
+    gaps = [_gap(k, cracks, W, H, h_tip) for k in range(len(cracks))]
     cm = mesh_edge_plate(crack, W, H, h_boundary=h_boundary, h_tip=h_tip, grading=grading,
                          sensors=sensors, h_sensor=h_sensor, others=tuple(others))  # fmt: skip
     m = skfem.MeshTri(cm.p.T.copy(), cm.t.T.copy())
@@ -223,19 +221,3 @@ def solve_edge(plate: Plate, crack: EdgeCrack, *, half_height: float | None = No
     return FESolution(plate, cracks if others else crack, cm, basis, u, reaction, sif,
                       time.perf_counter() - t0)  # fmt: skip
 
-
-def _edge_gap(k: int, cracks: tuple, W: float, H: float, h_tip: float) -> float:
-    """The room (length) around edge crack ``k``'s tip for its SIF's annulus: the tip's
-    distance to the plate's boundary (at least ``2 h_tip``) and the crack's to the others
-    (at least ``2 h_tip``)."""
-    c = cracks[k]
-    c.check_in(W, H, margin=2.0 * h_tip)
-    gap = min(W - abs(c.tip.real), H - abs(c.tip.imag))
-    for j, other in enumerate(cracks):
-        if j != k:
-            d = segment_distance(c, other)
-            if d < 2.0 * h_tip:
-                raise ValueError(f"cracks {min(j, k)} and {max(j, k)} are {d:.3g} apart, less "
-                                 f"than 2 h_tip = {2 * h_tip:.3g}: the mesh cannot part them")
-            gap = min(gap, d)
-    return gap

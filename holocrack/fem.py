@@ -43,6 +43,7 @@ from scipy.spatial import cKDTree
 from skfem.models.elasticity import linear_elasticity
 
 from .cracks import segment_distance
+from .edge import EdgeCrack
 from .fem_loads import load_vector, solve_gripped
 from .fracture import interaction_density, sif_from_interaction
 from .mesh import CrackMesh, mesh_plate
@@ -310,12 +311,15 @@ def solve(
                       sif[0] if isinstance(crack, Crack) else sif, time.perf_counter() - t0, jaws)
 
 
-def _gap(k: int, cracks: Sequence[Crack], W: float, H: float, h_tip: float) -> float:
+def _gap(k: int, cracks: Sequence, W: float, H: float, h_tip: float) -> float:
     """The room (length) around crack ``k``'s tips for its SIF's annulus: the least distance
-    of its tips to the plate's boundary and of the crack to the other cracks; raises
-    ``ValueError`` below ``2 h_tip``."""
+    of its tips (an :class:`~holocrack.edge.EdgeCrack`'s one tip) to the plate's boundary
+    and of the crack to the other cracks; raises ``ValueError`` below ``2 h_tip``."""
     c = cracks[k]
-    gap = min(min(W - abs(z.real), H - abs(z.imag)) for z in (c.tip_plus, c.tip_minus))
+    if isinstance(c, EdgeCrack):
+        c.check_in(W, H, margin=2.0 * h_tip)
+    tips = (c.tip,) if isinstance(c, EdgeCrack) else (c.tip_plus, c.tip_minus)
+    gap = min(min(W - abs(z.real), H - abs(z.imag)) for z in tips)
     if gap < 2.0 * h_tip:
         raise ValueError(
             f"crack {c} touches the plate boundary (a tip is {gap:.3g} from it, need at "
