@@ -17,7 +17,24 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    the search box, :data:`holocrack.edge_search.DEPTHS`, :data:`~holocrack.edge_search.SPREAD`;
    at most :data:`MAX_NFEV` evaluations) on the coarse model (degree
    :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES` poles at each mouth),
-   the best :data:`FINAL` again at the model's defaults, the best of those kept.
+   the best :data:`FINAL` again at the model's defaults, the best of those kept;
+3. up to :data:`ROUNDS` rounds that search each crack again beside the other
+   (:func:`second_crack`) and refine the pair, while the chi-square falls: a crack whose
+   face or tip passes near a sensor makes the misfit rough, and a search beside a misplaced
+   first crack can settle on a wrong second one (measured on the count study's two edge
+   cracks, clean data: a crack 0.39 L off at chi-square 4895 before the rounds, 0.14 L at
+   94 after one);
+4. the best fit's edge cracks pivoted about their tips: each mouth moved along the boundary
+   by :data:`PIVOTS` (times L), the tip kept, refined as the starts are, kept where the
+   chi-square falls (a short edge crack's
+   data fix its tip far better than its mouth: in that count the crack found after the
+   rounds had the true tip, its mouth 0.14 L off; pivoted and refined, 0.004 L. Ranking
+   the pivots unrefined and refining the best two missed it).
+
+The edge crack's scan ranks its cracks by the chi-square and by Cauchy's robust cost at
+:data:`holocrack.edge_search.ROBUST_SCALE` and seeds the evolution with the best of each (as
+:func:`holocrack.edge_search.fit_edge_crack` does: beside a sensor the plain chi-square walls
+the right crack in).
 
 An inadmissible configuration (a crack out of its bounds or through a sensor, cracks that
 cross or touch: :func:`holocrack.cracks.check_cracks`) costs :data:`PENALTY`, a flat
@@ -34,15 +51,15 @@ import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
 from .cracks import check_cracks
-from .edge import EdgeCrack
-from .edge_search import DEPTHS, SPREAD, admissible, edge_crack, edge_parameters, starts_from
+from .edge import EdgeCrack, boundary_point
+from .edge_search import DEPTHS, ROBUST_SCALE, SPREAD, admissible, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
 from .problem import Crack, Problem
 from .several import PENALTY, SURROGATE_DEGREE, _cracks, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["FINAL", "MAX_NFEV", "MIXED", "SURROGATE_POLES", "configuration", "fit_mixed",
-           "parameters", "second_crack"]
+__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SURROGATE_POLES", "configuration",
+           "fit_mixed", "parameters", "second_crack"]
 
 #: The mixed hypotheses, by their kinds (edge cracks first).
 MIXED = (("edge", "internal"), ("edge", "edge"))
@@ -63,6 +80,10 @@ MAX_NFEV = 150
 DIFF_STEPS = {"internal": 1e-4, "edge": 1e-3}
 #: Starts refined on the full model.
 FINAL = 2
+#: Rounds that search each crack again beside the other (module notes).
+ROUNDS = 2
+#: The moves of an edge crack's mouth along the boundary (times L) that pivot it about its tip.
+PIVOTS = (-0.3, -0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2, 0.3)
 
 
 def _bounds(problem: Problem, kinds: Sequence[str]) -> list[tuple[float, float]]:
@@ -139,10 +160,13 @@ def _second_edge(problem: Problem, measured: np.ndarray, noise: float, fixed: tu
 
     mouths = np.arange(0.5 * SCAN_STEP, 8.0, SCAN_STEP) * L
     scan = np.array([(s, d * L, a) for s, d, a in itertools.product(mouths, SCAN_DEPTHS, SCAN_ANGLES)])
-    scan = scan[np.argsort([chi2(p) for p in scan], kind="stable")]
+    res = np.array([r(p) for p in scan]) / ROBUST_SCALE
+    plain = scan[np.argsort(np.sum(res**2, axis=1), kind="stable")]
+    robust = scan[np.argsort(np.sum(np.log1p(res**2), axis=1), kind="stable")]
     bounds = _bounds(problem, ("edge",))
     init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(3 * POPSIZE, 3))
-    init[: 3 * POPSIZE // 2] = scan[: 3 * POPSIZE // 2]
+    half = 3 * POPSIZE // 4
+    init[:half], init[half : 2 * half] = plain[:half], robust[:half]
     de = differential_evolution(chi2, bounds, init=init, maxiter=GENERATIONS, seed=rng,
                                 polish=False, updating="deferred", tol=0)  # fmt: skip
     return edge_crack(de.x, L)
@@ -198,6 +222,43 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
               if configuration(problem, kinds, parameters(s, problem.plate.L)) is not None]  # fmt: skip
     if not starts:
         return (), PENALTY
+    best = _best(problem, measured, noise, starts)
+    for _ in range(ROUNDS):
+        tries = [(second_crack(problem, measured, noise, best[0][1 - k], _kinds(best[0])[k], seed),
+                  best[0][1 - k]) for k in (0, 1)]  # fmt: skip
+        new = _best(problem, measured, noise, [tuple(sorted(t, key=lambda c: not isinstance(c, EdgeCrack)))
+                                               for t in tries])  # fmt: skip
+        if new[1] >= best[1] * (1 - 1e-3):
+            break
+        best = new
+    pivots = _pivoted(problem, best[0])
+    if pivots:
+        new = _best(problem, measured, noise, pivots)
+        best = new if new[1] < best[1] else best
+    return best
+
+
+def _pivoted(problem: Problem, cracks: tuple) -> list[tuple]:
+    """``cracks`` with one edge crack's mouth moved along the boundary by :data:`PIVOTS`
+    (times L), its tip kept (module notes): the admissible ones."""
+    L, out = problem.plate.L, []
+    for i, c in enumerate(cracks):
+        if not isinstance(c, EdgeCrack):
+            continue
+        s = edge_parameters(c, L)[0]
+        for d in PIVOTS:
+            mouth = boundary_point((s + d * L) % (8.0 * L), L)[0]
+            if mouth == c.tip:
+                continue
+            moved = (*cracks[:i], EdgeCrack(mouth, c.tip), *cracks[i + 1:])
+            if configuration(problem, _kinds(moved), parameters(moved, L)) is not None:
+                out.append(moved)
+    return out
+
+
+def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tuple]) -> tuple[tuple, float]:
+    """The best of ``starts`` refined on the coarse model, the :data:`FINAL` best of those
+    refined on the full one (module notes), and its chi-square."""
     coarse = sorted((_refined(problem, measured, noise, s, _coarse(problem)) for s in starts),
                     key=lambda r: r[1])  # fmt: skip
     full = CracksTrefftz(problem)
