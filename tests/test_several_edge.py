@@ -6,20 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from holocrack.count_study import crack_errors
 from holocrack.edge import EdgeCrack
 from holocrack.multi_cases import load, problem
-from holocrack.objective import detection_error
 from holocrack.problem import Crack
 from holocrack.several_edge import configuration, fit_mixed, parameters
 
 EDGE, CRACK = EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), Crack(0.22 - 0.40j, 0.58 - 0.25j)
-
-
-def _error(found, truth) -> float:
-    """``E`` of a found crack against a true one of its kind (an edge crack's mouth and tip)."""
-    if isinstance(truth, EdgeCrack):
-        return abs(found.mouth - truth.mouth) + abs(found.tip - truth.tip)
-    return detection_error(found, truth)
 
 
 def test_the_unknowns_read_back_and_inadmissible_configurations_are_none():
@@ -44,13 +37,15 @@ def test_the_mixed_fit_finds_both_cracks_beside_the_edge_fit(name, kinds):
     """The reference FE's strains on the grid, counted at an assumed 1 % noise: from the
     edge crack the one-edge hypothesis would give (the truth's mouth moved 0.02 L, its tip
     0.03 L), the other crack is searched beside it and both refined: each within 0.01 L of
-    its truth (measured 2e-5 to 6e-4 L), the chi-square below the data's 108 values."""
+    its truth (measured 6e-5 to 1.6e-4 L), the chi-square below the data's 108 values
+    (measured 0.02 and 0.06). About 150 CPU-s each: the rounds and the pivots of
+    :func:`holocrack.several_edge.fit_mixed` run whatever the fit."""
     truth, strains, _ = load(name)
     p = problem("grid", strains["grid"])
     start = EdgeCrack(truth[0].mouth + 0.02j, truth[0].tip + 0.03)
     found, chi2 = fit_mixed(p, strains["grid"], 0.01, kinds, {("edge",): (start,)})
     assert tuple(type(c) for c in found) == tuple(type(c) for c in truth)
-    assert max(_error(f, t) for f, t in zip(found, truth)) <= 0.01
+    assert max(crack_errors(truth, found)) <= 0.01  # matched by kind, in either order
     assert chi2 < strains["grid"].size
 
 
