@@ -147,8 +147,8 @@ def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
         if r.kind in truths:
             truth = truths[r.kind][r.index]
             misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
-            why += (f"; a tip {segment_distance(*truth) / problem.plate.L:.2g} L from the other "
-                    f"crack's faces, where the model's traction misfit is {100 * misfit:.1f} % of the load")
+            why += (f"; the true cracks {segment_distance(*truth) / problem.plate.L:.2g} L apart, the "
+                    f"model's traction misfit there {100 * misfit:.1f} % of the load")
         out.append(f"{NAMES[r.kind]}, configuration {r.index + 1} (E {r.E_max:.2g} L{why})")
     return "; ".join(out) or "none"
 
