@@ -34,14 +34,14 @@ FIGURE = Figure(
     # the configurations per layout and kind the committed store holds (the study resumes:
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
-                                       "edge_internal": 5, "two_edges": 5},
+                                       "edge_internal": 3, "two_edges": 3},
                               "I": {"none": 6, "internal": 6, "edge": 6, "two": 6},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
            "levels": [0.0, 0.05]},
     # one internal crack, the grid, noisy data: one FE solve and one count
     quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05]},
-    # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 5 (grid), 2
-    # levels (one at 0 % without a crack): 91 + 43 + 8 counts of 70 to 300 CPU-s and 40 FE
+    # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 3 (grid), 2
+    # levels (one at 0 % without a crack): 83 + 43 + 8 counts of 70 to 450 CPU-s and 36 FE
     # solves, two processes
     fresh_s=12000,
     files=("count",),
@@ -123,7 +123,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
                                        f"{100 * r.noise:g} % ({r.decided_kinds})"
                                        for r in pairs.itertuples()) or "none",
              "configurations": "; ".join(
-                 f"on the {LAYOUT_LABELS[lay]}, " + ", ".join(f"{n} of {NAMES[k]}" for k, n in kinds.items())
+                 f"{LAYOUT_LABELS[lay]}: " + ", ".join(f"{n} of {NAMES[k]}" for k, n in kinds.items())
                  for lay, kinds in p.configurations.items()),
              "other_layouts": _other_layouts(runs),
              "clean_misses": _clean_misses(clean, p),
@@ -149,7 +149,7 @@ def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
             misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
             why += (f"; the true cracks {segment_distance(*truth) / problem.plate.L:.2g} L apart, the "
                     f"model's traction misfit there {100 * misfit:.1f} % of the load")
-        out.append(f"{NAMES[r.kind]}, configuration {r.index + 1} (E {r.E_max:.2g} L{why})")
+        out.append(f"{NAMES[r.kind]}, configuration {r.index + 1} (E {r.E_max:.4f} L{why})")
     return "; ".join(out) or "none"
 
 
@@ -158,7 +158,7 @@ def _other_layouts(runs: pd.DataFrame) -> str:
     out = []
     for lay, g in runs[runs.layout != "grid"].groupby("layout", sort=False):
         c, m = fraction(g[g.noise == 0.0].right), fraction(g[g.noise > 0.0].count_right)
-        out.append(f"on the {LAYOUT_LABELS[lay]}'s sensors, the number and kinds are right in "
+        out.append(f"on {LAYOUT_LABELS[lay]}'s sensors, the number and kinds are right in "
                    f"{c['k']} of {c['n']} clean runs, the number in {m['k']} of {m['n']} noisy ones "
                    f"({interval_text(100 * m['low'], 100 * m['high'], '.0f')} %)")
     return "; ".join(out) or "not run yet"
@@ -167,8 +167,8 @@ def _other_layouts(runs: pd.DataFrame) -> str:
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per layout, noise level and kind: the runs, the number and kinds right (``k/n``, 95 %
     interval), the evidence decisive, the decided fit explained, the median and largest
-    ``E`` per crack where right, the median CPU seconds, the hypotheses the runs weighed
-    (their number, or its range)."""
+    ``E`` per crack where right (times L), the median CPU seconds, the hypotheses the runs
+    weighed (``hyp.``: their number, or its range)."""
     rows = []
     for (lay, m, kind), g in runs.groupby(["layout", "noise", "kind"], sort=False):
         f = fraction(g.right)
@@ -176,10 +176,10 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
                      "right": f"{f['k']}/{f['n']} ({100 * f['low']:.0f}-{100 * f['high']:.0f} %)",
                      "decisive": f"{int(g.decided.sum())}/{len(g)}",
                      "explained": f"{int(g.explained.sum())}/{len(g)}",
-                     "median E (L)": f"{g.E_max.median():.2g}" if g.E_max.notna().any() else "-",
-                     "largest E (L)": f"{g.E_max.max():.2g}" if g.E_max.notna().any() else "-",
-                     "median CPU (s)": f"{g.cpu_seconds.median():.0f}",
-                     "hypotheses": "-".join(map(str, sorted({g.hypotheses.min(), g.hypotheses.max()})))})
+                     "median E": f"{g.E_max.median():.2g}" if g.E_max.notna().any() else "-",
+                     "max E": f"{g.E_max.max():.2g}" if g.E_max.notna().any() else "-",
+                     "CPU s": f"{g.cpu_seconds.median():.0f}",
+                     "hyp.": "-".join(map(str, sorted({g.hypotheses.min(), g.hypotheses.max()})))})
     return pd.DataFrame(rows)
 
 
