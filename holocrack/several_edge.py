@@ -128,6 +128,11 @@ def _kinds(cracks: Sequence) -> tuple[str, ...]:
     return tuple("edge" if isinstance(c, EdgeCrack) else "internal" for c in cracks)
 
 
+def _ordered(cracks: Sequence) -> tuple:
+    """``cracks`` with the edge cracks first (the order of :data:`MIXED`' kinds)."""
+    return tuple(sorted(cracks, key=lambda c: not isinstance(c, EdgeCrack)))
+
+
 def _residuals(problem: Problem, measured: np.ndarray, noise: float, kinds: Sequence[str],
                model: CracksTrefftz, fixed: tuple = ()):  # fmt: skip
     """Weighted residuals (3 n_s,) of unknowns ``p``, flat where inadmissible."""
@@ -208,8 +213,7 @@ def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[s
         for i, c in enumerate(pair):
             moved = starts_from(c, L) if isinstance(c, Crack) else [c]
             out += [(m, pair[1 - i]) for m in moved]
-    ordered = [tuple(sorted(s, key=lambda c: not isinstance(c, EdgeCrack))) for s in out]
-    return [s for s in ordered if _kinds(s) == kinds]
+    return [s for s in map(_ordered, out) if _kinds(s) == kinds]
 
 
 def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
@@ -226,8 +230,7 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
     for _ in range(ROUNDS):
         tries = [(second_crack(problem, measured, noise, best[0][1 - k], _kinds(best[0])[k], seed),
                   best[0][1 - k]) for k in (0, 1)]  # fmt: skip
-        new = _best(problem, measured, noise, [tuple(sorted(t, key=lambda c: not isinstance(c, EdgeCrack)))
-                                               for t in tries])  # fmt: skip
+        new = _best(problem, measured, noise, [_ordered(t) for t in tries])
         if new[1] >= best[1] * (1 - 1e-3):
             break
         best = new
@@ -259,8 +262,8 @@ def _pivoted(problem: Problem, cracks: tuple) -> list[tuple]:
 def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tuple]) -> tuple[tuple, float]:
     """The best of ``starts`` refined on the coarse model, the :data:`FINAL` best of those
     refined on the full one (module notes), and its chi-square."""
-    coarse = sorted((_refined(problem, measured, noise, s, _coarse(problem)) for s in starts),
-                    key=lambda r: r[1])  # fmt: skip
+    model = _coarse(problem)
+    coarse = sorted((_refined(problem, measured, noise, s, model) for s in starts), key=lambda r: r[1])
     full = CracksTrefftz(problem)
     return min((_refined(problem, measured, noise, c, full) for c, _ in coarse[:FINAL]),
                key=lambda r: r[1])  # fmt: skip
