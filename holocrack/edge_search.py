@@ -28,7 +28,11 @@ one-tip Trefftz model (:class:`holocrack.trefftz_edge.EdgeTrefftzModel`):
    the start (:meth:`~holocrack.trefftz_edge.EdgeTrefftzModel.frozen`: a degree that
    changes between evaluations makes the misfit jump) and frozen again at the result, up to
    :data:`ROUNDS` times while the chi-square falls (a refinement stalls where the degree it
-   was frozen at no longer fits). Deterministic: no random draw.
+   was frozen at no longer fits);
+4. each of those fits whose tip lies near a side (:func:`holocrack.trefftz_cracks.images`)
+   refined again on the several-crack model, whose image cracks fit what the one-tip model
+   cannot there (:mod:`holocrack.trefftz_cracks`: 9 of the outlook page's 30 random cases
+   above F = 1e-6 with the one-tip model). Deterministic: no random draw.
 
 A crack whose mouth lies within :data:`CORNER` ``L`` of a corner, whose tip comes within
 :data:`~holocrack.problem.MIN_GAP` ``L`` of the boundary or that passes through a sensor is
@@ -46,6 +50,7 @@ from scipy.optimize import least_squares
 from .edge import EdgeCrack, arc_length, boundary_point
 from .noise import weighted_residuals
 from .problem import MIN_GAP, ON_CRACK_TOL, Crack, Problem
+from .trefftz_cracks import CracksTrefftz, images
 from .trefftz_edge import EdgeTrefftzModel
 
 __all__ = ["CANDIDATES", "COARSE", "CORNER", "DEPTHS", "DIFF_STEP", "FINAL", "MAX_NFEV", "PENALTY",
@@ -173,9 +178,26 @@ def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
                    for x in firsts for robust in ({}, {"loss": "cauchy", "f_scale": ROBUST_SCALE})]
     full = _residuals(problem, measured, noise, model)
     ranked = sorted(xs, key=lambda x: float(np.sum(full(x) ** 2)))
-    best = min((_polished(problem, measured, noise, model, x, lo, hi)
-                for x in _distinct(ranked, FINAL, L)), key=lambda f: f.cost)
+    fits = [_polished(problem, measured, noise, model, x, lo, hi) for x in _distinct(ranked, FINAL, L)]
+    best = min((_imaged(problem, measured, noise, f.x, lo, hi) if images([edge_crack(f.x, L)], L) else f
+                for f in fits), key=lambda f: f.cost)  # fmt: skip
     return edge_crack(best.x, L), float(2.0 * best.cost)
+
+
+def _imaged(problem: Problem, measured: np.ndarray, noise: float, x: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray):  # fmt: skip
+    """The least-squares fit from ``x`` on the several-crack model with its image cracks
+    (module notes)."""
+    L, model = problem.plate.L, CracksTrefftz(problem)
+    flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
+
+    def residuals(p: np.ndarray) -> np.ndarray:
+        if not admissible(problem, p):
+            return flat
+        eps = model.fit_at([edge_crack(p, L)], model.degree).strains(problem.sensors.z, problem)
+        return weighted_residuals(eps, measured, noise).ravel()
+
+    return least_squares(residuals, x, bounds=(lo, hi), max_nfev=MAX_NFEV, x_scale="jac", diff_step=DIFF_STEP)
 
 
 def _polished(problem: Problem, measured: np.ndarray, noise: float, model: EdgeTrefftzModel,

@@ -30,6 +30,20 @@ the mouth (:func:`holocrack.trefftz_edge.mouth_poles`) in two more terms of thei
 ``gamma``); the outer boundary's nodes are then split and graded at every mouth
 (:func:`holocrack.trefftz_edge.edge_nodes`).
 
+Image cracks. A tip near a side of the plate leaves the fields a singularity just outside
+that side: the side is straight and (for the crack's own field) traction free, so the fields
+continue across it to the crack's mirror image. Paired terms need holomorphy in the plate
+*and* in its mirror image across the crack line, which for an oblique crack covers part of
+the plate: the image's singularity then falls inside that domain and polynomials do not
+converge (measured: 35 of 150 random edge cracks unconverged with the one-tip model, the
+misfit on the side beside the tip). So each crack whose tip lies within
+``image_gap`` ``L`` of a side (:data:`IMAGE_GAP`; not an edge crack's own mouth side) gains
+its reflection across that side (:func:`images`), an internal crack outside the plate with
+``chi`` and ``theta`` of its own (``R`` of the image segment) and no faces to collocate; a
+configuration with an image carries every unpaired term, and its real cracks' faces are
+collocated as above. On the random edge crack of the count's grid whose fit stalled (tip
+``0.2 L`` from the right side) F against the FE falls from 2e-2 to 7e-7.
+
 Accuracy: the strains at the points at degree ``K`` against ``K - 4``, as eq. (13)'s fitness
 (``change``, converged when at most ``tol``). SIFs: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)``
 at crack ``j``'s tips (``sqrt(2 pi) chi_j(0)`` at an edge crack's one tip), as the single
@@ -49,7 +63,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .boundary import boundary_nodes, gauss_legendre
-from .cracks import check_cracks
+from .cracks import check_cracks, ends
 from .edge import EdgeCrack
 from .potentials import rice, stresses_from_potentials
 from .problem import Crack, Problem, strain_from_stress
@@ -57,7 +71,7 @@ from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix
 from .trefftz_edge import N_POLES, POLE_SIGMA, edge_nodes, mouth_poles, root
 
-__all__ = ["DEGREE", "SIDE", "CracksFit", "CracksTrefftz"]
+__all__ = ["DEGREE", "IMAGE_GAP", "SIDE", "CracksFit", "CracksTrefftz", "images"]
 
 #: Default polynomial degree of every term.
 DEGREE = 28
@@ -65,6 +79,8 @@ DEGREE = 28
 TOL = 1e-6
 #: The imaginary part (crack frame) that puts a face node on the upper or lower side.
 SIDE = 1e-300
+#: A tip this near a side (times L) gives its crack an image across it (module notes).
+IMAGE_GAP = 0.3
 #: The terms of a configuration (module notes): whether each is singular on its crack (times
 #: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
 TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
@@ -110,8 +126,25 @@ def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, 
     return out
 
 
+def images(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = IMAGE_GAP) -> list[Crack]:
+    """The image cracks of ``cracks`` on the plate ``[-L, L]^2`` (module notes): each
+    crack's reflection (a :class:`~holocrack.problem.Crack`, its ends in the crack's order)
+    across every side within ``gap L`` of one of its tips (an edge crack's own side too: its
+    image then meets it at the mouth)."""
+    sides = {"right": lambda z: 2.0 * L - z.conjugate(), "left": lambda z: -2.0 * L - z.conjugate(),
+             "top": lambda z: z.conjugate() + 2j * L, "bottom": lambda z: z.conjugate() - 2j * L}
+    out = []
+    for c in cracks:
+        tips = [c.tip] if isinstance(c, EdgeCrack) else [c.tip_plus, c.tip_minus]
+        gaps = {"right": L - max(t.real for t in tips), "left": L + min(t.real for t in tips),
+                "top": L - max(t.imag for t in tips), "bottom": L + min(t.imag for t in tips)}
+        out += [Crack(*map(mirror, ends(c))) for side, mirror in sides.items() if gaps[side] < gap * L]
+    return out
+
+
 def _terms(frames: Sequence[_Frame]) -> list[tuple[str, int]]:
-    """``(term, crack)`` of a configuration, in column order (module notes)."""
+    """``(term, crack)`` of a configuration (its images last), in column order (module
+    notes)."""
     n = len(frames)
     singular = [("chi", j) for j in range(n)] + ([("theta", j) for j in range(n)] if n > 1 else [])
     poles = [(t, j) for j, f in enumerate(frames) if f.poles.size for t in ("chi_pole", "gamma_pole")]
@@ -206,12 +239,12 @@ def _length(f: _Frame) -> float:
 @dataclass
 class CracksFit:
     """A configuration's fitted coefficients at degree ``K``: ``x`` the real unknowns (the
-    columns of :func:`_columns`), ``residual`` the relative misfit of the boundary and face
-    tractions (``sqrt`` of the weighted squared misfit over the boundary's and faces'
-    length, over ``|T|``), ``face_residual`` the faces' part alone: dominated by the nodes
-    nearest the tips, where what is left of ``theta_j(+-a)`` meets ``1 / sqrt(a - x)``
-    (measured: 1e-3 on the overlapping pair ``near_pair`` at degrees 28 and 36, whose
-    strains match the FE to F = 2e-10)."""
+    columns of :func:`_columns`; ``frames`` the cracks' then their images'), ``residual``
+    the relative misfit of the boundary and face tractions (``sqrt`` of the weighted squared
+    misfit over the boundary's and faces' length, over ``|T|``), ``face_residual`` the
+    faces' part alone: dominated by the nodes nearest the tips, where what is left of
+    ``theta_j(+-a)`` meets ``1 / sqrt(a - x)`` (measured: 1e-3 on the overlapping pair
+    ``near_pair`` at degrees 28 and 36, whose strains match the FE to F = 2e-10)."""
 
     cracks: tuple[Crack | EdgeCrack, ...]
     frames: list[_Frame]
@@ -251,7 +284,7 @@ class CracksFit:
         model: near crack ``j``'s tips only its ``chi_j R_j`` is singular in ``phi``); an
         edge crack's at its tip, ``sqrt(2 pi) chi_j(0)``, then NaN (its mouth)."""
         out = np.full((len(self.cracks), 2, 2), np.nan)
-        for j, f in enumerate(self.frames):
+        for j, f in enumerate(self.frames[: len(self.cracks)]):
             at = np.array([0.0 if f.edge else f.a, -f.a], dtype=complex)
             chi = self.coefficients("chi", j) @ _basis("chi", f, at)[0]
             if f.edge:
@@ -277,10 +310,12 @@ class CracksTrefftz:
     tol : tolerance of that check (default 1e-6).
     n_poles : lightning poles at each edge crack's mouth (default
         :data:`holocrack.trefftz_edge.N_POLES`; fewer make a cheaper, coarser model).
+    image_gap : a tip this near a side (times L) gives its crack an image across it
+        (:func:`images`; default :data:`IMAGE_GAP`, 0: none).
     """
 
     def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL,
-                 n_poles: int = N_POLES) -> None:  # fmt: skip
+                 n_poles: int = N_POLES, image_gap: float = IMAGE_GAP) -> None:  # fmt: skip
         problem.plate.check_paper("the several-crack Trefftz model")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 6 <= degree <= 64:
             raise ValueError(f"degree must be an integer in [6, 64], got {degree!r}")
@@ -288,7 +323,10 @@ class CracksTrefftz:
             raise ValueError(f"tol must be a positive number, got {tol!r}")
         if isinstance(n_poles, bool) or not isinstance(n_poles, (int, np.integer)) or n_poles < 0:
             raise ValueError(f"n_poles must be a non-negative integer, got {n_poles!r}")
+        if isinstance(image_gap, bool) or not isinstance(image_gap, (int, float)) or not 0 <= image_gap <= 1:
+            raise ValueError(f"image_gap must be a number in [0, 1] (times L), got {image_gap!r}")
         self.problem, self.degree, self.tol, self.n_poles = problem, int(degree), float(tol), int(n_poles)
+        self.image_gap = float(image_gap)
 
     def fit_at(self, cracks: Sequence[Crack | EdgeCrack], K: int) -> CracksFit:
         """The least-squares fit (module notes) of configuration ``cracks`` at degree ``K``."""
@@ -296,11 +334,12 @@ class CracksTrefftz:
         edges = [c for c in cracks if isinstance(c, EdgeCrack)]
         zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, self.n_poles, POLE_SIGMA)
                                  if edges else boundary_nodes(plate.L, K + 16, plate.traction))  # fmt: skip
-        frames = _frames(cracks, zb, w, K, self.n_poles)
+        virtual = images(cracks, plate.L, self.image_gap) if self.image_gap else []
+        frames = _frames([*cracks, *virtual], zb, w, K, self.n_poles)
         sw = np.sqrt(w)
         rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
-        for j, f in enumerate(frames):
+        for j, f in enumerate(frames[: len(cracks)]):
             zh, z, normal, fw = _face_nodes(f, 2 * K)
             rows.append(_traction_rows(_columns(frames, z, own={j: zh}), normal.real, normal.imag, fw))
             rhs.append(np.zeros(2 * z.size))
@@ -310,7 +349,7 @@ class CracksTrefftz:
         y, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-14)
         x = y / scale
         r = A @ x - b
-        n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in frames)  # both faces of each crack
+        n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in frames[: len(cracks)])  # both faces
         rel = math.sqrt(float(r @ r) / (float(np.sum(w)) + faces)) / abs(plate.traction)
         face = math.sqrt(float(r[n_b:] @ r[n_b:]) / faces) / abs(plate.traction)
         return CracksFit(tuple(cracks), frames, K, x, rel, face)

@@ -188,3 +188,54 @@ def test_bad_requests_are_refused_by_name(call, message):
     with pytest.raises(ValueError) as e:
         call(CracksTrefftz(problem("I")))
     assert message in str(e.value)
+
+
+def test_image_cracks_are_the_reflections_across_the_near_sides():
+    """A tip within ``IMAGE_GAP L`` of a side gives its crack's mirror image across that
+    side, ends in the crack's order (an edge crack's own side too); a crack far from every
+    side has none."""
+    from holocrack.trefftz_cracks import IMAGE_GAP, images
+
+    assert images([Crack(-0.3 + 0.1j, 0.3 - 0.1j)], 1.0) == []
+    near_right = Crack(0.2 + 0.1j, 0.8 + 0.2j)  # 0.2 from the right side
+    assert images([near_right], 1.0) == [Crack(1.8 + 0.1j, 1.2 + 0.2j)]
+    assert images([near_right], 2.0) == []  # the same crack is far from a larger plate's sides
+    corner = EdgeCrack(0.5 - 1j, 0.85 - 0.8j)  # 0.15 from the right side, 0.2 from its own
+    assert images([corner], 1.0) == [Crack(1.5 - 1j, 1.15 - 0.8j), Crack(0.5 - 1j, 0.85 - 1.2j)]
+    assert images([corner], 1.0, gap=0.18) == [Crack(1.5 - 1j, 1.15 - 0.8j)]
+    assert IMAGE_GAP > 0.2
+
+
+@pytest.fixture(scope="module")
+def near_side():
+    """The count study's edge crack whose fit had stalled (configuration 9 of the grid's
+    random set): its tip 0.2 L from the right side, the crack at 43 degrees to the loaded
+    bottom edge; the reference FE's strains at the 6 x 6 grid."""
+    crack = EdgeCrack(0.42510307959591986 - 1j, 0.8007320562233744 - 0.5976525401242123j)
+    p = problem("grid")
+    return crack, p, solve_edge(p.plate, crack).at(p.sensors.z)[0]
+
+
+def test_image_cracks_fit_a_tip_near_a_side(near_side):
+    """Issue 23's bar F <= 1e-6 against the FE: met with the image (measured 7e-7), missed
+    by far without it (2e-2: the paired terms cannot hold the image's singularity) and by
+    the one-tip model (4e-3)."""
+    crack, p, fe = near_side
+    with_image = CracksTrefftz(p).evaluate([[crack]])
+    without = CracksTrefftz(p, image_gap=0.0).evaluate([[crack]])
+    assert fitness(with_image.strains[0], fe) <= 1e-6 and with_image.converged[0]
+    assert fitness(without.strains[0], fe) >= 1e-3
+    assert fitness(EdgeTrefftzModel(p).evaluate([crack]).strains[0], fe) >= 1e-3
+
+
+def test_the_edge_search_finds_a_crack_near_a_side(near_side):
+    """The count's edge hypothesis on those clean FE strains: within 1e-3 L of the true
+    crack (measured 1.7e-4 L; 0.029 L before the image cracks) and explained (chi-square
+    0.13 at the 1 % level, 12031 before)."""
+    from holocrack.count_study import crack_errors
+    from holocrack.edge_search import fit_edge_crack
+
+    crack, p, fe = near_side
+    found, chi2 = fit_edge_crack(p, fe, 0.01)
+    assert max(crack_errors((crack,), (found,))) <= 1e-3
+    assert chi2 <= fe.size
