@@ -4,7 +4,8 @@
   paper's square, beside Tada's strip formula (:func:`holocrack.edge_study.edge_sif`).
 * :func:`accuracy_rows`, :func:`accuracy_figure`: the one-tip Trefftz model
   (:mod:`holocrack.trefftz_edge`) at the true crack against the stored FE data of the random
-  edge cracks, with its lightning poles and without.
+  edge cracks, with its lightning poles and without, and the several-crack model with its
+  image cracks (:mod:`holocrack.trefftz_cracks`).
 * :func:`verdict_figure`: what the single internal crack model reports on those data
   (:func:`holocrack.edge_study.edge_runs`), and whether the adequacy check says so.
 * :func:`several_rows`: the several-crack Trefftz model (:mod:`holocrack.trefftz_cracks`) at
@@ -58,25 +59,36 @@ def sif_figure(sif: pd.DataFrame):
     return fig
 
 
+def _evaluated(problem, crack: EdgeCrack, model: str, n_poles: int):
+    """``(responses, K_I at the tip, degree)`` of ``model`` ("one-tip" or "images") at ``crack``."""
+    if model == "one-tip":
+        r = EdgeTrefftzModel(problem, n_poles=n_poles).evaluate([crack])
+        return r, float(r.sif[0, 0, 0]), r.states[0].degree
+    r = CracksTrefftz(problem, n_poles=n_poles).evaluate([[crack]])
+    return r, float(r.sif[0, 0, 0, 0]), r.states[0].K
+
+
 def accuracy_rows(cracks: Sequence[EdgeCrack], data: Sequence[dict], layouts: Sequence[str],
                   poles: Sequence[int] = (0, N_POLES)) -> pd.DataFrame:  # fmt: skip
-    """The edge-crack Trefftz model at each true crack, layout and pole count against the
-    stored FE data records ``data`` (of :func:`holocrack.edge_study.edge_data`): ``F``
-    (eq. (13)), the degree, whether it converged, ``K_I``'s relative difference to the FE's
-    and the CPU milliseconds of the evaluation."""
+    """The edge-crack Trefftz models at each true crack and layout against the stored FE data
+    records ``data`` (of :func:`holocrack.edge_study.edge_data`): the one-tip model
+    (``model`` "one-tip") at each pole count, and the several-crack model with its image
+    cracks ("images", :data:`~holocrack.trefftz_edge.N_POLES` poles): ``F`` (eq. (13)), the
+    degree, whether it converged, ``K_I``'s relative difference to the FE's and the CPU
+    milliseconds of the evaluation."""
     rows = []
     for i, (c, d) in enumerate(zip(cracks, data, strict=True)):
         for lay in layouts:
             problem = layout_problem(lay)
-            for n in poles:
+            for model, n in [("one-tip", n) for n in poles] + [("images", N_POLES)]:
                 c0 = time.process_time()
-                r = EdgeTrefftzModel(problem, n_poles=n).evaluate([c])
+                r, k_i, degree = _evaluated(problem, c, model, n)
                 ms = 1e3 * (time.process_time() - c0)
                 k_fe = d["sif"][0]
-                rows.append({"crack": i, "depth": c.a, "layout": lay, "poles": n,
+                rows.append({"crack": i, "depth": c.a, "layout": lay, "model": model, "poles": n,
                              "F": float(fitness(r.strains[0], np.asarray(d["strains"][lay]))),
-                             "degree": r.states[0].degree, "converged": bool(r.converged[0]),
-                             "K_I_error": abs(r.sif[0, 0, 0] - k_fe) / abs(k_fe), "ms": ms})  # fmt: skip
+                             "degree": degree, "converged": bool(r.converged[0]),
+                             "K_I_error": abs(k_i - k_fe) / abs(k_fe), "ms": ms})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -140,17 +152,19 @@ def internal_hnn(epochs: int) -> pd.DataFrame:
 
 def accuracy_figure(acc: pd.DataFrame, hnn: pd.DataFrame):
     """``F`` at the true crack per random edge crack (sorted by depth), per layout: the
-    Trefftz model with the mouth's poles (filled) and without (open), the HNN (triangles);
-    the bar :data:`F_BAR` dashed."""
+    one-tip Trefftz model with the mouth's poles (filled) and without (open), the
+    several-crack model with its image cracks (squares), the HNN (triangles); the bar
+    :data:`F_BAR` dashed."""
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     order = {c: i for i, c in enumerate(acc.drop_duplicates("crack").sort_values("depth").crack)}
     layouts = list(dict.fromkeys(acc.layout))
     for j, (lay, g) in enumerate(acc.groupby("layout", sort=False)):
-        for n, h in g.groupby("poles"):
+        for (model, n), h in g.groupby(["model", "poles"], sort=False):
             x = h.crack.map(order) + 0.12 * (j - (len(layouts) - 1) / 2)
-            ax.semilogy(x, h.F, "o", color=_LAYOUT_COLORS.get(lay, "k"), ms=5,
-                        mfc=_LAYOUT_COLORS.get(lay, "k") if n else "white",
-                        label=f"{LAYOUT_LABELS[lay]}, {n} poles" if n else f"{LAYOUT_LABELS[lay]}, none")
+            color, images = _LAYOUT_COLORS.get(lay, "k"), model == "images"
+            what = "images" if images else f"{n} poles" if n else "none"
+            ax.semilogy(x, h.F, "s" if images else "o", color=color, ms=4 if images else 5,
+                        mfc=color if n and not images else "white", label=f"{LAYOUT_LABELS[lay]}, {what}")
         h = hnn[hnn.layout == lay]
         ax.semilogy(h.crack.map(order) + 0.12 * (j - (len(layouts) - 1) / 2), h.F, "^",
                     color=_LAYOUT_COLORS.get(lay, "k"), ms=5, mfc="white",
@@ -203,7 +217,8 @@ def page_numbers(sif: pd.DataFrame, acc: pd.DataFrame, runs: pd.DataFrame, hnn: 
     """The numbers and statements the page glues."""
     square, strip = sif[sif.half_height == 1], sif[sif.half_height > 1]
     merged = square.merge(strip, on="depth", suffixes=("_square", "_strip"))
-    with_poles, without = acc[acc.poles > 0], acc[acc.poles == 0]
+    one_tip, imaged = acc[acc.model == "one-tip"], acc[acc.model == "images"]
+    with_poles, without = one_tip[one_tip.poles > 0], one_tip[one_tip.poles == 0]
     nums = {
         "strip_vs_tada_pct": float(100 * np.max(np.abs(strip.F / strip.F_tada - 1))),
         "square_over_strip_min_pct": float(100 * (merged.F_square / merged.F_strip - 1).min()),
@@ -216,6 +231,9 @@ def page_numbers(sif: pd.DataFrame, acc: pd.DataFrame, runs: pd.DataFrame, hnn: 
         "below_bar_plain": int((without.F <= F_BAR).sum()),
         "K_I_error_max_pct": float(100 * with_poles.K_I_error.max()),
         "ms_median_poles": float(with_poles.ms.median()), "runs": int(len(runs)),
+        "F_max_images": float(imaged.F.max()), "below_bar_images": int((imaged.F <= F_BAR).sum()),
+        "K_I_error_max_images_pct": float(100 * imaged.K_I_error.max()),
+        "ms_median_images": float(imaged.ms.median()),
         "F_edge_truth_max": float(runs.F_edge_truth.max()),
         "F_internal_min": float(runs.F.min()), "F_internal_median": float(runs.F.median()),
         "run_cpu_median": float(runs.cpu_seconds.median()),
