@@ -23,7 +23,7 @@ import json
 
 import numpy as np
 
-from .cracks import ends
+from .cracks import ends, kind
 from .edge import EdgeCrack
 from .problem import Crack, Problem
 from .several import MAX_CRACKS, CrackCount, count_cracks
@@ -42,10 +42,6 @@ def _endpoints(c: Crack | EdgeCrack) -> list[list[float]]:
     return [[float(a.real), float(a.imag)], [float(b.real), float(b.imag)]]
 
 
-def _kind(c: Crack | EdgeCrack) -> str:
-    return "internal" if isinstance(c, Crack) else "edge"
-
-
 def count_outcome(r: CrackCount, noise: float, source: str) -> dict:
     """The JSON-ready outcome of a count (module notes)."""
     d = r.decision
@@ -58,7 +54,7 @@ def count_outcome(r: CrackCount, noise: float, source: str) -> dict:
             "adequacy": {"adequate": r.adequate, "p_value": r.p_value,
                          "message": "" if r.adequate else _NOT_EXPLAINED.format(p=r.p_value)},
             "noise": {"level": noise, "source": source}, "hypotheses": hyps,
-            "cracks": [{"kind": _kind(c), "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
+            "cracks": [{"kind": kind(c), "endpoints": _endpoints(c)} for c in r.cracks]}  # fmt: skip
 
 
 #: What the count says first when its decided fit does not explain the data.

@@ -20,11 +20,16 @@ import numpy as np
 from .edge import EdgeCrack
 from .problem import MIN_GAP, Crack, Problem
 
-__all__ = ["MIN_GAP", "check_cracks", "ends", "segment_distance"]
+__all__ = ["MIN_GAP", "check_cracks", "ends", "kind", "segment_distance"]
 
 
 def _cross(a: complex, b: complex) -> float:
     return a.real * b.imag - a.imag * b.real
+
+
+def kind(c: Crack | EdgeCrack) -> str:
+    """The crack's kind as the count and its JSON name it: ``"edge"`` or ``"internal"``."""
+    return "edge" if isinstance(c, EdgeCrack) else "internal"
 
 
 def ends(c: Crack | EdgeCrack) -> tuple[complex, complex]:

@@ -48,7 +48,7 @@ from .fem import (
 )
 from .fem_loads import load_vector
 from .fracture import interaction_density, sif_from_interaction
-from .mesh import _CRACK_GROUP, CrackMesh, _sizes, _triangulation
+from .mesh import _CRACK_GROUP, CrackMesh, _crack_lines, _embed, _sizes, _triangulation
 from .problem import Crack, Plate
 
 __all__ = ["TADA_ACCURACY", "mesh_edge_plate", "solve_edge", "tada_sen", "tip_sif"]
@@ -121,17 +121,12 @@ def mesh_edge_plate(crack: EdgeCrack, half_width: float = 1.0, half_height: floa
         surface = geo.addPlaneSurface([loop])
         mouths = [pts[outline.index((c.mouth.real, c.mouth.imag))] for c in edges]
         tips = [geo.addPoint(c.tip.real, c.tip.imag, 0.0) for c in edges]
-        ends = [geo.addPoint(z.real, z.imag, 0.0) for c in internal for z in (c.tip_plus, c.tip_minus)]
-        lines = [geo.addLine(m, t) for m, t in zip(mouths, tips)] + [
-            geo.addLine(ends[2 * k], ends[2 * k + 1]) for k in range(len(internal))]  # fmt: skip
+        lines = [geo.addLine(m, t) for m, t in zip(mouths, tips)]
+        ends, inner = _crack_lines(geo, internal)
         extra = []
         if sensors is not None and h_sensor is not None:
             extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
-        geo.synchronize()
-        gmsh.model.mesh.embed(1, lines, 2, surface)
-        if extra:
-            gmsh.model.mesh.embed(0, extra, 2, surface)
-        gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
+        _embed(surface, lines + inner, extra)
         gmsh.model.addPhysicalGroup(0, mouths, _MOUTH_GROUP)
         gmsh.model.addPhysicalGroup(2, [surface], 1)
         _sizes([*tips, *mouths, *ends], h_tip, h_boundary, grading, [(extra, h_sensor)] if extra else [])

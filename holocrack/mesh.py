@@ -134,18 +134,30 @@ def _geometry(cracks: Sequence[Crack], W: float, H: float,
     corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W, -H), (W, -H), (W, H), (-W, H))]
     edges = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
     surface = geo.addPlaneSurface([geo.addCurveLoop(edges)])
-    tips = [geo.addPoint(z.real, z.imag, 0.0) for c in cracks for z in (c.tip_plus, c.tip_minus)]
-    lines = [geo.addLine(tips[2 * k], tips[2 * k + 1]) for k in range(len(cracks))]
+    tips, lines = _crack_lines(geo, cracks)
     extra = []
     if sensors is not None:
         extra = [geo.addPoint(z.real, z.imag, 0.0) for z in np.atleast_1d(sensors)]
-    geo.synchronize()
-    gmsh.model.mesh.embed(1, lines, 2, surface)
-    if extra:
-        gmsh.model.mesh.embed(0, extra, 2, surface)
-    gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
+    _embed(surface, lines, extra)
     gmsh.model.addPhysicalGroup(2, [surface], 1)
     return tips, extra, corners
+
+
+def _crack_lines(geo, cracks: Sequence[Crack]) -> tuple[list[int], list[int]]:
+    """The tips (point tags: each crack's ``tip_plus`` then ``tip_minus``) and the lines of
+    the internal ``cracks``, added to the gmsh geometry ``geo``."""
+    tips = [geo.addPoint(z.real, z.imag, 0.0) for c in cracks for z in (c.tip_plus, c.tip_minus)]
+    return tips, [geo.addLine(tips[2 * k], tips[2 * k + 1]) for k in range(len(cracks))]
+
+
+def _embed(surface: int, lines: list[int], points: list[int]) -> None:
+    """Synchronise the current gmsh model, embed the cracks' ``lines`` (their physical
+    group) and the ``points`` in ``surface``."""
+    gmsh.model.geo.synchronize()
+    gmsh.model.mesh.embed(1, lines, 2, surface)
+    if points:
+        gmsh.model.mesh.embed(0, points, 2, surface)
+    gmsh.model.addPhysicalGroup(1, lines, _CRACK_GROUP)
 
 
 def _sizes(tips: list[int], h_tip: float, h_boundary: float, grading: float,

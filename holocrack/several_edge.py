@@ -50,7 +50,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from .cracks import check_cracks
+from .cracks import check_cracks, kind
 from .edge import EdgeCrack, boundary_point
 from .edge_search import DEPTHS, ROBUST_SCALE, SPREAD, admissible, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
@@ -125,7 +125,7 @@ def parameters(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
 
 
 def _kinds(cracks: Sequence) -> tuple[str, ...]:
-    return tuple("edge" if isinstance(c, EdgeCrack) else "internal" for c in cracks)
+    return tuple(map(kind, cracks))
 
 
 def _ordered(cracks: Sequence) -> tuple:

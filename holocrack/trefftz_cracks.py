@@ -39,7 +39,8 @@ converge (measured: 35 of 150 random edge cracks unconverged with the one-tip mo
 misfit on the side beside the tip). So each crack whose tip lies within
 ``image_gap`` ``L`` of a side (:data:`IMAGE_GAP`; not an edge crack's own mouth side) gains
 its reflection across that side (:func:`images`), an internal crack outside the plate with
-``chi`` and ``theta`` of its own (``R`` of the image segment) and no faces to collocate; a
+``chi`` and ``theta`` of its own (``R`` of the image segment, degree :data:`IMAGE_DEGREE`:
+on 12 such random edge cracks F is the same at degree 4 as at 64) and no faces to collocate; a
 configuration with an image carries every unpaired term, and its real cracks' faces are
 collocated as above. On the random edge crack of the count's grid whose fit stalled (tip
 ``0.2 L`` from the right side) F against the FE falls from 2e-2 to 7e-7.
@@ -81,6 +82,8 @@ TOL = 1e-6
 SIDE = 1e-300
 #: A tip this near a side (times L) gives its crack an image across it (module notes).
 IMAGE_GAP = 0.3
+#: The degree of an image crack's terms (at most the model's).
+IMAGE_DEGREE = 8
 #: The terms of a configuration (module notes): whether each is singular on its crack (times
 #: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
 TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
@@ -269,7 +272,7 @@ class CracksFit:
         start = 0
         for t, k in _terms(self.frames):
             null = NULL.get(t, ())
-            J = self.frames[k].poles.size if t.endswith("_pole") else self.K + 1
+            J = self.frames[k].poles.size if t.endswith("_pole") else self.frames[k].H.shape[-2]
             size = 2 * J - len(null)
             if (t, k) == (term, j):
                 full = np.zeros(2 * J)
@@ -335,7 +338,7 @@ class CracksTrefftz:
         zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, self.n_poles, POLE_SIGMA)
                                  if edges else boundary_nodes(plate.L, K + 16, plate.traction))  # fmt: skip
         virtual = images(cracks, plate.L, self.image_gap) if self.image_gap else []
-        frames = _frames([*cracks, *virtual], zb, w, K, self.n_poles)
+        frames = _frames(cracks, zb, w, K, self.n_poles) + _frames(virtual, zb, w, min(K, IMAGE_DEGREE), 0)
         sw = np.sqrt(w)
         rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
