@@ -1,5 +1,5 @@
-"""How many internal cracks (issue 23, part 3): the parts of the count, and the count on one
-crack's and on two cracks' reference FE data."""
+"""How many cracks (issue 23, part 3): the parts of the count, and the count on one crack's
+reference FE data (two cracks': test_several_pair)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from holocrack import Crack, experiment
-from holocrack.multi_cases import load, problem
+from holocrack.multi_cases import problem
 from holocrack.objective import detection_error
 from holocrack.several import _distinct, _forms, _split, count_cracks, uncracked_strains
 
@@ -54,17 +54,6 @@ def test_one_crack_is_not_reported_as_two():
     r = count_cracks(e.problem, e.problem.sensors.strains, 0.01)
     assert r.decision.decided and r.decision.best.kinds == ("internal",) and r.adequate
     assert detection_error(r.cracks[0], e.crack) <= 1e-3
-
-
-def test_two_far_apart_cracks_are_counted_and_found():
-    """The far pair's reference data on the 6 x 6 grid: two cracks decided, each within
-    0.01 L of a true one (measured: 1.8e-4 and 3.6e-4 L)."""
-    cracks, strains, _ = load("far_pair")
-    p = problem("grid", strains["grid"])
-    r = count_cracks(p, strains["grid"], 0.01)
-    assert r.decision.decided and r.decision.best.kinds == ("internal", "internal") and r.adequate
-    for c in r.cracks:
-        assert min(detection_error(c, t) for t in cracks) <= 0.01
 
 
 def test_the_count_on_the_command_line_refuses_what_it_does_not_take(capsys):
