@@ -127,14 +127,20 @@ def starts_from(crack: Crack, L: float) -> list[EdgeCrack]:
     return out
 
 
-def _residuals(problem: Problem, measured: np.ndarray, noise: float, model: EdgeTrefftzModel):
-    """Weighted residuals (n_s * 3,) of ``p = (s, depth, angle)``, flat where inadmissible."""
+def _residuals(problem: Problem, measured: np.ndarray, noise: float,
+               model: EdgeTrefftzModel | CracksTrefftz):  # fmt: skip
+    """Weighted residuals (n_s * 3,) of ``p = (s, depth, angle)`` on ``model`` (the one-tip
+    model, or the several-crack model at its degree), flat where inadmissible."""
     flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
 
     def residuals(p: np.ndarray) -> np.ndarray:
         if not admissible(problem, p):
             return flat
-        eps = model.evaluate([edge_crack(p, problem.plate.L)], outputs=("strains",)).strains[0]
+        crack = edge_crack(p, problem.plate.L)
+        if isinstance(model, CracksTrefftz):
+            eps = model.fit_at([crack], model.degree).strains(problem.sensors.z, problem)
+        else:
+            eps = model.evaluate([crack], outputs=("strains",)).strains[0]
         return weighted_residuals(eps, measured, noise).ravel()
 
     return residuals
@@ -188,15 +194,7 @@ def _imaged(problem: Problem, measured: np.ndarray, noise: float, x: np.ndarray,
             hi: np.ndarray):  # fmt: skip
     """The least-squares fit from ``x`` on the several-crack model with its image cracks
     (module notes)."""
-    L, model = problem.plate.L, CracksTrefftz(problem)
-    flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
-
-    def residuals(p: np.ndarray) -> np.ndarray:
-        if not admissible(problem, p):
-            return flat
-        eps = model.fit_at([edge_crack(p, L)], model.degree).strains(problem.sensors.z, problem)
-        return weighted_residuals(eps, measured, noise).ravel()
-
+    residuals = _residuals(problem, measured, noise, CracksTrefftz(problem))
     return least_squares(residuals, x, bounds=(lo, hi), max_nfev=MAX_NFEV, x_scale="jac", diff_step=DIFF_STEP)
 
 

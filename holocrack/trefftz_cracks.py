@@ -37,8 +37,9 @@ continue across it to the crack's mirror image. Paired terms need holomorphy in 
 the plate: the image's singularity then falls inside that domain and polynomials do not
 converge (measured: 35 of 150 random edge cracks unconverged with the one-tip model, the
 misfit on the side beside the tip). So each crack whose tip lies within
-``image_gap`` ``L`` of a side (:data:`IMAGE_GAP`; not an edge crack's own mouth side) gains
-its reflection across that side (:func:`images`), an internal crack outside the plate with
+``image_gap`` ``L`` of a side (:data:`IMAGE_GAP`; an edge crack's own mouth side too, where a
+shallow oblique crack runs near it) gains its reflection across that side (:func:`images`),
+an internal crack outside the plate (across its own side, meeting it at the mouth) with
 ``chi`` and ``theta`` of its own (``R`` of the image segment, degree :data:`IMAGE_DEGREE`:
 on 12 such random edge cracks F is the same at degree 4 as at 64) and no faces to collocate; a
 configuration with an image carries every unpaired term, and its real cracks' faces are
@@ -338,11 +339,12 @@ class CracksTrefftz:
         zb, nx, ny, w, tx, ty = (edge_nodes(plate.L, edges, K + 16, plate.traction, self.n_poles, POLE_SIGMA)
                                  if edges else boundary_nodes(plate.L, K + 16, plate.traction))  # fmt: skip
         virtual = images(cracks, plate.L, self.image_gap) if self.image_gap else []
-        frames = _frames(cracks, zb, w, K, self.n_poles) + _frames(virtual, zb, w, min(K, IMAGE_DEGREE), 0)
+        real = _frames(cracks, zb, w, K, self.n_poles)
+        frames = real + _frames(virtual, zb, w, min(K, IMAGE_DEGREE), 0)
         sw = np.sqrt(w)
         rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
-        for j, f in enumerate(frames[: len(cracks)]):
+        for j, f in enumerate(real):
             zh, z, normal, fw = _face_nodes(f, 2 * K)
             rows.append(_traction_rows(_columns(frames, z, own={j: zh}), normal.real, normal.imag, fw))
             rhs.append(np.zeros(2 * z.size))
@@ -352,7 +354,7 @@ class CracksTrefftz:
         y, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-14)
         x = y / scale
         r = A @ x - b
-        n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in frames[: len(cracks)])  # both faces
+        n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in real)  # both faces of each crack
         rel = math.sqrt(float(r @ r) / (float(np.sum(w)) + faces)) / abs(plate.traction)
         face = math.sqrt(float(r[n_b:] @ r[n_b:]) / faces) / abs(plate.traction)
         return CracksFit(tuple(cracks), frames, K, x, rel, face)
