@@ -1,7 +1,8 @@
 """``python -m holocrack detect --count``: how many cracks the data hold and of which kind
 (none, one internal, one edge, two cracks each internal or edge, up to ``--max-cracks``;
 :func:`holocrack.several.count_cracks`),
-decided by Schwarz's evidence at the noise level in use: the problem JSON's (``given``),
+decided by Laplace's evidence (:mod:`holocrack.evidence`) at the noise level in use: the
+problem JSON's (``given``),
 else ``--noise`` (``added``), else ``--assumed-noise`` (``assumed``: the data's own level
 unknown, the decision is only as good as that assumption, and the output says so).
 

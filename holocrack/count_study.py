@@ -14,8 +14,13 @@ layout of sensors (:data:`holocrack.calibration.LAYOUTS`) and a noise level:
   it: the level where there is noise; on clean data (level 0) the level
   :data:`CLEAN_LEVEL`, a good strain gauge's (the data's own error, the FE's, is far below).
 * The record: the count's JSON (:func:`holocrack.cli_count.count_outcome`) and its CPU
-  seconds; :func:`count_table` compares its decision with the truth and gives ``E`` per crack
-  where the number and kinds are right.
+  seconds.
+* The decision: each run's hypotheses' Laplace log evidences at their stored fits
+  (:func:`holocrack.evidence.log_evidence`), a record of their own (``count evidence``)
+  beside the run's, so that a change of the decision recomputes these seconds, not the
+  searches' minutes. :func:`count_table` decides by them, compares the decision with the
+  truth, gives ``E`` per crack where the number and kinds are right, and what Schwarz's
+  criterion alone would decide.
 
 Stored as the calibration study's records are (:func:`holocrack.calibration_store.stored_or_computed`:
 one JSON record per computation, keyed by the SHA-256 of its parameters, saved as it
@@ -36,6 +41,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .adequacy import ALPHA
 from .calibration import LAYOUTS, layout_problem, layout_sensors, random_admissible_cracks
 from .calibration_store import Task, _sha256, study_records
 from .cli_count import count_outcome
@@ -43,11 +49,13 @@ from .cracks import check_cracks
 from .edge import EdgeCrack
 from .edge_fem import solve_edge
 from .edge_study import random_edge_cracks
+from .evidence import log_evidence
 from .fem import solve
+from .hypotheses import Hypothesis, bic_log_evidence, decide
 from .objective import add_noise, detection_error
 from .problem import Crack, Plate
 from .provenance import provenance
-from .several import count_cracks, uncracked_strains
+from .several import count_cracks, fit_p_value, uncracked_strains
 
 __all__ = ["CLEAN_LEVEL", "KINDS", "MODULES", "SEEDS", "CountRun", "CountStudyError",
            "configurations", "count_study", "count_table", "crack_errors", "run_seed"]
@@ -137,17 +145,54 @@ def _data_record(key: str, kind: str, cracks: list, layouts: list[str], plate: d
             "cpu_seconds": time.process_time() - c0, "provenance": provenance("fem", MODULES, None)}
 
 
+def _measured(run: CountRun, clean: list) -> tuple[np.ndarray, float, str]:
+    """The run's data (module notes), the noise level the count is given and its source."""
+    clean = np.asarray(clean, dtype=float)
+    if not run.noise:
+        return clean, CLEAN_LEVEL, "assumed"
+    return add_noise(clean, run.noise, np.random.default_rng(run_seed(run))), run.noise, "given"
+
+
 def _run_record(key: str, run: CountRun, clean: list, plate: dict) -> dict:
     """One count on a configuration's data (in a worker)."""
     c0 = time.process_time()
     problem = layout_problem(run.layout, Plate(**plate))
-    clean = np.asarray(clean, dtype=float)
-    measured = add_noise(clean, run.noise, np.random.default_rng(run_seed(run))) if run.noise else clean
-    level, source = (run.noise, "given") if run.noise else (CLEAN_LEVEL, "assumed")
+    measured, level, source = _measured(run, clean)
     outcome = count_outcome(count_cracks(problem, measured, level), level, source)
     return {"key": key, "kind": "count run", "run": json.loads(json.dumps(asdict(run))),
             "outcome": outcome, "cpu_seconds": time.process_time() - c0,
             "provenance": provenance("trefftz", MODULES, None)}  # fmt: skip
+
+
+def _fit(h: dict) -> tuple:
+    """The cracks of a stored hypothesis' fit (its JSON, :func:`holocrack.cli_count.count_outcome`)."""
+    return tuple((EdgeCrack if k == "edge" else Crack).from_array(np.ravel(f))
+                 for k, f in zip(h["kinds"], h["fit"], strict=True))  # fmt: skip
+
+
+def _evidence_record(key: str, run: CountRun, clean: list, plate: dict, hypotheses: list[dict]) -> dict:
+    """Each stored hypothesis' Laplace log evidence at its fit (in a worker)."""
+    c0 = time.process_time()
+    problem = layout_problem(run.layout, Plate(**plate))
+    measured, level, _ = _measured(run, clean)
+    logz = [log_evidence(problem, measured, level, _fit(h), h["chi2"]) for h in hypotheses]
+    return {"key": key, "kind": "count evidence", "run": json.loads(json.dumps(asdict(run))),
+            "log_evidence": logz, "n_data": int(measured.size), "cpu_seconds": time.process_time() - c0,
+            "provenance": provenance("trefftz", ("holocrack.evidence",), None)}  # fmt: skip
+
+
+def _evidences(runs: Sequence[CountRun], records: Sequence[dict], clean: Sequence[list], store: Path,
+               processes: int | None, plate: Plate) -> list[dict]:  # fmt: skip
+    """The Laplace evidences of every run's stored hypotheses (module notes), stored apart from
+    the runs: a change of the decision recomputes them, not the searches."""
+    tasks = []
+    for run, rec, data in zip(runs, records, clean, strict=True):
+        hyps = rec["outcome"]["hypotheses"]
+        key = _sha256({"kind": "count evidence", "run": rec["key"],
+                       "fits": [[h["kinds"], h["fit"], h["chi2"]] for h in hyps]})  # fmt: skip
+        expected = {"kind": "count evidence", "run": json.loads(json.dumps(asdict(run)))}
+        tasks.append(Task(key, expected, _evidence_record, (key, run, data, plate.to_dict(), hyps)))
+    return _stored(tasks, store, processes)
 
 
 def _stored(tasks: Sequence[Task], store: Path, processes: int | None) -> list[dict]:
@@ -188,7 +233,7 @@ def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Se
     plate, store = plate or Plate(), Path(store)
     configs = {k: configurations(k, n) for k in kinds}
     clean = _clean(configs, LAYOUTS, store, processes, plate)
-    runs, tasks = [], []
+    runs, tasks, data = [], [], []
     for lay, i, m, kind in itertools.product(layouts, range(n), levels, kinds):
         if kind == "none" and not m and i:
             continue
@@ -199,7 +244,9 @@ def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Se
         expected = {"kind": "count run", "run": json.loads(json.dumps(asdict(run)))}
         tasks.append(Task(key, expected, _run_record, (key, run, clean[kind, i][lay], plate.to_dict())))
         runs.append(run)
-    return count_table(runs, _stored(tasks, store, processes))
+        data.append(clean[kind, i][lay])
+    records = _stored(tasks, store, processes)
+    return count_table(runs, records, _evidences(runs, records, data, store, processes, plate))
 
 
 def crack_errors(truth: tuple, found: tuple) -> list[float]:
@@ -217,27 +264,36 @@ def crack_errors(truth: tuple, found: tuple) -> list[float]:
     return [error(t, f) for t, f in zip(truth, best, strict=True)]
 
 
-def _found(outcome: dict) -> tuple:
-    return tuple(EdgeCrack.from_array(np.ravel(c["endpoints"])) if c["kind"] == "edge"
-                 else Crack.from_array(np.ravel(c["endpoints"])) for c in outcome["cracks"])
+def _decision(hyps: Sequence[dict], logz: Sequence[float], method: str):
+    """The decision between stored hypotheses ``hyps`` of log evidences ``logz``."""
+    return decide([Hypothesis(tuple(h["kinds"]), z, method=method) for h, z in zip(hyps, logz, strict=True)])
 
 
-def count_table(runs: Sequence[CountRun], records: Sequence[dict]) -> pd.DataFrame:
+def _row(run: CountRun, rec: dict, ev: dict) -> dict:
+    """A run's row of :func:`count_table`."""
+    hyps, n, truth = rec["outcome"]["hypotheses"], ev["n_data"], KINDS[run.kind]
+    d = _decision(hyps, ev["log_evidence"], "laplace")
+    b = _decision(hyps, [bic_log_evidence(h["chi2"], n, Hypothesis(tuple(h["kinds"]), 0.0).parameters)
+                         for h in hyps], "bic")  # fmt: skip
+    best = hyps[d.hypotheses.index(d.best)]
+    right = sorted(d.best.kinds) == sorted(truth)
+    errors = crack_errors(_cracks(run.kind, run.cracks), _fit(best)) if right else []
+    logz = {f"log_evidence_{h['name']}": z for h, z in zip(hyps, ev["log_evidence"], strict=True)}
+    return {"kind": run.kind, "index": run.index, "layout": run.layout, "noise": run.noise,
+            "decided_kinds": "+".join(d.best.kinds) or "none", "right": right, "decided": d.decided,
+            "explained": fit_p_value(best["chi2"], n, d.best.parameters) >= ALPHA,
+            "E_max": max(errors) if errors else float("nan"), **logz,
+            "cpu_seconds": rec["cpu_seconds"] + ev["cpu_seconds"],
+            "bic_decided_kinds": "+".join(b.best.kinds) or "none",
+            "bic_right": sorted(b.best.kinds) == sorted(truth), "bic_decided": b.decided}  # fmt: skip
+
+
+def count_table(runs: Sequence[CountRun], records: Sequence[dict], evidences: Sequence[dict]) -> pd.DataFrame:
     """One row per run: kind, index, layout, noise, the decided kinds, ``right`` (the number
     and kinds of cracks the truth's), ``decided`` (the evidence decisive), ``explained`` (the
     decided fit passes the chi-square test), the largest ``E`` per crack where right (NaN
-    else, and where there is no crack), every hypothesis's log evidence and the CPU seconds."""
-    rows = []
-    for run, rec in zip(runs, records, strict=True):
-        o = rec["outcome"]
-        truth, found = _cracks(run.kind, run.cracks), _found(o)
-        kinds = tuple(c["kind"] for c in o["cracks"])
-        right = sorted(kinds) == sorted(KINDS[run.kind])
-        errors = crack_errors(truth, found) if right else []
-        rows.append({"kind": run.kind, "index": run.index, "layout": run.layout, "noise": run.noise,
-                     "decided_kinds": "+".join(kinds) or "none", "right": right,
-                     "decided": o["decision"]["decided"], "explained": o["adequacy"]["adequate"],
-                     "E_max": max(errors) if errors else float("nan"),
-                     **{f"log_evidence_{h['name']}": h["log_evidence"] for h in o["hypotheses"]},
-                     "cpu_seconds": rec["cpu_seconds"]})  # fmt: skip
-    return pd.DataFrame(rows)
+    else, and where there is no crack), every hypothesis's log evidence, the CPU seconds
+    (the count's and its evidences'), and what Schwarz's criterion alone decides
+    (``bic_decided_kinds``, ``bic_right``, ``bic_decided``). Decided by the runs' Laplace
+    ``evidences`` (:func:`_evidences`)."""
+    return pd.DataFrame([_row(*x) for x in zip(runs, records, evidences, strict=True)])

@@ -1,14 +1,27 @@
 """Which hypothesis the data favour: no crack, one internal crack, one edge crack, two cracks
-(issue 23, the decision of part 3; the searches that give each hypothesis its evidence are
-not built yet).
+(issue 23, the decision of part 3).
 
 Each hypothesis ``H`` carries the log evidence ``log Z_H = log p(data | H)`` of the data under
-it: from nested sampling (:mod:`holocrack.posterior`, its ``log_evidence`` and error;
-``method="evidence"``) or, where the sampler is too costly, Schwarz's approximation from the
-best fit (:func:`bic_log_evidence`, ``method="bic"``): ``log Z ~ -chi2 / 2 - k/2 log N`` up
-to a constant that all hypotheses of the same data share, ``k`` the hypothesis' parameters
-(4 per internal crack, 3 per edge crack), ``N`` the data. Evidences of the two methods are
-not comparable and are refused together.
+it, up to a constant that all hypotheses of the same data share, from one of
+:data:`METHODS`:
+
+* ``"evidence"``: nested sampling (:mod:`holocrack.posterior`, its ``log_evidence`` and error);
+* ``"laplace"`` (:func:`laplace_log_evidence`): Laplace's approximation at the best fit
+  under a uniform prior over the searched box of volume ``V`` (``m`` equal modes in it: an
+  internal crack's two tip orders, two cracks of one kind in either order)::
+
+      log Z ~ -chi2/2 - max(k/2 log N, log V - log m - k/2 log 2 pi + 1/2 log det F)
+
+  with ``F = J^T J`` the Fisher information of the weighted residuals at the fit (``k``
+  unknowns, ``N`` data). The second term is Occam's factor of a narrow Gaussian posterior in
+  the box: the searched volume over the fit's, which charges a crack placed anywhere in the
+  plate for the search (the look-elsewhere effect). Where the data hardly fix a fit (a
+  crack the data do not see, ``F`` near singular), the posterior is no narrow Gaussian in
+  the box and that term would reward the fit: it is floored at Schwarz's ``k/2 log N``;
+* ``"bic"`` (:func:`bic_log_evidence`): Schwarz's approximation ``-chi2/2 - k/2 log N``
+  alone, which charges each unknown the same wherever it was searched.
+
+Evidences of different methods are refused together.
 
 :func:`decide`: the posterior probability of each hypothesis, ``p_H = pi_H Z_H / sum pi Z``
 (``pi`` uniform by default), and the decision. The most probable hypothesis is *decided*
@@ -26,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DECISIVE", "KINDS", "METHODS", "Decision", "Hypothesis", "bic_log_evidence", "decide"]
+__all__ = ["DECISIVE", "KINDS", "METHODS", "Decision", "Hypothesis", "bic_log_evidence", "decide",
+           "laplace_log_evidence"]
 
 #: Probability at which the most probable hypothesis is decided.
 DECISIVE = 0.95
@@ -34,7 +48,7 @@ DECISIVE = 0.95
 #: along its edge and its tip).
 KINDS = {"internal": 4, "edge": 3}
 #: Where a log evidence comes from.
-METHODS = ("evidence", "bic")
+METHODS = ("evidence", "laplace", "bic")
 
 
 @dataclass(frozen=True)
@@ -84,6 +98,27 @@ def bic_log_evidence(chi2: float, n_data: int, n_parameters: int) -> float:
     if isinstance(n_parameters, bool) or not isinstance(n_parameters, int) or n_parameters < 0:
         raise ValueError(f"n_parameters must be a non-negative integer, got {n_parameters!r}")
     return -0.5 * chi2 - 0.5 * n_parameters * math.log(n_data)
+
+
+def laplace_log_evidence(chi2: float, fisher: np.ndarray, widths: Sequence[float], modes: int,
+                         n_data: int) -> float:  # fmt: skip
+    """Laplace's approximation of a log evidence, floored at Schwarz's penalty (module notes):
+    ``chi2`` at the fit, ``fisher`` (k, k) ``J^T J`` of its weighted residuals, ``widths``
+    (k,) of the searched box in the same unknowns, ``modes`` its equal modes in the box."""
+    F = np.asarray(fisher, dtype=float)
+    w = np.asarray(widths, dtype=float)
+    k = w.size
+    if F.shape != (k, k) or not np.all(np.isfinite(F)):
+        raise ValueError(f"fisher must be a finite ({k}, {k}) matrix (a row per width), got shape {F.shape}")
+    if not np.all(np.isfinite(w) & (w > 0)):
+        raise ValueError(f"widths must be positive and finite, got {w.tolist()}")
+    if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
+        raise ValueError(f"modes must be a positive integer, got {modes!r}")
+    schwarz = -bic_log_evidence(0.0, n_data, k)
+    sign, logdet = np.linalg.slogdet(F)
+    occam = (float(np.sum(np.log(w))) - math.log(modes) - 0.5 * k * math.log(2.0 * math.pi) + 0.5 * logdet
+             if sign > 0 else -math.inf)  # fmt: skip
+    return bic_log_evidence(chi2, n_data, 0) - max(schwarz, occam)
 
 
 @dataclass(frozen=True)

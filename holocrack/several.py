@@ -1,11 +1,14 @@
 """How many cracks, and of which kind: none, one internal, one edge or two cracks (each
 internal or edge), decided from the data (issue 23, part 3).
 
-Each hypothesis gets its best fit to the measured strains (n_s, 3) and, from it, Schwarz's
-approximation of its log evidence (:func:`holocrack.hypotheses.bic_log_evidence`; the
-nested sampler of :mod:`holocrack.posterior` is too costly in eight dimensions), with the
+Each hypothesis gets its best fit to the measured strains (n_s, 3) and, from it, Laplace's
+approximation of its log evidence under a uniform prior over the searched box, floored at
+Schwarz's penalty (:mod:`holocrack.evidence`, :func:`holocrack.hypotheses.laplace_log_evidence`;
+the nested sampler of :mod:`holocrack.posterior` is too costly in eight dimensions), with the
 chi-square of the residuals weighted by the noise of eq. (19) at the given level
 (:func:`holocrack.noise.weighted_residuals`); :func:`holocrack.hypotheses.decide` decides.
+Schwarz's penalty alone charges a crack's unknowns the same wherever it was searched: at 5 %
+noise it let a spurious shallow edge crack beside a true one through (the count page).
 
 * **No crack**: the uncracked plate's uniform strain, no unknown.
 * **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
@@ -62,7 +65,8 @@ from .cracks import check_cracks
 from .detection import detect
 from .edge import EdgeCrack
 from .edge_search import fit_edge_crack, starts_from
-from .hypotheses import Decision, Hypothesis, bic_log_evidence, decide
+from .evidence import log_evidence
+from .hypotheses import Decision, Hypothesis, decide
 from .noise import check_level, weighted_residuals
 from .problem import Crack, Problem, strain_from_stress
 from .refine import refine
@@ -73,7 +77,7 @@ from .trefftz_cracks import DEGREE, CracksTrefftz
 from .trefftz_edge import N_POLES
 
 __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
-           "count_cracks", "uncracked_strains"]
+           "count_cracks", "fit_p_value", "uncracked_strains"]
 
 #: The most cracks a hypothesis holds (the default of ``max_cracks``).
 MAX_CRACKS = 2
@@ -129,7 +133,7 @@ class CrackCount:
         unknowns), the probability of a misfit this large if the fit were the cracks and the
         noise level right."""
         best = self.decision.best
-        return float(stats.chi2.sf(self.chi2[best.kinds], max(self.n_data - best.parameters, 1)))
+        return fit_p_value(self.chi2[best.kinds], self.n_data, best.parameters)
 
     @property
     def adequate(self) -> bool:
@@ -138,6 +142,12 @@ class CrackCount:
         trusted, whatever the decision says (the search may have missed the best pair, or the
         data hold what no hypothesis here models)."""
         return self.p_value >= ALPHA
+
+
+def fit_p_value(chi2: float, n_data: int, n_parameters: int) -> float:
+    """The chi-square test of a fit of ``n_parameters`` unknowns to ``n_data`` values:
+    ``chi2.sf(chi2, n_data - k)`` (scipy; at least one degree of freedom)."""
+    return float(stats.chi2.sf(chi2, max(n_data - n_parameters, 1)))
 
 
 def uncracked_strains(problem: Problem) -> np.ndarray:
@@ -380,6 +390,9 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
             c0 = time.process_time()
             fits[kinds], chi2[kinds] = fit_mixed(problem, measured, noise, kinds, fits, seed)
             cpu[kinds] = time.process_time() - c0
-    hyps = [Hypothesis(k, bic_log_evidence(chi2[k], measured.size, Hypothesis(k, 0.0).parameters),
-                       method="bic") for k in fits]  # fmt: skip
+    hyps = []
+    for k in fits:
+        c0 = time.process_time()
+        hyps.append(Hypothesis(k, log_evidence(problem, measured, noise, fits[k], chi2[k]), method="laplace"))
+        cpu[k] += time.process_time() - c0
     return CrackCount(decide(hyps), fits, chi2, cpu, measured.size)

@@ -17,7 +17,17 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    the search box, :data:`holocrack.edge_search.DEPTHS`, :data:`~holocrack.edge_search.SPREAD`;
    at most :data:`MAX_NFEV` evaluations) on the coarse model (degree
    :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES` poles at each mouth),
-   the best :data:`FINAL` again at the model's defaults, the best of those kept;
+   the best :data:`FINAL` again at the model's defaults, the best of those kept. Each
+   refinement of edge cracks is polished in their tip form (:func:`_tip_form`: an edge
+   crack's mouth arc length and its tip, bounded by the plate less
+   :data:`~holocrack.problem.MIN_GAP`; its depth and direction kept admissible), the better
+   kept. The data fix a short edge crack's tip far more sharply than its mouth, and in
+   ``(s, depth, angle)`` the well-fixed tip couples all three into a narrow valley where the
+   least squares stall (measured on the count study's two edge cracks, configuration 2,
+   clean data, from the stalled fit: chi-square 9.8 and the mouth 0.013 L off in that form;
+   0.011 and 0.0007 L in six evaluations in the tip form). The tip form alone is no
+   substitute: in that count, refining every start in it alone settled on a wrong second
+   crack (chi-square 2275);
 3. up to :data:`ROUNDS` rounds that search each crack again beside the other
    (:func:`second_crack`) and refine the pair, while the chi-square falls: a crack whose
    face or tip passes near a sensor makes the misfit rough, and a search beside a misplaced
@@ -51,10 +61,10 @@ import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
 from .cracks import check_cracks, kind
-from .edge import EdgeCrack, boundary_point
+from .edge import EdgeCrack, arc_length, boundary_point
 from .edge_search import DEPTHS, ROBUST_SCALE, SPREAD, admissible, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
-from .problem import Crack, Problem
+from .problem import MIN_GAP, Crack, Problem
 from .several import PENALTY, SURROGATE_DEGREE, _cracks, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
@@ -78,6 +88,8 @@ MAX_NFEV = 150
 #: (an edge crack's as :data:`holocrack.edge_search.DIFF_STEP`, an internal crack's as
 #: :data:`holocrack.several.DIFF_STEP`).
 DIFF_STEPS = {"internal": 1e-4, "edge": 1e-3}
+#: The same in the tip form: an edge crack's mouth, then its tip as an internal crack's.
+TIP_DIFF_STEPS = {"internal": (1e-4,) * 4, "edge": (1e-3, 1e-4, 1e-4)}
 #: Starts refined on the full model.
 FINAL = 2
 #: Rounds that search each crack again beside the other (module notes).
@@ -185,19 +197,71 @@ def second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Cr
     return _second_edge(problem, measured, noise, (fixed,), seed)
 
 
+def _tip_form(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
+    """The refinement's unknowns of ``cracks`` (module notes): an edge crack's mouth (arc
+    length ``s``) and tip ``(x, y)``, an internal crack's tips."""
+    return np.concatenate([[arc_length(c.mouth, L), c.tip.real, c.tip.imag] if isinstance(c, EdgeCrack)
+                           else c.as_array() for c in cracks])  # fmt: skip
+
+
+def _from_tip_form(problem: Problem, kinds: Sequence[str], q: np.ndarray) -> np.ndarray | None:
+    """The unknowns of :func:`configuration` of tip-form unknowns ``q``, ``None`` where an
+    edge crack's depth or direction leaves the searched ones (:func:`_bounds`)."""
+    L, out, i = problem.plate.L, [], 0
+    for k in kinds:
+        if k == "edge":
+            mouth, tip = boundary_point(float(q[i]) % (8.0 * L), L)[0], complex(q[i + 1], q[i + 2])
+            if not DEPTHS[0] * L <= abs(tip - mouth) <= DEPTHS[1] * L:
+                return None
+            e = edge_parameters(EdgeCrack(mouth, tip), L)
+            if abs(e[2]) > SPREAD:
+                return None
+            out.append(e)
+        else:
+            out.append(np.asarray(q[i : i + SIZES[k]], dtype=float))
+        i += SIZES[k]
+    return np.concatenate(out)
+
+
+def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
+                   model: CracksTrefftz, tip_form: bool) -> tuple[tuple, float]:  # fmt: skip
+    """``cracks`` refined by least squares on ``model`` in the search's unknowns or in their
+    tip form (module notes), and the chi-square."""
+    kinds, L, s = _kinds(cracks), problem.plate.L, problem.search
+    inner = (1.0 - MIN_GAP) * L
+    per = {"internal": [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2,
+           "edge": [(0.0, 8.0 * L), (-inner, inner), (-inner, inner)]}  # fmt: skip
+    b = [x for k in kinds for x in per[k]] if tip_form else _bounds(problem, kinds)
+    lo, hi = np.array([x[0] for x in b]), np.array([x[1] for x in b])
+    r = _residuals(problem, measured, noise, kinds, model)
+    flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
+
+    def unknowns(q: np.ndarray) -> np.ndarray | None:
+        return _from_tip_form(problem, kinds, q) if tip_form else q
+
+    def residuals(q: np.ndarray) -> np.ndarray:
+        p = unknowns(q)
+        return flat if p is None else r(p)
+
+    start = _tip_form(cracks, L) if tip_form else parameters(cracks, L)
+    steps = np.concatenate([TIP_DIFF_STEPS[k] if tip_form else (DIFF_STEPS[k],) * SIZES[k] for k in kinds])
+    sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
+                        x_scale=0.1 * L, diff_step=steps, max_nfev=MAX_NFEV)  # fmt: skip
+    p = unknowns(sol.x)
+    found = None if p is None else configuration(problem, kinds, p)
+    return (found, float(np.sum(sol.fun**2))) if found is not None else (cracks, PENALTY)
+
+
 def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
              model: CracksTrefftz) -> tuple[tuple, float]:  # fmt: skip
-    """``cracks`` refined by least squares on ``model`` (module notes), and the chi-square."""
-    kinds = _kinds(cracks)
-    b = _bounds(problem, kinds)
-    lo, hi = np.array([x[0] for x in b]), np.array([x[1] for x in b])
-    start = np.clip(parameters(cracks, problem.plate.L), lo, hi)
-    steps = np.concatenate([np.full(SIZES[k], DIFF_STEPS[k]) for k in kinds])
-    sol = least_squares(_residuals(problem, measured, noise, kinds, model), start, bounds=(lo, hi),
-                        method="trf", x_scale=0.1 * problem.plate.L, diff_step=steps,
-                        max_nfev=MAX_NFEV)  # fmt: skip
-    found = configuration(problem, kinds, sol.x)
-    return (found, float(np.sum(sol.fun**2))) if found is not None else (cracks, PENALTY)
+    """``cracks`` refined by least squares on ``model`` in the search's unknowns, then, where
+    an edge crack is among them, again in their tip form (module notes); the better fit and
+    its chi-square."""
+    best = _least_squares(problem, measured, noise, cracks, model, tip_form=False)
+    if not any(isinstance(c, EdgeCrack) for c in best[0]):
+        return best
+    tip = _least_squares(problem, measured, noise, best[0], model, tip_form=True)
+    return tip if tip[1] < best[1] else best
 
 
 def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],

@@ -51,23 +51,37 @@ def test_crack_errors_match_the_cracks_by_least_total_error():
     assert crack_errors((e, near), (near, e)) == pytest.approx([0.0, 0.0])
 
 
-def _record(kinds_found: list[str], endpoints: list) -> dict:
-    """A count record as the study stores it (the fields :func:`count_table` reads)."""
-    hyps = [{"name": n, "log_evidence": v} for n, v in (("none", -9.0), ("one", -1.0))]
-    return {"outcome": {"cracks": [{"kind": k, "endpoints": e} for k, e in zip(kinds_found, endpoints)],
-                        "decision": {"decided": True}, "adequacy": {"adequate": True},
-                        "hypotheses": hyps}, "cpu_seconds": 12.5}
+ONE = [[[0.5, 0.2], [0.1, 0.25]]]
+EDGE_FIT = [[[1.0, 0.2], [0.5, 0.2]]]
 
 
-def test_the_table_is_right_only_where_number_and_kinds_agree():
+def _hypothesis(kinds: list[str], name: str, chi2: float, fit: list) -> dict:
+    return {"kinds": kinds, "name": name, "chi2": chi2, "fit": fit}
+
+
+def _records(chi2_edge: float, logz: list[float]) -> tuple[dict, dict]:
+    """A count record as the study stores it (the fields :func:`count_table` reads: no
+    crack, one internal crack, one internal and one edge crack) and its evidence record."""
+    hyps = [_hypothesis([], "none", 5000.0, []), _hypothesis(["internal"], "one", 100.0, ONE),
+            _hypothesis(["edge", "internal"], "mixed", chi2_edge, EDGE_FIT + ONE)]
+    return ({"key": "k", "outcome": {"hypotheses": hyps}, "cpu_seconds": 12.5},
+            {"log_evidence": logz, "n_data": 108, "cpu_seconds": 0.5})
+
+
+def test_the_table_decides_by_the_evidences_and_says_what_schwarz_would():
+    """The same stored fits: the evidences decide (one crack, then the pair); Schwarz's
+    criterion from the chi-squares alone (a drop of 20 against 3/2 ln 108 = 7.0 charged for
+    the edge crack) takes the pair both times. ``E`` where the decided kinds are right."""
     crack = (0.1, 0.2, 0.5, 0.2)
     runs = [CountRun("internal", 0, (crack,), "grid", 0.0), CountRun("internal", 1, (crack,), "grid", 0.05)]
-    records = [_record(["internal"], [[[0.5, 0.2], [0.1, 0.25]]]),
-               _record(["edge"], [[[1, 0.2], [0.5, 0.2]]])]
-    t = count_table(runs, records)
-    assert list(t.right) == [True, False]
+    (r0, e0), (r1, e1) = _records(80.0, [-2500.0, -60.0, -65.0]), _records(80.0, [-2500.0, -65.0, -60.0])
+    t = count_table(runs, [r0, r1], [e0, e1])
+    assert list(t.decided_kinds) == ["internal", "edge+internal"] and list(t.right) == [True, False]
+    assert list(t.bic_decided_kinds) == ["edge+internal"] * 2 and not t.bic_right.any()
     assert t.E_max[0] == pytest.approx(0.05) and np.isnan(t.E_max[1])
-    assert list(t.decided_kinds) == ["internal", "edge"] and list(t.log_evidence_one) == [-1.0, -1.0]
+    assert list(t.decided) == [True, True] and list(t.log_evidence_one) == [-60.0, -65.0]
+    assert list(t.cpu_seconds) == [13.0, 13.0]
+    assert list(t.explained) == [True, True]  # chi2 100 and 80 on 104 and 101 degrees of freedom
 
 
 def test_a_runs_noise_seed_depends_on_its_level_layout_and_index():

@@ -70,3 +70,40 @@ def test_names_and_parameters():
 def test_bad_input_is_refused_by_name(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_laplace_is_the_exact_evidence_of_a_linear_gaussian_fit_in_a_box():
+    """Residuals ``A p - b`` in two unknowns, uniform in a box far wider than the posterior:
+    the evidence ``int exp(-|A p - b|^2 / 2) dp / V`` by quadrature equals Laplace's form to
+    quadrature accuracy; two equal modes add ``log 2``."""
+    from holocrack.hypotheses import laplace_log_evidence
+
+    A = np.array([[30.0, 5.0], [2.0, 20.0], [10.0, -8.0]])
+    b = np.array([1.0, -2.0, 0.5])
+    p0, *_ = np.linalg.lstsq(A, b, rcond=None)
+    chi2 = float(np.sum((A @ p0 - b) ** 2))
+    x = np.linspace(-1.0, 1.0, 2001)
+    X, Y = np.meshgrid(x, x)
+    r = A[:, 0, None, None] * X + A[:, 1, None, None] * Y - b[:, None, None]
+    h = x[1] - x[0]
+    z = np.sum(np.exp(-0.5 * np.sum(r**2, axis=0))) * h * h / 4.0  # the box [-1, 1]^2: V = 4
+    got = laplace_log_evidence(chi2, A.T @ A, [2.0, 2.0], 1, 3)
+    assert got == pytest.approx(math.log(z), abs=1e-6)
+    assert laplace_log_evidence(chi2, A.T @ A, [2.0, 2.0], 2, 3) == pytest.approx(got + math.log(2))
+    # Occam's factor here exceeds Schwarz's k/2 log N = log 3
+    assert got < bic_log_evidence(chi2, 3, 2)
+
+
+def test_laplace_is_floored_at_schwarz_where_the_data_hardly_fix_the_fit():
+    """A near-singular or singular Fisher matrix (a crack the data do not see) would reward
+    the fit; the penalty is Schwarz's then, exactly."""
+    from holocrack.hypotheses import laplace_log_evidence
+
+    for F in (np.diag([1e-12, 1e-12]), np.zeros((2, 2))):
+        assert laplace_log_evidence(7.0, F, [1.6, 1.6], 2, 108) == bic_log_evidence(7.0, 108, 2)
+    with pytest.raises(ValueError, match=r"fisher must be a finite \(2, 2\) matrix"):
+        laplace_log_evidence(7.0, np.eye(3), [1.0, 1.0], 1, 108)
+    with pytest.raises(ValueError, match="widths must be positive"):
+        laplace_log_evidence(7.0, np.eye(2), [1.0, 0.0], 1, 108)
+    with pytest.raises(ValueError, match="modes must be a positive integer"):
+        laplace_log_evidence(7.0, np.eye(2), [1.0, 1.0], 0, 108)

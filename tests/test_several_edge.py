@@ -53,3 +53,27 @@ def test_a_mixed_fit_refuses_what_it_does_not_fit():
     p = problem("grid")
     with pytest.raises(ValueError, match="kinds must be one of"):
         fit_mixed(p, np.zeros((36, 3)), 0.01, ("internal", "internal"), {})
+
+
+def test_a_short_edge_crack_is_refined_by_its_mouth_and_tip():
+    """The count study's two edge cracks of configuration 2 on the grid (the reference FE's
+    clean strains at an assumed 1 %): from the fit whose least squares had stalled in
+    ``(s, depth, angle)`` (the short crack's mouth 0.014 L off, chi-square 12.9; the true
+    cracks' 0.78), the refinement in the tip form moves the mouth along the boundary to the
+    truth: within 2e-3 L (measured 7e-4 L, chi-square 0.011). The tip form reads back to the
+    cracks' unknowns."""
+    from holocrack.edge_fem import solve_edge
+    from holocrack.several_edge import _from_tip_form, _refined, _tip_form
+    from holocrack.trefftz_cracks import CracksTrefftz
+
+    truth = (EdgeCrack(0.3469306937848551 - 1j, 0.4574569028667509 - 0.888446254696053j),
+             EdgeCrack(1.0 + 0.304176981470083j, 0.8247873645152387 + 0.3175960014000489j))  # fmt: skip
+    stalled = (EdgeCrack(0.34690278487995685 - 1j, 0.4573835905800429 - 0.8884266302108891j),
+               EdgeCrack(1.0 + 0.31863592094251025j, 0.8247700880606426 + 0.31684450948118564j))  # fmt: skip
+    p = problem("grid")
+    q = _tip_form(stalled, p.plate.L)
+    assert np.allclose(_from_tip_form(p, ("edge", "edge"), q), parameters(stalled, p.plate.L), atol=1e-12)
+    fe = solve_edge(p.plate, truth[0], others=truth[1:]).at(p.sensors.z)[0]
+    found, chi2 = _refined(p, fe, 0.01, stalled, CracksTrefftz(p))
+    assert max(crack_errors(truth, found)) <= 2e-3
+    assert chi2 < 1.0

@@ -79,7 +79,9 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
                          f"got {per!r}")  # fmt: skip
     runs = pd.concat([cs.count_study([kind], n, [lay], p.levels, Path(store) / "count", processes)
                       for lay, kinds in per.items() for kind, n in kinds.items()], ignore_index=True)
-    runs["count_right"] = [_number(d) == len(cs.KINDS[k]) for d, k in zip(runs.decided_kinds, runs.kind)]
+    for pre in ("", "bic_"):
+        runs[f"{pre}count_right"] = [_number(d) == len(cs.KINDS[k])
+                                     for d, k in zip(runs[f"{pre}decided_kinds"], runs.kind)]  # fmt: skip
     runs["hypotheses"] = runs.filter(like="log_evidence_").notna().sum(axis=1)
     numbers, texts = count_numbers(runs, p)
     return SimpleNamespace(runs=runs, table=summary_table(runs), numbers=numbers, texts=texts)
@@ -114,7 +116,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
                "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max()),
                "runs": len(runs), "hypotheses_max": int(runs.hypotheses.max()),
                "runs_all_hypotheses": int((runs.hypotheses == runs.hypotheses.max()).sum()),
-               "hypotheses_min": int(runs.hypotheses.min())}
+               "hypotheses_min": int(runs.hypotheses.min()), **_schwarz(runs, noisy)}
     clean_ok = c["n"] > 0 and c["k"] == c["n"] and not e_max > TOL
     texts = {"clean_bar": "not run" if not c["n"] else "met" if clean_ok else "not met",
              "noisy_bar": _bar_word(m, RIGHT_BAR),
@@ -130,6 +132,17 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace) -> tuple[dict, dict]:
              "kinds": ", ".join(NAMES[k] for k in dict.fromkeys(
                  k for kinds in p.configurations.values() for k in kinds))}
     return numbers, texts
+
+
+def _schwarz(runs: pd.DataFrame, noisy: pd.DataFrame) -> dict:
+    """The decisions by the Laplace evidence beside Schwarz's criterion alone: on the grid's
+    noisy runs the count right and decisive, and on every run the decisive wrong ones."""
+    out = {}
+    for name, pre in (("laplace", ""), ("bic", "bic_")):
+        out[f"{name}_noisy_right"] = int(noisy[f"{pre}count_right"].sum())
+        out[f"{name}_noisy_decided"] = int(noisy[f"{pre}decided"].sum())
+        out[f"{name}_decided_wrong"] = int((runs[f"{pre}decided"] & ~runs[f"{pre}right"]).sum())
+    return out
 
 
 def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
