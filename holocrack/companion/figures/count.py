@@ -161,7 +161,7 @@ def _clean_misses(clean: pd.DataFrame, p: SimpleNamespace) -> str:
             truth = truths[r.kind][r.index]
             misfit = CracksTrefftz(problem).fit_at(truth, DEGREE).residual
             why += (f"; the true cracks {segment_distance(*truth) / problem.plate.L:.2g} L apart, the "
-                    f"model's traction misfit there {100 * misfit:.1f} % of the load")
+                    f"model's traction misfit there {100 * misfit:.2g} % of the load")
         out.append(f"{NAMES[r.kind]}, configuration {r.index + 1} (E {r.E_max:.4f} L{why})")
     return "; ".join(out) or "none"
 
