@@ -2,13 +2,11 @@
 
 :func:`log_evidence` gives :func:`holocrack.hypotheses.laplace_log_evidence` its parts:
 
-* the unknowns (:func:`unknowns`): an internal crack's tips ``(x+, y+, x-, y-)``, an edge
-  crack's ``(s, depth, angle)`` (:func:`holocrack.edge_search.edge_parameters`), as the
-  searches take them;
-* the searched box's widths in them (:func:`widths`): the search space's for each tip, the
-  boundary's length ``8 L``, :data:`holocrack.edge_search.DEPTHS` and twice
-  :data:`~holocrack.edge_search.SPREAD` for an edge crack; its equal modes (:func:`modes`):
-  2 per internal crack (either tip first), 2 more for two cracks of one kind;
+* the unknowns, as the searches take them, and the searched box's widths in them
+  (:mod:`holocrack.box`: the search space's for each tip, the boundary's length ``8 L``,
+  :data:`holocrack.edge_search.DEPTHS` and twice :data:`~holocrack.edge_search.SPREAD` for
+  an edge crack); the box's equal modes (:func:`modes`): 2 per internal crack (either tip
+  first), 2 more for two cracks of one kind;
 * the Fisher information ``J^T J`` (:func:`fisher`) of the residuals weighted by the noise of
   eq. (19) (:func:`holocrack.noise.weighted_residuals`) on the several-crack Trefftz model
   at its defaults (:class:`holocrack.trefftz_cracks.CracksTrefftz`), ``J`` by central
@@ -22,41 +20,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .box import cracks_of, unknowns, widths
 from .cracks import kind
 from .edge import EdgeCrack
-from .edge_search import DEPTHS, SPREAD, edge_crack, edge_parameters
 from .hypotheses import bic_log_evidence, laplace_log_evidence
 from .noise import weighted_residuals
 from .problem import Crack, Problem
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["STEP", "fisher", "log_evidence", "modes", "unknowns", "widths"]
+__all__ = ["STEP", "fisher", "log_evidence", "modes"]
 
 #: Step (length units and radians) of the central differences.
 STEP = 1e-5
-
-
-def unknowns(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
-    """The unknowns of ``cracks`` (module notes), concatenated: (4 or 3 per crack,)."""
-    return np.concatenate([edge_parameters(c, L) if isinstance(c, EdgeCrack) else c.as_array()
-                           for c in cracks]) if cracks else np.zeros(0)  # fmt: skip
-
-
-def _cracks(kinds: Sequence[str], p: np.ndarray, L: float) -> list[Crack | EdgeCrack]:
-    out, i = [], 0
-    for k in kinds:
-        n = 3 if k == "edge" else 4
-        out.append(edge_crack(p[i : i + n], L) if k == "edge" else Crack.from_array(p[i : i + n]))
-        i += n
-    return out
-
-
-def widths(problem: Problem, kinds: Sequence[str]) -> np.ndarray:
-    """The searched box's width in each unknown of cracks of ``kinds`` (module notes)."""
-    s, L = problem.search, problem.plate.L
-    per = {"internal": [s.x_max - s.x_min, s.y_max - s.y_min] * 2,
-           "edge": [8.0 * L, (DEPTHS[1] - DEPTHS[0]) * L, 2.0 * SPREAD]}  # fmt: skip
-    return np.array([w for k in kinds for w in per[k]], dtype=float)
 
 
 def modes(kinds: Sequence[str]) -> int:
@@ -72,7 +47,7 @@ def fisher(problem: Problem, measured: np.ndarray, noise: float, cracks: Sequenc
     p = unknowns(cracks, L)
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        fit = model.fit_at(_cracks(kinds, x, L), model.degree)
+        fit = model.fit_at(cracks_of(kinds, x, L), model.degree)
         return weighted_residuals(fit.strains(problem.sensors.z, problem), measured, noise).ravel()
 
     J = np.stack([(residuals(p + STEP * e) - residuals(p - STEP * e)) / (2.0 * STEP)

@@ -41,8 +41,9 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
   and the crack that best explains the data beside each, refined with the several-crack
   model (:func:`holocrack.several_edge.fit_mixed`).
 
-An inadmissible pair (:func:`holocrack.cracks.check_cracks`, a crack shorter than the
-search space's minimum length or through a sensor) costs :data:`PENALTY` in the evolutions and
+An inadmissible pair (:func:`holocrack.box.admitted`: the rules of
+:func:`holocrack.cracks.check_cracks`, a crack shorter than the search space's minimum length
+or through a sensor) costs :data:`PENALTY` in the evolutions and
 a flat residual in the refinement. Every loop is bounded: the evolution by ``generations``,
 each refinement by :data:`MAX_NFEV` evaluations. ``max_cracks`` (default and at most
 :data:`MAX_CRACKS`) bounds the hypotheses' number of cracks: 1 leaves out the two cracks (and
@@ -61,7 +62,7 @@ from scipy import stats
 from scipy.optimize import differential_evolution, least_squares
 
 from .adequacy import ALPHA
-from .cracks import check_cracks
+from .box import admitted
 from .detection import detect
 from .edge import EdgeCrack
 from .edge_search import fit_edge_crack, starts_from
@@ -157,31 +158,13 @@ def uncracked_strains(problem: Problem) -> np.ndarray:
     return np.broadcast_to(eps, (problem.sensors.n, 3)).copy()
 
 
-def _cracks(problem: Problem, genes: np.ndarray, fixed: tuple = ()) -> tuple[Crack, ...] | None:
-    """The cracks of ``genes`` (4 k,) where the searches admit them beside the cracks
-    ``fixed`` (each crack of ``genes`` in the search space and off every sensor, the rules
-    of :func:`holocrack.cracks.check_cracks` for all), else ``None``: a crack shorter than
-    the search space's minimum too, a zero-length one included (an evolution's step clipped
-    to its bounds can put both tips in one corner)."""
-    g = np.asarray(genes, dtype=float).reshape(-1, 4)
-    if np.any(np.hypot(g[:, 0] - g[:, 2], g[:, 1] - g[:, 3]) < problem.search.min_length):
-        return None
-    cracks = tuple(Crack.from_array(x) for x in g)
-    try:
-        check_cracks(problem, (*fixed, *cracks))
-    except ValueError:
-        return None
-    clear = all(problem.search.admits(c) and not np.any(problem.on_crack(c)) for c in cracks)
-    return cracks if clear else None
-
-
 def _surrogate(problem: Problem, measured: np.ndarray, noise: float):
     """The evolution's objective: chi-square (S,) of pairs ``x`` (8, S) (module notes)."""
     model = TrefftzModel(problem, degree=SURROGATE_DEGREE)
     eps0 = uncracked_strains(problem)
 
     def chi2(x: np.ndarray) -> np.ndarray:
-        pairs = [_cracks(problem, p) for p in x.T]
+        pairs = [admitted(problem, p) for p in x.T]
         ok = [i for i, pair in enumerate(pairs) if pair is not None]
         out = np.full(len(pairs), PENALTY)
         if ok:
@@ -227,7 +210,7 @@ def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: n
     flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
 
     def residuals(p: np.ndarray) -> np.ndarray:
-        pair = _cracks(problem, p)
+        pair = admitted(problem, p)
         if pair is None:
             return np.full(3 * problem.sensors.n, flat)
         eps = model.fit_at(pair, degree).strains(problem.sensors.z, problem)
@@ -271,7 +254,7 @@ def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: C
     model = CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=n_poles)
 
     def chi2(x: np.ndarray) -> float:
-        new = _cracks(problem, x, (fixed,))
+        new = admitted(problem, x, (fixed,))
         if new is None:
             return PENALTY
         eps = model.fit_at((fixed, *new), SURROGATE_DEGREE).strains(problem.sensors.z, problem)

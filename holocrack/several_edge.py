@@ -13,15 +13,14 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    mouths, depths and directions and a seeded evolution over them), and the configurations
    the count's other two-crack fits may stand for, a crack moved to an edge crack by
    :func:`holocrack.edge_search.starts_from`;
-2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded:
-   the search box, :data:`holocrack.edge_search.DEPTHS`, :data:`~holocrack.edge_search.SPREAD`;
-   at most :data:`MAX_NFEV` evaluations) on the coarse model (degree
-   :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES` poles at each mouth),
-   the best :data:`FINAL` again at the model's defaults, the best of those kept. Each
-   refinement of edge cracks is polished in their tip form (:func:`_tip_form`: an edge
-   crack's mouth arc length and its tip, bounded by the plate less
-   :data:`~holocrack.problem.MIN_GAP`; its depth and direction kept admissible), the better
-   kept. The data fix a short edge crack's tip far more sharply than its mouth, and in
+2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded by
+   the searched box, :mod:`holocrack.box`; at most :data:`MAX_NFEV` evaluations) on the
+   coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
+   poles at each mouth), the best :data:`FINAL` again at the model's defaults, the best of
+   those kept. Each refinement of edge cracks is polished in their tip form
+   (:func:`holocrack.box.tip_form`: an edge crack's mouth arc length and its tip; its depth
+   and direction kept in the box), the better kept. The data fix a short edge crack's tip
+   far more sharply than its mouth, and in
    ``(s, depth, angle)`` the well-fixed tip couples all three into a narrow valley where the
    least squares stall (measured on the count study's two edge cracks, configuration 2,
    clean data, from the stalled fit: chi-square 9.8 and the mouth 0.013 L off in that form;
@@ -47,7 +46,7 @@ The edge crack's scan ranks its cracks by the chi-square and by Cauchy's robust 
 the right crack in).
 
 An inadmissible configuration (a crack out of its bounds or through a sensor, cracks that
-cross or touch: :func:`holocrack.cracks.check_cracks`) costs :data:`PENALTY`, a flat
+cross or touch: :func:`holocrack.box.configuration`) costs :data:`PENALTY`, a flat
 residual in the refinement. Deterministic under ``seed``.
 """
 
@@ -60,21 +59,20 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from .cracks import check_cracks, kind
-from .edge import EdgeCrack, arc_length, boundary_point
-from .edge_search import DEPTHS, ROBUST_SCALE, SPREAD, admissible, edge_crack, edge_parameters, starts_from
+from .box import SIZES, bounds, configuration, from_tip_form, tip_form, unknowns
+from .cracks import kind
+from .edge import EdgeCrack, boundary_point
+from .edge_search import ROBUST_SCALE, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
-from .problem import MIN_GAP, Crack, Problem
-from .several import PENALTY, SURROGATE_DEGREE, _cracks, _second_crack
+from .problem import Crack, Problem
+from .several import PENALTY, SURROGATE_DEGREE, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SURROGATE_POLES", "configuration",
-           "fit_mixed", "parameters", "second_crack"]
+__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SURROGATE_POLES", "fit_mixed",
+           "second_crack"]
 
 #: The mixed hypotheses, by their kinds (edge cracks first).
 MIXED = (("edge", "internal"), ("edge", "edge"))
-#: Unknowns per crack of each kind.
-SIZES = {"internal": 4, "edge": 3}
 #: Poles at each mouth of the coarse model (the strains within 1e-6 of the full model's).
 SURROGATE_POLES = 6
 #: The edge crack's scan beside a fixed crack: the mouth every ``SCAN_STEP L`` of the
@@ -96,44 +94,6 @@ FINAL = 2
 ROUNDS = 2
 #: The moves of an edge crack's mouth along the boundary (times L) that pivot it about its tip.
 PIVOTS = (-0.3, -0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2, 0.3)
-
-
-def _bounds(problem: Problem, kinds: Sequence[str]) -> list[tuple[float, float]]:
-    """Each unknown's bounds (module notes)."""
-    s, L = problem.search, problem.plate.L
-    per = {"internal": [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2,
-           "edge": [(0.0, 8.0 * L), (DEPTHS[0] * L, DEPTHS[1] * L), (-SPREAD, SPREAD)]}  # fmt: skip
-    return [b for k in kinds for b in per[k]]
-
-
-def configuration(problem: Problem, kinds: Sequence[str], p: np.ndarray,
-                  fixed: tuple = ()) -> tuple | None:  # fmt: skip
-    """The cracks of ``kinds`` of unknowns ``p`` after the cracks ``fixed``, where the
-    searches admit them all (module notes), else ``None``."""
-    out, i = list(fixed), 0
-    for k in kinds:
-        q = np.asarray(p[i : i + SIZES[k]], dtype=float)
-        i += SIZES[k]
-        if k == "edge":
-            if not admissible(problem, q):
-                return None
-            out.append(edge_crack(q, problem.plate.L))
-        else:
-            c = _cracks(problem, q, tuple(out))
-            if c is None:
-                return None
-            out.append(c[0])
-    try:
-        check_cracks(problem, out)
-    except ValueError:
-        return None
-    return tuple(out)
-
-
-def parameters(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
-    """The unknowns of ``cracks`` (the inverse of :func:`configuration`)."""
-    return np.concatenate([edge_parameters(c, L) if isinstance(c, EdgeCrack) else c.as_array()
-                           for c in cracks])  # fmt: skip
 
 
 def _kinds(cracks: Sequence) -> tuple[str, ...]:
@@ -180,11 +140,11 @@ def _second_edge(problem: Problem, measured: np.ndarray, noise: float, fixed: tu
     res = np.array([r(p) for p in scan]) / ROBUST_SCALE
     plain = scan[np.argsort(np.sum(res**2, axis=1), kind="stable")]
     robust = scan[np.argsort(np.sum(np.log1p(res**2), axis=1), kind="stable")]
-    bounds = _bounds(problem, ("edge",))
-    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(3 * POPSIZE, 3))
+    box = bounds(problem, ("edge",))
+    init = rng.uniform([b[0] for b in box], [b[1] for b in box], size=(3 * POPSIZE, 3))
     half = 3 * POPSIZE // 4
     init[:half], init[half : 2 * half] = plain[:half], robust[:half]
-    de = differential_evolution(chi2, bounds, init=init, maxiter=GENERATIONS, seed=rng,
+    de = differential_evolution(chi2, box, init=init, maxiter=GENERATIONS, seed=rng,
                                 polish=False, updating="deferred", tol=0)  # fmt: skip
     return edge_crack(de.x, L)
 
@@ -197,57 +157,28 @@ def second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Cr
     return _second_edge(problem, measured, noise, (fixed,), seed)
 
 
-def _tip_form(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
-    """The refinement's unknowns of ``cracks`` (module notes): an edge crack's mouth (arc
-    length ``s``) and tip ``(x, y)``, an internal crack's tips."""
-    return np.concatenate([[arc_length(c.mouth, L), c.tip.real, c.tip.imag] if isinstance(c, EdgeCrack)
-                           else c.as_array() for c in cracks])  # fmt: skip
-
-
-def _from_tip_form(problem: Problem, kinds: Sequence[str], q: np.ndarray) -> np.ndarray | None:
-    """The unknowns of :func:`configuration` of tip-form unknowns ``q``, ``None`` where an
-    edge crack's depth or direction leaves the searched ones (:func:`_bounds`)."""
-    L, out, i = problem.plate.L, [], 0
-    for k in kinds:
-        if k == "edge":
-            mouth, tip = boundary_point(float(q[i]) % (8.0 * L), L)[0], complex(q[i + 1], q[i + 2])
-            if not DEPTHS[0] * L <= abs(tip - mouth) <= DEPTHS[1] * L:
-                return None
-            e = edge_parameters(EdgeCrack(mouth, tip), L)
-            if abs(e[2]) > SPREAD:
-                return None
-            out.append(e)
-        else:
-            out.append(np.asarray(q[i : i + SIZES[k]], dtype=float))
-        i += SIZES[k]
-    return np.concatenate(out)
-
-
 def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
-                   model: CracksTrefftz, tip_form: bool) -> tuple[tuple, float]:  # fmt: skip
+                   model: CracksTrefftz, tip: bool) -> tuple[tuple, float]:  # fmt: skip
     """``cracks`` refined by least squares on ``model`` in the search's unknowns or in their
     tip form (module notes), and the chi-square."""
-    kinds, L, s = _kinds(cracks), problem.plate.L, problem.search
-    inner = (1.0 - MIN_GAP) * L
-    per = {"internal": [(s.x_min, s.x_max), (s.y_min, s.y_max)] * 2,
-           "edge": [(0.0, 8.0 * L), (-inner, inner), (-inner, inner)]}  # fmt: skip
-    b = [x for k in kinds for x in per[k]] if tip_form else _bounds(problem, kinds)
+    kinds, L = _kinds(cracks), problem.plate.L
+    b = bounds(problem, kinds, tip=tip)
     lo, hi = np.array([x[0] for x in b]), np.array([x[1] for x in b])
     r = _residuals(problem, measured, noise, kinds, model)
     flat = np.full(measured.size, math.sqrt(PENALTY / measured.size))
 
-    def unknowns(q: np.ndarray) -> np.ndarray | None:
-        return _from_tip_form(problem, kinds, q) if tip_form else q
+    def searched(q: np.ndarray) -> np.ndarray | None:
+        return from_tip_form(problem, kinds, q) if tip else q
 
     def residuals(q: np.ndarray) -> np.ndarray:
-        p = unknowns(q)
+        p = searched(q)
         return flat if p is None else r(p)
 
-    start = _tip_form(cracks, L) if tip_form else parameters(cracks, L)
-    steps = np.concatenate([TIP_DIFF_STEPS[k] if tip_form else (DIFF_STEPS[k],) * SIZES[k] for k in kinds])
+    start = tip_form(cracks, L) if tip else unknowns(cracks, L)
+    steps = np.concatenate([TIP_DIFF_STEPS[k] if tip else (DIFF_STEPS[k],) * SIZES[k] for k in kinds])
     sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
                         x_scale=0.1 * L, diff_step=steps, max_nfev=MAX_NFEV)  # fmt: skip
-    p = unknowns(sol.x)
+    p = searched(sol.x)
     found = None if p is None else configuration(problem, kinds, p)
     return (found, float(np.sum(sol.fun**2))) if found is not None else (cracks, PENALTY)
 
@@ -257,10 +188,10 @@ def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple
     """``cracks`` refined by least squares on ``model`` in the search's unknowns, then, where
     an edge crack is among them, again in their tip form (module notes); the better fit and
     its chi-square."""
-    best = _least_squares(problem, measured, noise, cracks, model, tip_form=False)
+    best = _least_squares(problem, measured, noise, cracks, model, tip=False)
     if not any(isinstance(c, EdgeCrack) for c in best[0]):
         return best
-    tip = _least_squares(problem, measured, noise, best[0], model, tip_form=True)
+    tip = _least_squares(problem, measured, noise, best[0], model, tip=True)
     return tip if tip[1] < best[1] else best
 
 
@@ -287,7 +218,7 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
     if kinds not in MIXED:
         raise ValueError(f"kinds must be one of {MIXED}, got {kinds!r}")
     starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
-              if configuration(problem, kinds, parameters(s, problem.plate.L)) is not None]  # fmt: skip
+              if configuration(problem, kinds, unknowns(s, problem.plate.L)) is not None]  # fmt: skip
     if not starts:
         return (), PENALTY
     best = _best(problem, measured, noise, starts)
@@ -318,7 +249,7 @@ def _pivoted(problem: Problem, cracks: tuple) -> list[tuple]:
             if mouth == c.tip:
                 continue
             moved = (*cracks[:i], EdgeCrack(mouth, c.tip), *cracks[i + 1:])
-            if configuration(problem, _kinds(moved), parameters(moved, L)) is not None:
+            if configuration(problem, _kinds(moved), unknowns(moved, L)) is not None:
                 out.append(moved)
     return out
 

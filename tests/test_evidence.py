@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from holocrack.box import widths
 from holocrack.edge import EdgeCrack
 from holocrack.edge_search import SPREAD
-from holocrack.evidence import fisher, log_evidence, modes, widths
+from holocrack.evidence import fisher, log_evidence, modes
 from holocrack.hypotheses import bic_log_evidence
 from holocrack.multi_cases import problem
 from holocrack.problem import Crack

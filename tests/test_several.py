@@ -211,22 +211,3 @@ def test_the_second_crack_is_found_where_the_cracks_interact():
     strains = solve(p.plate, [weak, strong]).at(p.sensors.z)[0]
     found = _second_crack(p, strains, 0.01, strong, 0)
     assert detection_error(found, weak) <= 0.1
-
-
-def test_the_searches_take_admissible_pairs_only():
-    """Genes of a pair as the evolutions step them: a zero-length crack (both tips clipped to
-    one corner: this ended five of the count study's runs in a ValueError), one shorter than
-    the search space's minimum, crossing cracks and a crack through a sensor give ``None``;
-    an admissible pair gives its two cracks."""
-    from holocrack.calibration import layout_problem
-    from holocrack.problem import Plate
-    from holocrack.several import _cracks
-
-    p = layout_problem("grid", Plate())
-    a = [-0.6, -0.3, -0.2, -0.3]
-    assert _cracks(p, np.r_[a, [0.8, 0.8, 0.8, 0.8]]) is None
-    assert _cracks(p, np.r_[a, [0.3, 0.3, 0.3 + 0.5 * p.search.min_length, 0.3]]) is None
-    assert _cracks(p, np.r_[a, [-0.4, -0.5, -0.4, -0.1]]) is None  # crosses a
-    assert _cracks(p, np.r_[a, [0.4, 0.16, 0.56, 0.16]]) is None  # through the sensor (0.48, 0.16)
-    pair = _cracks(p, np.r_[a, [0.25, 0.6, 0.65, 0.62]])
-    assert pair == (Crack.from_array(np.array(a)), Crack(0.25 + 0.6j, 0.65 + 0.62j))
