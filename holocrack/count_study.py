@@ -12,7 +12,9 @@ layout of sensors (:data:`holocrack.calibration.LAYOUTS`) and a noise level:
   from a hash of the run (:func:`run_seed`).
 * The count (:func:`holocrack.several.count_cracks`, seed 0) as ``holocrack count`` gives
   it: the level where there is noise; on clean data (level 0) the level
-  :data:`CLEAN_LEVEL`, a good strain gauge's (the data's own error, the FE's, is far below).
+  :data:`CLEAN_LEVEL`, a good strain gauge's (the data's own error, the FE's, is far below);
+  hypotheses of at most ``max_cracks`` cracks (the count's default, or fewer: a cheaper
+  study, keyed apart).
 * The record: the count's JSON (:func:`holocrack.cli_count.count_outcome`) and its CPU
   seconds.
 * The decision: each run's hypotheses' Laplace log evidences at their stored fits
@@ -55,7 +57,7 @@ from .hypotheses import Hypothesis, bic_log_evidence, decide
 from .objective import add_noise, detection_error
 from .problem import Crack, Plate
 from .provenance import provenance
-from .several import count_cracks, fit_p_value, uncracked_strains
+from .several import MAX_CRACKS, count_cracks, fit_p_value, uncracked_strains
 
 __all__ = ["CLEAN_LEVEL", "KINDS", "MODULES", "SEEDS", "CountRun", "CountStudyError",
            "configurations", "count_study", "count_table", "crack_errors", "run_seed"]
@@ -153,14 +155,14 @@ def _measured(run: CountRun, clean: list) -> tuple[np.ndarray, float, str]:
     return add_noise(clean, run.noise, np.random.default_rng(run_seed(run))), run.noise, "given"
 
 
-def _run_record(key: str, run: CountRun, clean: list, plate: dict) -> dict:
+def _run_record(key: str, run: CountRun, clean: list, plate: dict, max_cracks: int) -> dict:
     """One count on a configuration's data (in a worker)."""
     c0 = time.process_time()
     problem = layout_problem(run.layout, Plate(**plate))
     measured, level, source = _measured(run, clean)
-    outcome = count_outcome(count_cracks(problem, measured, level), level, source)
+    outcome = count_outcome(count_cracks(problem, measured, level, max_cracks=max_cracks), level, source)
     return {"key": key, "kind": "count run", "run": json.loads(json.dumps(asdict(run))),
-            "outcome": outcome, "cpu_seconds": time.process_time() - c0,
+            "max_cracks": max_cracks, "outcome": outcome, "cpu_seconds": time.process_time() - c0,
             "provenance": provenance("trefftz", MODULES, None)}  # fmt: skip
 
 
@@ -223,14 +225,20 @@ def _clean(configs: dict[str, list[tuple]], layouts: Sequence[str], store: Path,
 
 
 def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Sequence[float],
-                store, processes: int | None = None, plate: Plate | None = None) -> pd.DataFrame:
+                store, processes: int | None = None, plate: Plate | None = None,
+                max_cracks: int = MAX_CRACKS) -> pd.DataFrame:  # fmt: skip
     """Every configuration of ``kinds`` (``n`` each; drawn clear of, and solved at, every
     layout's sensors, whichever ``layouts`` run), layout and level (module notes), stored
-    in (or read from) ``store``: one row per run (:func:`count_table`). The runs go layout by
-    layout and then configuration by configuration, every kind's ``i``-th at every level
-    before any ``i + 1``-th: a study stopped early holds whole first configurations. A level 0
-    runs one configuration of ``none`` (its data do not differ)."""
+    in (or read from) ``store``: one row per run (:func:`count_table`), each counted with
+    hypotheses of at most ``max_cracks`` cracks (:func:`holocrack.several.count_cracks`). The
+    runs go layout by layout and then configuration by configuration, every kind's ``i``-th
+    at every level before any ``i + 1``-th: a study stopped early holds whole first
+    configurations. A level 0 runs one configuration of ``none`` (its data do not differ)."""
+    if isinstance(max_cracks, bool) or max_cracks not in range(MAX_CRACKS + 1):
+        raise ValueError(f"max_cracks must be 0, 1 or {MAX_CRACKS}, got {max_cracks!r}")
     plate, store = plate or Plate(), Path(store)
+    # the study's own default is left out of the key: the stored runs' keys stay valid
+    most = {} if max_cracks == MAX_CRACKS else {"max_cracks": max_cracks}
     configs = {k: configurations(k, n) for k in kinds}
     clean = _clean(configs, LAYOUTS, store, processes, plate)
     runs, tasks, data = [], [], []
@@ -240,9 +248,10 @@ def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Se
         cracks = tuple(tuple(float(v) for v in c.as_array()) for c in configs[kind][i])
         run = CountRun(kind, i, cracks, lay, float(m))
         key = _sha256({"kind": "count run", "run": asdict(run), "plate": plate.to_dict(),
-                       "strains": clean[kind, i][lay], "clean_level": CLEAN_LEVEL})
+                       "strains": clean[kind, i][lay], "clean_level": CLEAN_LEVEL, **most})
         expected = {"kind": "count run", "run": json.loads(json.dumps(asdict(run)))}
-        tasks.append(Task(key, expected, _run_record, (key, run, clean[kind, i][lay], plate.to_dict())))
+        tasks.append(Task(key, expected, _run_record,
+                          (key, run, clean[kind, i][lay], plate.to_dict(), max_cracks)))  # fmt: skip
         runs.append(run)
         data.append(clean[kind, i][lay])
     records = _stored(tasks, store, processes)

@@ -173,14 +173,16 @@ def _basis(term: str, f: _Frame, zh: np.ndarray) -> tuple[np.ndarray, ...]:
     return q, dq, ddq, qc, dqc
 
 
-def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray) -> np.ndarray:
+def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray, basis: tuple,
+                    roots: tuple | None) -> np.ndarray:  # fmt: skip
     """Stresses ``(sxx, syy, sxy)`` (3, 2 J, P) at global points ``z`` (P,) (frame points
     ``zh``) of each real unknown of ``term`` in frame ``f``: the real then imaginary part of
-    the coefficient of each of its ``J`` functions (:func:`_basis`) in turn."""
-    q, dq, ddq, qc, dqc = _basis(term, f, zh)
+    the coefficient of each of its ``J`` functions ``basis`` (:func:`_basis`) in turn;
+    ``roots``: ``R, R', R''`` at ``zh`` (:meth:`_Frame.roots`) for a singular term."""
+    q, dq, ddq, qc, dqc = basis
     singular, pairing = TERMS[term]
     if singular:  # the function times R
-        R, dR, ddR = f.roots(zh)
+        R, dR, ddR = roots
         d1, d2, c1 = dq * R + q * dR, ddq * R + 2.0 * dq * dR + q * ddR, dqc * R + qc * dR
     else:
         d1, d2, c1 = dq, ddq, dqc
@@ -198,12 +200,19 @@ def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray) -> np.n
 def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | None = None):
     """Stresses (3, n_unknowns, P) at global points ``z`` of every kept unknown
     (:func:`_terms`, less :data:`NULL`); ``own[j]``: crack ``j``'s frame points of ``z``
-    (its face nodes, with their side) instead of ``rot_j (z - z_c,j)``."""
-    blocks = []
+    (its face nodes, with their side) instead of ``rot_j (z - z_c,j)``. A frame's functions
+    and roots are evaluated once for all its terms."""
+    blocks, points, bases, roots = [], {}, {}, {}
     for term, j in _terms(frames):
         f = frames[j]
-        zh = own[j] if own and j in own else f.local(z)
-        S = _stress_columns(term, f, z, zh)
+        if j not in points:
+            points[j] = own[j] if own and j in own else f.local(z)
+        zh, kind = points[j], term.endswith("_pole")
+        if (j, kind) not in bases:
+            bases[j, kind] = _basis(term, f, zh)
+        if TERMS[term][0] and j not in roots:
+            roots[j] = f.roots(zh)
+        S = _stress_columns(term, f, z, zh, bases[j, kind], roots.get(j))
         keep = [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]
         blocks.append(S[:, keep])
     return np.concatenate(blocks, axis=1)

@@ -37,9 +37,10 @@ FIGURE = Figure(
                                        "edge_internal": 3, "two_edges": 3},
                               "I": {"none": 6, "internal": 6, "edge": 6, "two": 6},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
-           "levels": [0.0, 0.05]},
-    # one internal crack, the grid, noisy data: one FE solve and one count
-    quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05]},
+           "levels": [0.0, 0.05], "max_cracks": 2},
+    # one internal crack, the grid, noisy data: one FE solve and one count of at most one
+    # crack (no two-crack searches: about 30 CPU-s instead of 500)
+    quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05], "max_cracks": 1},
     # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 3 (grid), 2
     # levels (one at 0 % without a crack): 83 + 43 + 8 counts of 70 to 450 CPU-s and 36 FE
     # solves, two processes
@@ -70,14 +71,16 @@ def _number(decided: str) -> int:
 def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> SimpleNamespace:
     """The page for its settings ``p`` (:func:`holocrack.companion.settings` of ``"count"``):
     ``runs`` (:func:`holocrack.count_study.count_table`; ``p.configurations[layout][kind]``
-    configurations of each kind per layout), ``table``, ``numbers``, ``texts``."""
+    configurations of each kind per layout, hypotheses of at most ``p.max_cracks`` cracks),
+    ``table``, ``numbers``, ``texts``."""
     per = p.configurations
     if not per or not set(per) <= set(LAYOUT_LABELS) or not all(
             isinstance(v, dict) and v and set(v) <= set(cs.KINDS) for v in per.values()):  # fmt: skip
         raise ValueError(f"configurations must map layouts of {list(LAYOUT_LABELS)} to "
                          f"{{kind: number of configurations}}, kinds of {list(cs.KINDS)}, "
                          f"got {per!r}")  # fmt: skip
-    runs = pd.concat([cs.count_study([kind], n, [lay], p.levels, Path(store) / "count", processes)
+    runs = pd.concat([cs.count_study([kind], n, [lay], p.levels, Path(store) / "count", processes,
+                                     max_cracks=p.max_cracks)
                       for lay, kinds in per.items() for kind, n in kinds.items()], ignore_index=True)
     for pre in ("", "bic_"):
         runs[f"{pre}count_right"] = [_number(d) == len(cs.KINDS[k])
