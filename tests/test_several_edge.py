@@ -13,15 +13,17 @@ from holocrack.multi_cases import load, problem
 from holocrack.several_edge import fit_mixed
 
 
-@pytest.mark.parametrize(("name", "kinds"), [("edge_internal", ("edge", "internal")),
-                                             ("two_edges", ("edge", "edge"))])  # fmt: skip
-def test_the_mixed_fit_finds_both_cracks_beside_the_edge_fit(name, kinds):
-    """The reference FE's strains on the grid, counted at an assumed 1 % noise: from the
-    edge crack the one-edge hypothesis would give (the truth's mouth moved 0.02 L, its tip
-    0.03 L), the other crack is searched beside it and both refined: each within 0.01 L of
-    its truth (measured 6e-5 to 1.6e-4 L), the chi-square below the data's 108 values
-    (measured 0.02 and 0.06). About 150 CPU-s each: the rounds and the pivots of
-    :func:`holocrack.several_edge.fit_mixed` run whatever the fit."""
+def test_the_mixed_fit_finds_both_cracks_beside_the_edge_fit():
+    """An edge crack and an internal one (the reference FE's strains on the grid, counted at
+    an assumed 1 % noise): from the edge crack the one-edge hypothesis would give (the
+    truth's mouth moved 0.02 L, its tip 0.03 L), the internal crack is searched beside it,
+    each crack searched again beside the other (the edge crack's scan and evolution), the
+    edge crack pivoted, both refined: each within 0.01 L of its truth (measured 1.2e-4 and
+    6e-5 L), the chi-square below the data's 108 values (measured 0.018). 147 CPU-s: the
+    rounds and the pivots of :func:`holocrack.several_edge.fit_mixed` run whatever the fit.
+    Two edge cracks take the same paths (and about 30 % longer): their tip form is tested
+    below, their fits on the count page's random configurations."""
+    name, kinds = "edge_internal", ("edge", "internal")
     truth, strains, _ = load(name)
     p = problem("grid", strains["grid"])
     start = EdgeCrack(truth[0].mouth + 0.02j, truth[0].tip + 0.03)
