@@ -53,12 +53,21 @@ crack's models read them (near crack ``j``'s tips only
 ``chi_j R_j`` is singular in ``phi``, and the fit drives ``theta_j(+-a)`` to zero with the
 face tractions). Only strains and SIFs are given: displacements (the rigid motion of several
 cracks' faces) are refused by name.
+
+Cost. A fit is one dense least-squares solve (about 40 % of its time) and the columns of
+every term at the boundary's and faces' nodes. Each frame's functions and roots are
+evaluated once for all its terms; frames (their Arnoldi bases) and column blocks are kept,
+read-only, under the crack, the degree and the points they are of (the last
+:data:`CACHE_SIZE`): the searches' finite differences move one crack at a time, so the
+other cracks' frames and blocks recur. Bitwise the same fits; a least-squares refinement of
+two cracks about 22 % faster, a mixed fit of :mod:`holocrack.several_edge` 19 %.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
@@ -85,6 +94,9 @@ SIDE = 1e-300
 IMAGE_GAP = 0.3
 #: The degree of an image crack's terms (at most the model's).
 IMAGE_DEGREE = 8
+#: Frames and column blocks kept for reuse (module notes; a block is at most about 0.3 MB).
+CACHE_SIZE = 192
+_CACHE: OrderedDict = OrderedDict()
 #: The terms of a configuration (module notes): whether each is singular on its crack (times
 #: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
 TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
@@ -105,6 +117,7 @@ class _Frame:
     D: np.ndarray
     q0: float
     poles: np.ndarray
+    key: tuple = ()
 
     @property
     def edge(self) -> bool:
@@ -118,16 +131,36 @@ class _Frame:
         return root(zh) if self.edge else rice(zh, self.a, np)
 
 
+def _cached(key: tuple, compute):
+    """``compute()``, kept read-only under ``key`` among the last :data:`CACHE_SIZE` values
+    (module notes)."""
+    value = _CACHE.get(key)
+    if value is not None:
+        _CACHE.move_to_end(key)
+        return value
+    value = compute()
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    _CACHE[key] = value
+    if len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return value
+
+
+def _frame(c: Crack | EdgeCrack, zb: np.ndarray, w: np.ndarray, K: int, n_poles: int) -> _Frame:
+    rot = np.complex128(np.exp(-1j * c.alpha))
+    zc = np.complex128(c.tip if isinstance(c, EdgeCrack) else c.z_c)
+    _, H, q0 = arnoldi(rot * (zb[None, :] - zc), w, K)
+    poles = mouth_poles(c, n_poles) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
+    key = (type(c).__name__, c.as_array().tobytes(), K, n_poles, zb.tobytes(), w.tobytes())
+    return _Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles, key)
+
+
 def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, K: int,
             n_poles: int) -> list[_Frame]:  # fmt: skip
-    out = []
-    for c in cracks:
-        rot = np.complex128(np.exp(-1j * c.alpha))
-        zc = np.complex128(c.tip if isinstance(c, EdgeCrack) else c.z_c)
-        _, H, q0 = arnoldi(rot * (zb[None, :] - zc), w, K)
-        poles = mouth_poles(c, n_poles) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
-        out.append(_Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles))
-    return out
+    key = (zb.tobytes(), w.tobytes(), K, n_poles)
+    return [_cached(("frame", type(c).__name__, c.as_array().tobytes(), *key),
+                    lambda c=c: _frame(c, zb, w, K, n_poles)) for c in cracks]  # fmt: skip
 
 
 def images(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = IMAGE_GAP) -> list[Crack]:
@@ -208,13 +241,16 @@ def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | N
         if j not in points:
             points[j] = own[j] if own and j in own else f.local(z)
         zh, kind = points[j], term.endswith("_pole")
-        if (j, kind) not in bases:
-            bases[j, kind] = _basis(term, f, zh)
-        if TERMS[term][0] and j not in roots:
-            roots[j] = f.roots(zh)
-        S = _stress_columns(term, f, z, zh, bases[j, kind], roots.get(j))
-        keep = [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]
-        blocks.append(S[:, keep])
+
+        def block(term=term, f=f, j=j, zh=zh, kind=kind) -> np.ndarray:
+            if (j, kind) not in bases:
+                bases[j, kind] = _basis(term, f, zh)
+            if TERMS[term][0] and j not in roots:
+                roots[j] = f.roots(zh)
+            S = _stress_columns(term, f, z, zh, bases[j, kind], roots.get(j))
+            return S[:, [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]]
+
+        blocks.append(_cached(("block", term, f.key, z.tobytes(), zh.tobytes()), block))
     return np.concatenate(blocks, axis=1)
 
 
