@@ -135,6 +135,30 @@ def test_one_crack_is_the_single_crack_model():
     assert fitness(r.strains[0], e.problem.sensors.strains) <= 1e-8
 
 
+def test_the_kept_frames_and_blocks_give_the_fits_of_a_cold_start():
+    """A least squares' finite differences (each crack moved in turn, an edge crack's tip and
+    an internal crack's tips), fitted with the frames and column blocks kept from the fits
+    before and each again from an empty store: the same strains, bit for bit; the store
+    stays within its bound."""
+    import holocrack.trefftz_cracks as tc
+
+    truth, strains, _ = load("edge_internal")
+    p = problem("grid", strains["grid"])
+    model = CracksTrefftz(p)
+    edge, crack = truth
+    steps = [(edge, crack), (EdgeCrack(edge.mouth, edge.tip + 1e-4), crack),
+             (edge, Crack(crack.tip_plus + 1e-4j, crack.tip_minus)), (edge, crack)]
+    warm = [model.fit_at(c, model.degree).strains(p.sensors.z, p) for c in steps]
+    for c, eps in zip(steps, warm, strict=True):
+        tc._CACHE.clear()
+        assert np.array_equal(model.fit_at(c, model.degree).strains(p.sensors.z, p), eps)
+    assert not np.array_equal(warm[0], warm[1]) and not np.array_equal(warm[0], warm[2])
+    assert np.array_equal(warm[0], warm[3])
+    for d in np.linspace(1e-4, 1e-3, 40):
+        model.fit_at((edge, Crack(crack.tip_plus + d, crack.tip_minus)), 12)
+    assert len(tc._CACHE) == tc.CACHE_SIZE
+
+
 def test_mirror_symmetric_cracks_have_mirrored_sifs():
     """The stacked pair is its own mirror image in y = 0: K_I equal, K_II opposite (the
     mirror turns each tip's frame over)."""
