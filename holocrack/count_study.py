@@ -57,7 +57,7 @@ from .hypotheses import Hypothesis, bic_log_evidence, decide
 from .objective import add_noise, detection_error
 from .problem import Crack, Plate
 from .provenance import provenance
-from .several import MAX_CRACKS, count_cracks, fit_p_value, uncracked_strains
+from .several import MAX_CRACKS, check_max_cracks, count_cracks, fit_p_value, uncracked_strains
 
 __all__ = ["CLEAN_LEVEL", "KINDS", "MODULES", "SEEDS", "CountRun", "CountStudyError",
            "configurations", "count_study", "count_table", "crack_errors", "run_seed"]
@@ -234,9 +234,8 @@ def count_study(kinds: Sequence[str], n: int, layouts: Sequence[str], levels: Se
     runs go layout by layout and then configuration by configuration, every kind's ``i``-th
     at every level before any ``i + 1``-th: a study stopped early holds whole first
     configurations. A level 0 runs one configuration of ``none`` (its data do not differ)."""
-    if isinstance(max_cracks, bool) or max_cracks not in range(MAX_CRACKS + 1):
-        raise ValueError(f"max_cracks must be 0, 1 or {MAX_CRACKS}, got {max_cracks!r}")
-    plate, store = plate or Plate(), Path(store)
+    check_max_cracks(max_cracks)
+    plate, store, max_cracks = plate or Plate(), Path(store), int(max_cracks)
     # the study's own default is left out of the key: the stored runs' keys stay valid
     most = {} if max_cracks == MAX_CRACKS else {"max_cracks": max_cracks}
     configs = {k: configurations(k, n) for k in kinds}

@@ -3,10 +3,8 @@
 :func:`log_evidence` gives :func:`holocrack.hypotheses.laplace_log_evidence` its parts:
 
 * the unknowns, as the searches take them, and the searched box's widths in them
-  (:mod:`holocrack.box`: the search space's for each tip, the boundary's length ``8 L``,
-  :data:`holocrack.edge_search.DEPTHS` and twice :data:`~holocrack.edge_search.SPREAD` for
-  an edge crack); the box's equal modes (:func:`modes`): 2 per internal crack (either tip
-  first), 2 more for two cracks of one kind;
+  (:mod:`holocrack.box`); the box's equal modes (:func:`modes`): 2 per internal crack
+  (either tip first), 2 more for two cracks of one kind;
 * the Fisher information ``J^T J`` (:func:`fisher`) of the residuals weighted by the noise of
   eq. (19) (:func:`holocrack.noise.weighted_residuals`) on the several-crack Trefftz model
   at its defaults (:class:`holocrack.trefftz_cracks.CracksTrefftz`), ``J`` by central

@@ -78,7 +78,7 @@ from .trefftz_cracks import DEGREE, CracksTrefftz
 from .trefftz_edge import N_POLES
 
 __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
-           "count_cracks", "fit_p_value", "uncracked_strains"]
+           "check_max_cracks", "count_cracks", "fit_p_value", "uncracked_strains"]
 
 #: The most cracks a hypothesis holds (the default of ``max_cracks``).
 MAX_CRACKS = 2
@@ -329,6 +329,14 @@ def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tupl
     return best
 
 
+def check_max_cracks(max_cracks: int) -> None:
+    """Refuse a ``max_cracks`` that is not an integer 0, 1 or :data:`MAX_CRACKS`, by name."""
+    if not isinstance(max_cracks, (int, np.integer)) or isinstance(max_cracks, bool) \
+            or not 0 <= max_cracks <= MAX_CRACKS:  # fmt: skip
+        raise ValueError(f"max_cracks must be 0, 1 or {MAX_CRACKS} (the hypotheses' most cracks), "
+                         f"got {max_cracks!r}")
+
+
 def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: int = 0,
                  generations: int = 40, popsize: int = 10,
                  max_cracks: int = MAX_CRACKS) -> CrackCount:  # fmt: skip
@@ -341,9 +349,7 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
     check_level(noise)
     if not noise > 0:
         raise ValueError(f"count_cracks needs a positive noise level (the chi-square's scale), got {noise!r}")
-    if isinstance(max_cracks, bool) or max_cracks not in range(MAX_CRACKS + 1):
-        raise ValueError(f"max_cracks must be 0, 1 or {MAX_CRACKS} (the hypotheses' most cracks), "
-                         f"got {max_cracks!r}")
+    check_max_cracks(max_cracks)
     measured = np.asarray(measured, dtype=float)
     none, one, edge, two = (), ("internal",), ("edge",), ("internal", "internal")
     fits, chi2, cpu = {none: ()}, {}, {}

@@ -57,15 +57,16 @@ cracks' faces) are refused by name.
 Cost. A fit is one dense least-squares solve (about 40 % of its time) and the columns of
 every term at the boundary's and faces' nodes. Each frame's functions and roots are
 evaluated once for all its terms; frames (their Arnoldi bases) and column blocks are kept,
-read-only, under the crack, the degree and the points they are of (the last
-:data:`CACHE_SIZE`): the searches' finite differences move one crack at a time, so the
-other cracks' frames and blocks recur. Bitwise the same fits; a least-squares refinement of
+read-only, under the crack, the degree and the points they are of (the least recently used
+dropped beyond :data:`CACHE_BYTES`): the searches' finite differences move one crack at a
+time, so the other cracks' frames and blocks recur. Bitwise the same fits; a least-squares refinement of
 two cracks about 22 % faster, a mixed fit of :mod:`holocrack.several_edge` 19 %.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Collection, Sequence
@@ -94,9 +95,10 @@ SIDE = 1e-300
 IMAGE_GAP = 0.3
 #: The degree of an image crack's terms (at most the model's).
 IMAGE_DEGREE = 8
-#: Frames and column blocks kept for reuse (module notes; a block is at most about 0.3 MB).
-CACHE_SIZE = 192
-_CACHE: OrderedDict = OrderedDict()
+#: The most bytes of frames and column blocks kept for reuse (module notes; a block at the
+#: default degree is 0.2-1 MB, at a caller's many points more: one over an eighth of this
+#: is not kept).
+CACHE_BYTES = 64 * 2**20
 #: The terms of a configuration (module notes): whether each is singular on its crack (times
 #: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
 TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
@@ -117,7 +119,7 @@ class _Frame:
     D: np.ndarray
     q0: float
     poles: np.ndarray
-    key: tuple = ()
+    key: tuple
 
     @property
     def edge(self) -> bool:
@@ -131,36 +133,66 @@ class _Frame:
         return root(zh) if self.edge else rice(zh, self.a, np)
 
 
-def _cached(key: tuple, compute):
-    """``compute()``, kept read-only under ``key`` among the last :data:`CACHE_SIZE` values
-    (module notes)."""
-    value = _CACHE.get(key)
-    if value is not None:
-        _CACHE.move_to_end(key)
+def _nbytes(value) -> int:
+    return value.nbytes if isinstance(value, np.ndarray) else value.H.nbytes + value.D.nbytes
+
+
+class _Kept:
+    """Values kept read-only under their keys, the least recently used dropped first, at
+    most ``limit`` bytes in all (module notes); safe across threads."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit, self.size, self.values, self.lock = limit, 0, OrderedDict(), threading.Lock()
+
+    def get(self, key: tuple, compute):
+        """The value kept under ``key``, else ``compute()`` (kept if it is small enough)."""
+        with self.lock:
+            hit = self.values.get(key)
+            if hit is not None:
+                self.values.move_to_end(key)
+                return hit[0]
+        value = compute()
+        n = _nbytes(value)
+        if n > self.limit // 8:
+            return value
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+        with self.lock:
+            if key not in self.values:
+                self.values[key] = (value, n)
+                self.size += n
+            while self.size > self.limit:
+                self.size -= self.values.popitem(last=False)[1][1]
         return value
-    value = compute()
-    if isinstance(value, np.ndarray):
-        value.flags.writeable = False
-    _CACHE[key] = value
-    if len(_CACHE) > CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return value
+
+    def clear(self) -> None:
+        with self.lock:
+            self.values.clear()
+            self.size = 0
 
 
-def _frame(c: Crack | EdgeCrack, zb: np.ndarray, w: np.ndarray, K: int, n_poles: int) -> _Frame:
+_KEPT = _Kept(CACHE_BYTES)
+
+
+def _frame(c: Crack | EdgeCrack, zb: np.ndarray, w: np.ndarray, K: int, n_poles: int, key: tuple) -> _Frame:
+    """Crack ``c``'s frame on boundary nodes ``zb`` with weights ``w`` at degree ``K``, its
+    arrays read-only, under ``key`` (what it is of: the crack, ``K``, ``n_poles``, the nodes)."""
     rot = np.complex128(np.exp(-1j * c.alpha))
     zc = np.complex128(c.tip if isinstance(c, EdgeCrack) else c.z_c)
     _, H, q0 = arnoldi(rot * (zb[None, :] - zc), w, K)
     poles = mouth_poles(c, n_poles) if isinstance(c, EdgeCrack) else np.zeros(0, complex)
-    key = (type(c).__name__, c.as_array().tobytes(), K, n_poles, zb.tobytes(), w.tobytes())
-    return _Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles, key)
+    f = _Frame(c, rot, zc, float(c.a), H, derivative_matrix(H), q0, poles, key)
+    for a in (f.H, f.D, f.poles):
+        a.flags.writeable = False
+    return f
 
 
 def _frames(cracks: Sequence[Crack | EdgeCrack], zb: np.ndarray, w: np.ndarray, K: int,
             n_poles: int) -> list[_Frame]:  # fmt: skip
-    key = (zb.tobytes(), w.tobytes(), K, n_poles)
-    return [_cached(("frame", type(c).__name__, c.as_array().tobytes(), *key),
-                    lambda c=c: _frame(c, zb, w, K, n_poles)) for c in cracks]  # fmt: skip
+    nodes = (zb.tobytes(), w.tobytes(), K, n_poles)
+    keys = [(type(c).__name__, c.as_array().tobytes(), *nodes) for c in cracks]
+    return [_KEPT.get(("frame", *k), lambda c=c, k=k: _frame(c, zb, w, K, n_poles, k))
+            for c, k in zip(cracks, keys, strict=True)]  # fmt: skip
 
 
 def images(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = IMAGE_GAP) -> list[Crack]:
@@ -250,7 +282,7 @@ def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | N
             S = _stress_columns(term, f, z, zh, bases[j, kind], roots.get(j))
             return S[:, [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]]
 
-        blocks.append(_cached(("block", term, f.key, z.tobytes(), zh.tobytes()), block))
+        blocks.append(_KEPT.get(("block", term, f.key, z.tobytes(), zh.tobytes()), block))
     return np.concatenate(blocks, axis=1)
 
 

@@ -89,3 +89,13 @@ def test_a_runs_noise_seed_depends_on_its_level_layout_and_index():
     seeds = {run_seed(r), run_seed(CountRun("none", 1, (), "grid", 0.05)),
              run_seed(CountRun("none", 0, (), "I", 0.05)), run_seed(CountRun("none", 0, (), "grid", 0.1))}
     assert len(seeds) == 4 and run_seed(r) == run_seed(CountRun("none", 0, (), "grid", 0.05))
+
+
+@pytest.mark.parametrize("bad", [3, -1, 1.0, True, "2"])
+def test_the_study_refuses_a_most_cracks_it_cannot_key(bad, tmp_path):
+    """Before any solve: 1.0 would key the runs of 1 apart, a bool is not a number."""
+    from holocrack.count_study import count_study
+
+    with pytest.raises(ValueError, match=f"max_cracks must be 0, 1 or 2 .*got {bad!r}"):
+        count_study(["internal"], 1, ["grid"], [0.05], tmp_path, max_cracks=bad)
+    assert not any(tmp_path.iterdir())

@@ -135,28 +135,41 @@ def test_one_crack_is_the_single_crack_model():
     assert fitness(r.strains[0], e.problem.sensors.strains) <= 1e-8
 
 
-def test_the_kept_frames_and_blocks_give_the_fits_of_a_cold_start():
-    """A least squares' finite differences (each crack moved in turn, an edge crack's tip and
-    an internal crack's tips), fitted with the frames and column blocks kept from the fits
-    before and each again from an empty store: the same strains, bit for bit; the store
-    stays within its bound."""
+@pytest.mark.parametrize("name", ["edge_internal", "two_edges"])  # two_edges: a tip near a side
+def test_the_kept_frames_and_blocks_give_the_fits_of_a_cold_start(name, monkeypatch):
+    """A least squares' finite differences (each crack moved in turn by its tip), fitted with
+    the frames and column blocks kept from the fits before and each again from an empty
+    store: the same strains (at degrees ``K - 4`` and ``K``, :meth:`CracksTrefftz.fit`) and
+    SIFs, bit for bit; with a small bound the store keeps to it."""
     import holocrack.trefftz_cracks as tc
 
-    truth, strains, _ = load("edge_internal")
+    truth, strains, _ = load(name)
     p = problem("grid", strains["grid"])
     model = CracksTrefftz(p)
-    edge, crack = truth
-    steps = [(edge, crack), (EdgeCrack(edge.mouth, edge.tip + 1e-4), crack),
-             (edge, Crack(crack.tip_plus + 1e-4j, crack.tip_minus)), (edge, crack)]
-    warm = [model.fit_at(c, model.degree).strains(p.sensors.z, p) for c in steps]
-    for c, eps in zip(steps, warm, strict=True):
-        tc._CACHE.clear()
-        assert np.array_equal(model.fit_at(c, model.degree).strains(p.sensors.z, p), eps)
-    assert not np.array_equal(warm[0], warm[1]) and not np.array_equal(warm[0], warm[2])
-    assert np.array_equal(warm[0], warm[3])
-    for d in np.linspace(1e-4, 1e-3, 40):
-        model.fit_at((edge, Crack(crack.tip_plus + d, crack.tip_minus)), 12)
-    assert len(tc._CACHE) == tc.CACHE_SIZE
+
+    def moved(c, d):
+        if isinstance(c, EdgeCrack):
+            return EdgeCrack(c.mouth, c.tip + d)
+        return Crack(c.tip_plus + d, c.tip_minus)
+
+    steps = [truth, (moved(truth[0], 1e-4), truth[1]), (truth[0], moved(truth[1], 1e-4j)), truth]
+
+    def outputs(cracks):
+        fit, eps = model.fit(cracks, p.sensors.z)
+        return eps, fit.sif(), fit.change
+
+    warm = [outputs(c) for c in steps]
+    for c, out in zip(steps, warm, strict=True):
+        tc._KEPT.clear()
+        cold = outputs(c)
+        assert np.array_equal(cold[0], out[0]) and np.array_equal(cold[1], out[1], equal_nan=True)
+        assert cold[2] == out[2]
+    assert not np.array_equal(warm[0][0], warm[1][0]) and not np.array_equal(warm[0][0], warm[2][0])
+    assert np.array_equal(warm[0][0], warm[3][0])
+    monkeypatch.setattr(tc._KEPT, "limit", 4 * 2**20)
+    for d in np.linspace(1e-4, 1e-3, 20):
+        model.fit_at((truth[0], moved(truth[1], d)), 12)
+        assert 0 < tc._KEPT.size <= tc._KEPT.limit
 
 
 def test_mirror_symmetric_cracks_have_mirrored_sifs():

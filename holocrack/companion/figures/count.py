@@ -21,6 +21,7 @@ from ... import count_study as cs
 from ...calibration import LAYOUT_LABELS, fraction, layout_problem
 from ...cracks import segment_distance
 from ...problem import Plate
+from ...several import MAX_CRACKS
 from ...trefftz_cracks import DEGREE, CracksTrefftz
 from ..figure import Figure
 from ..plotting import COLORS
@@ -37,9 +38,9 @@ FIGURE = Figure(
                                        "edge_internal": 3, "two_edges": 3},
                               "I": {"none": 6, "internal": 6, "edge": 6, "two": 6},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
-           "levels": [0.0, 0.05], "max_cracks": 2},
+           "levels": [0.0, 0.05], "max_cracks": MAX_CRACKS},
     # one internal crack, the grid, noisy data: one FE solve and one count of at most one
-    # crack (no two-crack searches: about 30 CPU-s instead of 500)
+    # crack (no two-crack searches: 42 s in all, measured, instead of about 500)
     quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05], "max_cracks": 1},
     # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 3 (grid), 2
     # levels (one at 0 % without a crack): 83 + 43 + 8 counts of 70 to 450 CPU-s and 36 FE
