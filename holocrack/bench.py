@@ -33,7 +33,7 @@ from .trefftz_edge import N_POLES, EdgeTrefftzModel
 from .xfem import XFEMModel
 
 __all__ = ["accuracy_rows", "cost_rows", "detection_rows", "map_rows", "posterior_rows",
-           "run_bench"]
+           "run_bench", "several_rows"]
 
 Row = tuple[str, float, str]
 #: The seeds of GA-Trefftz's runs on short_corner (its narrow basin: a seed may miss it).
@@ -117,6 +117,49 @@ def map_rows(reps: int = 3) -> list[Row]:
         rows.append((f"ratio: trefftz at the {n}-point grid / the 100-point one (detect thins to "
                      f"{MAX_SENSORS})",
                      per[n] / per[100], "x"))  # fmt: skip
+    return rows
+
+
+def several_rows(reps: int = 3) -> list[Row]:
+    """The Trefftz model of several cracks (issue 23): CPU per fit at its default degree on
+    each shipped configuration, from an empty store of kept frames and blocks
+    (:mod:`holocrack.trefftz_cracks`' notes); and a finite-difference Jacobian as the count's
+    least squares take it (the far pair, each of its 8 unknowns moved by 1e-4 L in turn: 9
+    fits) with the store and with its bound at 0, and their ratio."""
+    from . import trefftz_cracks as tc  # the store of kept values is the module's
+    from .multi_cases import CONFIGURATIONS, load, problem
+
+    rows: list[Row] = []
+    for name in CONFIGURATIONS:
+        cracks, strains, _ = load(name)
+        p = problem("grid", strains["grid"])
+        model = tc.CracksTrefftz(p)
+
+        def cold(model=model, cracks=cracks, p=p) -> None:
+            tc._KEPT.clear()
+            model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
+
+        rows.append((f"several-crack trefftz, {name} ({len(cracks)} cracks), one fit",
+                     1e3 * _best(cold, reps), "ms"))  # fmt: skip
+    cracks, strains, _ = load("far_pair")
+    p = problem("grid", strains["grid"])
+    model, x = tc.CracksTrefftz(p), np.concatenate([c.as_array() for c in cracks])
+    steps = [x] + [x + 1e-4 * e for e in np.eye(x.size)]
+
+    def jacobian() -> None:
+        for y in steps:
+            pair = [Crack.from_array(y[i : i + 4]) for i in (0, 4)]
+            model.fit_at(pair, model.degree).strains(p.sensors.z, p)
+
+    t = {}
+    for label, limit in (("kept", tc.CACHE_BYTES), ("none kept", 0)):
+        tc._KEPT.clear()
+        tc._KEPT.limit = limit
+        t[label] = _best(jacobian, reps)
+        rows.append((f"several-crack trefftz, the far pair's finite-difference Jacobian (9 fits), {label}",
+                     1e3 * t[label], "ms"))  # fmt: skip
+    tc._KEPT.limit = tc.CACHE_BYTES
+    rows.append(("ratio: that Jacobian with none kept / kept", t["none kept"] / t["kept"], "x"))
     return rows
 
 
@@ -212,6 +255,7 @@ def run_bench(args: argparse.Namespace) -> int:
         ("Forward models: CPU per evaluation", lambda: cost_rows(args.quick)),
         ("Forward models: accuracy at the true cracks", accuracy_rows),
         ("A full-field map", map_rows),
+        ("Several cracks", several_rows),
     ]
     if not args.quick:
         sections.append(("Detections", detection_rows))
