@@ -35,8 +35,9 @@ FIGURE = Figure(
     # the configurations per layout and kind the committed store holds (the study resumes:
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
-                                       "edge_internal": 3, "two_edges": 3},
-                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6},
+                                       "edge_internal": 6, "two_edges": 6},
+                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6, "edge_internal": 1,
+                                    "two_edges": 1},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
            "levels": [0.0, 0.05], "max_cracks": MAX_CRACKS},
     # one internal crack, the grid, noisy data: one FE solve and one count of at most one
