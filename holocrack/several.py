@@ -62,7 +62,7 @@ from scipy import stats
 from scipy.optimize import differential_evolution, least_squares
 
 from .adequacy import ALPHA
-from .box import admitted
+from .box import admitted, bounds
 from .detection import detect
 from .edge import EdgeCrack
 from .edge_search import fit_edge_crack, starts_from
@@ -203,9 +203,7 @@ def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: n
                   degree: int = REFINE_DEGREE):  # fmt: skip
     """The least-squares refinement (module notes) of the pair ``start`` (8,): its genes
     and chi-square with the several-crack model at ``degree``."""
-    s = problem.search
-    lo = np.tile([s.x_min, s.y_min], 4)
-    hi = np.tile([s.x_max, s.y_max], 4)
+    lo, hi = np.array(bounds(problem, ("internal", "internal"))).T
     model = CracksTrefftz(problem, degree=degree)
     flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
 

@@ -8,9 +8,10 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
 (:func:`holocrack.noise.weighted_residuals`):
 
 1. starts: a fit the count already has (the one edge crack's, the one internal crack's)
-   with the crack that best explains the data beside it (:func:`second_crack`: for an
+   with the cracks that best explain the data beside it (:func:`second_cracks`: for an
    internal crack :func:`holocrack.several._second_crack`, for an edge crack a scan of
-   mouths, depths and directions and a seeded evolution over them), and the configurations
+   mouths, depths and directions and a seeded evolution over them, the evolution's best
+   and the scan's best :data:`SCAN_KEPT` by each ranking), and the configurations
    the count's other two-crack fits may stand for, a crack moved to an edge crack by
    :func:`holocrack.edge_search.starts_from`;
 2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded by
@@ -26,9 +27,16 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    clean data, from the stalled fit: chi-square 9.8 and the mouth 0.013 L off in that form;
    0.011 and 0.0007 L in six evaluations in the tip form). The tip form alone is no
    substitute: in that count, refining every start in it alone settled on a wrong second
-   crack (chi-square 2275);
+   crack (chi-square 2275). On the coarse model the start is refined in the tip form
+   too, the best of the three kept: near a plate's corner the coarse model's six poles
+   misplace a short crack's field (measured on the count study's two edge cracks,
+   configuration 4, clean data: chi-square 6.7 at the truth, 0.057 on the full model), and
+   from the scan's cell beside the truth (0.015 L along the edge, depth 0.15 L) the
+   refinement in ``(s, depth, angle)`` ran to a crack along a sensor (chi-square 36); in
+   the tip form, 5.0, and from there on the full model the truth (0.0074). The
+   evolution had settled beside that sensor too (chi-square 19.5 on the coarse model);
 3. up to :data:`ROUNDS` rounds that search each crack again beside the other
-   (:func:`second_crack`) and refine the pair, while the chi-square falls: a crack whose
+   (:func:`second_cracks`) and refine the pair, while the chi-square falls: a crack whose
    face or tip passes near a sensor makes the misfit rough, and a search beside a misplaced
    first crack can settle on a wrong second one (measured on the count study's two edge
    cracks, clean data: a crack 0.39 L off at chi-square 4895 before the rounds, 0.14 L at
@@ -68,8 +76,8 @@ from .problem import Crack, Problem
 from .several import PENALTY, SURROGATE_DEGREE, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SURROGATE_POLES", "fit_mixed",
-           "second_crack"]
+__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SCAN_KEPT", "SURROGATE_POLES",
+           "fit_mixed", "second_cracks"]
 
 #: The mixed hypotheses, by their kinds (edge cracks first).
 MIXED = (("edge", "internal"), ("edge", "edge"))
@@ -80,6 +88,8 @@ SURROGATE_POLES = 6
 SCAN_STEP, SCAN_DEPTHS, SCAN_ANGLES = 0.25, (0.15, 0.3, 0.5), (-0.8, 0.0, 0.8)
 #: Generations of the edge crack's evolution, and its population over 3 (scipy's ``popsize``).
 GENERATIONS, POPSIZE = 20, 10
+#: The scan's cells kept beside the evolution's best, by each of its rankings.
+SCAN_KEPT = 2
 #: Bound on each refinement's model evaluations.
 MAX_NFEV = 150
 #: Relative steps of the refinement's finite-difference Jacobian, per unknown of each kind
@@ -124,11 +134,13 @@ def _coarse(problem: Problem) -> CracksTrefftz:
     return CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=SURROGATE_POLES)
 
 
-def _second_edge(problem: Problem, measured: np.ndarray, noise: float, fixed: tuple, seed: int) -> EdgeCrack:
-    """The edge crack that, beside ``fixed``, best explains ``measured`` on the coarse
+def _second_edges(problem: Problem, measured: np.ndarray, noise: float, fixed: tuple,
+                  seed: int) -> list[EdgeCrack]:  # fmt: skip
+    """The edge cracks that, beside ``fixed``, best explain ``measured`` on the coarse
     model: a scan (:data:`SCAN_STEP`, :data:`SCAN_DEPTHS`, :data:`SCAN_ANGLES`), then a
     differential evolution (seeded, :data:`GENERATIONS`) whose first population holds the
-    scan's best half and random cracks."""
+    scan's best half and random cracks; the evolution's best, then the scan's best
+    :data:`SCAN_KEPT` by each ranking (module notes), each once."""
     L, rng = problem.plate.L, np.random.default_rng(seed)
     r = _residuals(problem, measured, noise, ("edge",), _coarse(problem), fixed)
 
@@ -146,15 +158,17 @@ def _second_edge(problem: Problem, measured: np.ndarray, noise: float, fixed: tu
     init[:half], init[half : 2 * half] = plain[:half], robust[:half]
     de = differential_evolution(chi2, box, init=init, maxiter=GENERATIONS, seed=rng,
                                 polish=False, updating="deferred", tol=0)  # fmt: skip
-    return edge_crack(de.x, L)
+    kept = [de.x, *plain[:SCAN_KEPT], *robust[:SCAN_KEPT]]
+    return [edge_crack(p, L) for i, p in enumerate(kept) if not any(np.array_equal(p, q) for q in kept[:i])]
 
 
-def second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack | EdgeCrack,
-                 kind: str, seed: int) -> Crack | EdgeCrack:  # fmt: skip
-    """The crack of ``kind`` that, beside ``fixed``, best explains ``measured`` (module notes)."""
+def second_cracks(problem: Problem, measured: np.ndarray, noise: float, fixed: Crack | EdgeCrack,
+                  kind: str, seed: int) -> list[Crack | EdgeCrack]:  # fmt: skip
+    """The cracks of ``kind`` that, beside ``fixed``, best explain ``measured`` (module
+    notes): one internal crack, or the edge cracks of :func:`_second_edges`."""
     if kind == "internal":
-        return _second_crack(problem, measured, noise, fixed, seed, n_poles=SURROGATE_POLES)
-    return _second_edge(problem, measured, noise, (fixed,), seed)
+        return [_second_crack(problem, measured, noise, fixed, seed, n_poles=SURROGATE_POLES)]
+    return _second_edges(problem, measured, noise, (fixed,), seed)
 
 
 def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
@@ -184,15 +198,16 @@ def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks:
 
 
 def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
-             model: CracksTrefftz) -> tuple[tuple, float]:  # fmt: skip
+             model: CracksTrefftz, from_start: bool = False) -> tuple[tuple, float]:  # fmt: skip
     """``cracks`` refined by least squares on ``model`` in the search's unknowns, then, where
-    an edge crack is among them, again in their tip form (module notes); the better fit and
-    its chi-square."""
-    best = _least_squares(problem, measured, noise, cracks, model, tip=False)
-    if not any(isinstance(c, EdgeCrack) for c in best[0]):
-        return best
-    tip = _least_squares(problem, measured, noise, best[0], model, tip=True)
-    return tip if tip[1] < best[1] else best
+    an edge crack is among them, again in their tip form, and with ``from_start`` in the
+    tip form from ``cracks`` too (module notes); the best fit and its chi-square."""
+    fits = [_least_squares(problem, measured, noise, cracks, model, tip=False)]
+    if not any(isinstance(c, EdgeCrack) for c in cracks):
+        return fits[0]
+    for start in (fits[0][0], cracks) if from_start else (fits[0][0],):
+        fits.append(_least_squares(problem, measured, noise, start, model, tip=True))
+    return min(fits, key=lambda f: f[1])
 
 
 def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
@@ -203,7 +218,7 @@ def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[s
         if one in fits and one[0] in kinds:
             other = kinds[1] if kinds[0] == one[0] else kinds[0]
             c = fits[one][0]
-            out.append((c, second_crack(problem, measured, noise, c, other, seed)))
+            out += [(c, s) for s in second_cracks(problem, measured, noise, c, other, seed)]
     for pair in (fits[k] for k in fits if len(k) == 2 and k != kinds):
         for i, c in enumerate(pair):
             moved = starts_from(c, L) if isinstance(c, Crack) else [c]
@@ -223,8 +238,8 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
         return (), PENALTY
     best = _best(problem, measured, noise, starts)
     for _ in range(ROUNDS):
-        tries = [(second_crack(problem, measured, noise, best[0][1 - k], _kinds(best[0])[k], seed),
-                  best[0][1 - k]) for k in (0, 1)]  # fmt: skip
+        tries = [(s, best[0][1 - k]) for k in (0, 1)
+                 for s in second_cracks(problem, measured, noise, best[0][1 - k], kinds[k], seed)]
         new = _best(problem, measured, noise, [_ordered(t) for t in tries])
         if new[1] >= best[1] * (1 - 1e-3):
             break
@@ -258,7 +273,8 @@ def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tup
     """The best of ``starts`` refined on the coarse model, the :data:`FINAL` best of those
     refined on the full one (module notes), and its chi-square."""
     model = _coarse(problem)
-    coarse = sorted((_refined(problem, measured, noise, s, model) for s in starts), key=lambda r: r[1])
+    coarse = sorted((_refined(problem, measured, noise, s, model, from_start=True) for s in starts),
+                    key=lambda r: r[1])  # fmt: skip
     full = CracksTrefftz(problem)
     return min((_refined(problem, measured, noise, c, full) for c, _ in coarse[:FINAL]),
                key=lambda r: r[1])  # fmt: skip

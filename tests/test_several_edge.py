@@ -19,7 +19,7 @@ def test_the_mixed_fit_finds_both_cracks_beside_the_edge_fit():
     truth's mouth moved 0.02 L, its tip 0.03 L), the internal crack is searched beside it,
     each crack searched again beside the other (the edge crack's scan and evolution), the
     edge crack pivoted, both refined: each within 0.01 L of its truth (measured 1.2e-4 and
-    6e-5 L), the chi-square below the data's 108 values (measured 0.018). 147 CPU-s: the
+    6e-5 L), the chi-square below the data's 108 values (measured 0.018). 119 s: the
     rounds and the pivots of :func:`holocrack.several_edge.fit_mixed` run whatever the fit.
     Two edge cracks take the same paths (and about 30 % longer): their tip form is tested
     below, their fits on the count page's random configurations."""
@@ -60,4 +60,30 @@ def test_a_short_edge_crack_is_refined_by_its_mouth_and_tip():
     fe = solve_edge(p.plate, truth[0], others=truth[1:]).at(p.sensors.z)[0]
     found, chi2 = _refined(p, fe, 0.01, stalled, CracksTrefftz(p))
     assert max(crack_errors(truth, found)) <= 2e-3
+    assert chi2 < 1.0
+
+
+def test_a_short_edge_crack_near_a_corner_is_found_beside_the_long_one():
+    """The count study's two edge cracks of configuration 4 on the grid (the reference FE's
+    clean strains at an assumed 1 %): the short crack (0.17 L deep, its mouth 0.11 L from a
+    corner, its tip 0.1 L from a sensor). Beside the true long crack, the edge crack's search
+    keeps the scan's cell next to it (mouth 0.015 L and tip 0.025 L off), which the
+    evolution had left for a crack along the sensor; from that cell the coarse refinement
+    in the tip form finds the short crack's basin (measured chi-square 5.0; in the search's
+    unknowns it ran to the sensor, 36), and the full model's refinement the truth: within
+    0.01 L (measured 9e-4 L)."""
+    from holocrack.edge_fem import solve_edge
+    from holocrack.several_edge import _coarse, _refined, _second_edges
+    from holocrack.trefftz_cracks import CracksTrefftz
+
+    long_ = EdgeCrack(0.2789900153180831 + 1j, 0.21023904053003828 + 0.681724595754513j)
+    short = EdgeCrack(-0.8904616727348609 + 1j, -0.8931630580242499 + 0.8307532343743615j)
+    p = problem("grid")
+    fe = solve_edge(p.plate, long_, others=(short,)).at(p.sensors.z)[0]
+    cell = min(_second_edges(p, fe, 0.01, (long_,), 0), key=lambda c: crack_errors((short,), (c,))[0])
+    assert crack_errors((short,), (cell,))[0] < 0.05
+    coarse = _refined(p, fe, 0.01, (long_, cell), _coarse(p), from_start=True)
+    assert coarse[1] < 6.0  # the coarse model's chi-square at the truth: 6.7
+    found, chi2 = _refined(p, fe, 0.01, coarse[0], CracksTrefftz(p))
+    assert max(crack_errors((long_, short), found)) <= 0.01
     assert chi2 < 1.0
