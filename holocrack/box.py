@@ -41,14 +41,15 @@ def unknowns(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
                            for c in cracks]) if cracks else np.zeros(0)  # fmt: skip
 
 
+def _pieces(kinds: Sequence[str], p: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Each crack's kind and its unknowns (:data:`SIZES`) of unknowns ``p``, in order."""
+    ends = np.cumsum([SIZES[k] for k in kinds], dtype=int)
+    return [(k, np.asarray(p[e - SIZES[k] : e], dtype=float)) for k, e in zip(kinds, ends, strict=True)]
+
+
 def cracks_of(kinds: Sequence[str], p: np.ndarray, L: float) -> list[Crack | EdgeCrack]:
     """The cracks of ``kinds`` of unknowns ``p`` (the inverse of :func:`unknowns`), unchecked."""
-    out, i = [], 0
-    for k in kinds:
-        q = np.asarray(p[i : i + SIZES[k]], dtype=float)
-        out.append(edge_crack(q, L) if k == "edge" else Crack.from_array(q))
-        i += SIZES[k]
-    return out
+    return [edge_crack(q, L) if k == "edge" else Crack.from_array(q) for k, q in _pieces(kinds, p)]
 
 
 def bounds(problem: Problem, kinds: Sequence[str], tip: bool = False) -> list[tuple[float, float]]:
@@ -88,10 +89,8 @@ def configuration(problem: Problem, kinds: Sequence[str], p: np.ndarray,
     """The cracks of ``kinds`` of unknowns ``p`` after the cracks ``fixed``, where the
     searches admit them all (an edge crack: :func:`holocrack.edge_search.admissible`; an
     internal one: :func:`admitted`), else ``None``."""
-    out, i = list(fixed), 0
-    for k in kinds:
-        q = np.asarray(p[i : i + SIZES[k]], dtype=float)
-        i += SIZES[k]
+    out = list(fixed)
+    for k, q in _pieces(kinds, p):
         if k == "edge":
             if not admissible(problem, q):
                 return None
@@ -118,10 +117,10 @@ def tip_form(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
 def from_tip_form(problem: Problem, kinds: Sequence[str], q: np.ndarray) -> np.ndarray | None:
     """The unknowns (:func:`unknowns`) of tip-form unknowns ``q``, ``None`` where an edge
     crack's depth or direction leaves the box's (:func:`bounds`)."""
-    L, out, i = problem.plate.L, [], 0
-    for k in kinds:
+    L, out = problem.plate.L, []
+    for k, x in _pieces(kinds, q):
         if k == "edge":
-            mouth, tip = boundary_point(float(q[i]) % (8.0 * L), L)[0], complex(q[i + 1], q[i + 2])
+            mouth, tip = boundary_point(float(x[0]) % (8.0 * L), L)[0], complex(x[1], x[2])
             if not DEPTHS[0] * L <= abs(tip - mouth) <= DEPTHS[1] * L:
                 return None
             e = edge_parameters(EdgeCrack(mouth, tip), L)
@@ -129,6 +128,5 @@ def from_tip_form(problem: Problem, kinds: Sequence[str], q: np.ndarray) -> np.n
                 return None
             out.append(e)
         else:
-            out.append(np.asarray(q[i : i + SIZES[k]], dtype=float))
-        i += SIZES[k]
+            out.append(x)
     return np.concatenate(out)
