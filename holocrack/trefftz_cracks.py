@@ -30,6 +30,10 @@ the mouth (:func:`holocrack.trefftz_edge.mouth_poles`) in two more terms of thei
 ``gamma``); the outer boundary's nodes are then split and graded at every mouth
 (:func:`holocrack.trefftz_edge.edge_nodes`).
 
+A tip near another crack's faces gives that crack poles on the second sheet of its ``R_j``,
+unpaired terms ``near_phi_j`` and ``near_omega_j``, and denser face nodes
+(:mod:`holocrack.trefftz_near`).
+
 Image cracks. A tip near a side of the plate leaves the fields a singularity just outside
 that side: the side is straight and (for the crack's own field) traction free, so the fields
 continue across it to the crack's mirror image. Paired terms need holomorphy in the plate
@@ -82,6 +86,7 @@ from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix
 from .trefftz_edge import N_POLES, POLE_SIGMA, edge_nodes, mouth_poles, root
+from .trefftz_near import NEAR_NODES, chi_at_tips, near_columns, near_poles
 
 __all__ = ["DEGREE", "IMAGE_GAP", "SIDE", "CracksFit", "CracksTrefftz", "images"]
 
@@ -211,13 +216,14 @@ def images(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = IMAGE_GAP
     return out
 
 
-def _terms(frames: Sequence[_Frame]) -> list[tuple[str, int]]:
-    """``(term, crack)`` of a configuration (its images last), in column order (module
-    notes)."""
+def _terms(frames: Sequence[_Frame], near: dict[int, np.ndarray]) -> list[tuple[str, int]]:
+    """``(term, crack)`` of a configuration (its images last) with ``near`` poles
+    (:func:`holocrack.trefftz_near.near_poles`), in column order (module notes)."""
     n = len(frames)
     singular = [("chi", j) for j in range(n)] + ([("theta", j) for j in range(n)] if n > 1 else [])
     poles = [(t, j) for j, f in enumerate(frames) if f.poles.size for t in ("chi_pole", "gamma_pole")]
-    return singular + poles + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
+    tips = [(t, j) for j in near for t in ("near_phi", "near_omega")]
+    return singular + poles + tips + [("gamma", 0)] + ([("eta", 0)] if n > 1 else [])
 
 
 #: Columns (index in a term's ``2 (K + 1)``: ``2k`` real, ``2k + 1`` imaginary part of the
@@ -262,17 +268,23 @@ def _stress_columns(term: str, f: _Frame, z: np.ndarray, zh: np.ndarray, basis: 
     return np.stack(cols, axis=-2).reshape(3, 2 * q.shape[0], z.size)
 
 
-def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | None = None):
+def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | None = None,
+             near: dict[int, np.ndarray] | None = None):  # fmt: skip
     """Stresses (3, n_unknowns, P) at global points ``z`` of every kept unknown
-    (:func:`_terms`, less :data:`NULL`); ``own[j]``: crack ``j``'s frame points of ``z``
-    (its face nodes, with their side) instead of ``rot_j (z - z_c,j)``. A frame's functions
-    and roots are evaluated once for all its terms."""
-    blocks, points, bases, roots = [], {}, {}, {}
-    for term, j in _terms(frames):
+    (:func:`_terms` with the ``near`` poles, less :data:`NULL`); ``own[j]``: crack ``j``'s
+    frame points of ``z`` (its face nodes, with their side) instead of ``rot_j (z -
+    z_c,j)``. A frame's functions and roots are evaluated once for all its terms."""
+    blocks, points, bases, roots, near = [], {}, {}, {}, near or {}
+    for term, j in _terms(frames, near):
         f = frames[j]
         if j not in points:
             points[j] = own[j] if own and j in own else f.local(z)
         zh, kind = points[j], term.endswith("_pole")
+        if term.startswith("near_"):
+            key = ("block", term, f.key, near[j].tobytes(), z.tobytes(), zh.tobytes())
+            blocks.append(_KEPT.get(key, lambda t=term, f=f, p=near[j], zh=zh:
+                                    near_columns(t, f.rot, f.zc, f.a, p, z, zh)))  # fmt: skip
+            continue
 
         def block(term=term, f=f, j=j, zh=zh, kind=kind) -> np.ndarray:
             if (j, kind) not in bases:
@@ -325,7 +337,8 @@ class CracksFit:
     misfit over the boundary's and faces' length, over ``|T|``), ``face_residual`` the
     faces' part alone: dominated by the nodes nearest the tips, where what is left of
     ``theta_j(+-a)`` meets ``1 / sqrt(a - x)`` (measured: 1e-3 on the overlapping pair
-    ``near_pair`` at degrees 28 and 36, whose strains match the FE to F = 2e-10)."""
+    ``near_pair`` at degrees 28 and 36, whose strains match the FE to F = 2e-10); ``near``
+    the near-tip poles (:func:`holocrack.trefftz_near.near_poles`)."""
 
     cracks: tuple[Crack | EdgeCrack, ...]
     frames: list[_Frame]
@@ -333,12 +346,13 @@ class CracksFit:
     x: np.ndarray
     residual: float
     face_residual: float
+    near: dict[int, np.ndarray]
     change: float = math.inf
     converged: bool = False
 
     def stresses(self, z: np.ndarray) -> np.ndarray:
         """``(sxx, syy, sxy)`` (3, P) at global points ``z`` (P,), off every crack."""
-        return np.einsum("snp,n->sp", _columns(self.frames, z), self.x)
+        return np.einsum("snp,n->sp", _columns(self.frames, z, near=self.near), self.x)
 
     def strains(self, z: np.ndarray, problem: Problem) -> np.ndarray:
         """Strains (P, 3) ``eps_xx, eps_yy, gamma_xy`` at global points ``z``."""
@@ -346,11 +360,12 @@ class CracksFit:
 
     def coefficients(self, term: str, j: int) -> np.ndarray:
         """The complex coefficients (J,) of ``term`` (:data:`TERMS`) of crack ``j``: of its
-        ``K + 1`` polynomials, or of its poles."""
+        ``K + 1`` polynomials, or of its poles (near-tip poles too)."""
         start = 0
-        for t, k in _terms(self.frames):
+        for t, k in _terms(self.frames, self.near):
             null = NULL.get(t, ())
-            J = self.frames[k].poles.size if t.endswith("_pole") else self.frames[k].H.shape[-2]
+            poles = self.near[k] if t.startswith("near_") else self.frames[k].poles
+            J = poles.size if t.endswith("_pole") or t.startswith("near_") else self.frames[k].H.shape[-2]
             size = 2 * J - len(null)
             if (t, k) == (term, j):
                 full = np.zeros(2 * J)
@@ -362,8 +377,9 @@ class CracksFit:
     def sif(self) -> np.ndarray:
         """``(K_I, K_II)`` (n, 2, 2) at each crack's ``tip_plus`` and ``tip_minus``, each in
         its tip's frame: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)`` (as the single crack's
-        model: near crack ``j``'s tips only its ``chi_j R_j`` is singular in ``phi``); an
-        edge crack's at its tip, ``sqrt(2 pi) chi_j(0)``, then NaN (its mouth)."""
+        model: near crack ``j``'s tips only its ``chi_j R_j`` and its near-tip poles are
+        singular in ``phi``, :func:`holocrack.trefftz_near.chi_at_tips`); an edge crack's at
+        its tip, ``sqrt(2 pi) chi_j(0)``, then NaN (its mouth)."""
         out = np.full((len(self.cracks), 2, 2), np.nan)
         for j, f in enumerate(self.frames[: len(self.cracks)]):
             at = np.array([0.0 if f.edge else f.a, -f.a], dtype=complex)
@@ -373,6 +389,8 @@ class CracksFit:
                                  if f.poles.size else 0.0)  # fmt: skip
                 k = math.sqrt(2.0 * math.pi) * chi
             else:
+                if j in self.near:
+                    chi = chi + chi_at_tips(self.coefficients("near_phi", j), self.near[j], f.a)
                 k = 2.0 * math.sqrt(math.pi * f.a) * chi
             out[j, : k.size] = np.stack([k.real, -k.imag], axis=-1)
         return out
@@ -418,12 +436,14 @@ class CracksTrefftz:
         virtual = images(cracks, plate.L, self.image_gap) if self.image_gap else []
         real = _frames(cracks, zb, w, K, self.n_poles)
         frames = real + _frames(virtual, zb, w, min(K, IMAGE_DEGREE), 0)
+        near = near_poles(cracks, plate.L)
         sw = np.sqrt(w)
-        rows = [_traction_rows(_columns(frames, zb), nx, ny, sw)]
+        rows = [_traction_rows(_columns(frames, zb, near=near), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]
         for j, f in enumerate(real):
-            zh, z, normal, fw = _face_nodes(f, 2 * K)
-            rows.append(_traction_rows(_columns(frames, z, own={j: zh}), normal.real, normal.imag, fw))
+            zh, z, normal, fw = _face_nodes(f, 2 * K * (NEAR_NODES if j in near else 1))
+            S = _columns(frames, z, own={j: zh}, near=near)
+            rows.append(_traction_rows(S, normal.real, normal.imag, fw))
             rhs.append(np.zeros(2 * z.size))
         A, b = np.concatenate(rows), np.concatenate(rhs)
         scale = np.linalg.norm(A, axis=0)
@@ -434,7 +454,7 @@ class CracksTrefftz:
         n_b, faces = rhs[0].size, sum(2.0 * _length(f) for f in real)  # both faces of each crack
         rel = math.sqrt(float(r @ r) / (float(np.sum(w)) + faces)) / abs(plate.traction)
         face = math.sqrt(float(r[n_b:] @ r[n_b:]) / faces) / abs(plate.traction)
-        return CracksFit(tuple(cracks), frames, K, x, rel, face)
+        return CracksFit(tuple(cracks), frames, K, x, rel, face, near)
 
     def fit(self, cracks: Sequence[Crack | EdgeCrack], points: np.ndarray) -> tuple[CracksFit, np.ndarray]:
         """The fit of ``cracks`` at the model's degree, its change from ``K - 4`` at

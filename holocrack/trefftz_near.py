@@ -1,0 +1,113 @@
+"""Near-tip poles of the several-crack Trefftz model (issue 23): a tip near another crack's faces.
+
+Where crack ``k``'s tip lies within :data:`NEAR_GAP` ``L`` of crack ``j``'s segment, crack
+``k``'s field loads ``j``'s faces with a traction peaked on the scale of that gap, which
+crack ``j``'s polynomials (times ``R_j``) do not resolve at any degree (measured on the
+count study's two internal cracks of configuration 10, the tip 0.027 L from the other's
+face: F = 1.9e-3 against the reference FE at degrees 28 and 36, the faces' traction misfit
+6 %).
+
+The correction crack ``j`` needs is the field of a crack under that face load. In crack
+``j``'s plane ``w = (z_hat + R_j) / a_j`` (Joukowski's: the physical plane is ``|w| > 1``, its
+faces the unit circle, the second sheet of ``R_j`` the unit disk) the load continued off the
+faces is singular where crack ``k``'s field is, at the tip ``z_hat_T`` and at its conjugate
+(stresses hold both ``phi'`` and its conjugate), so the correction is singular on the
+second sheet at both their preimages there, ``1 / w_T`` and ``1 / conj(w_T)``, ``w_T =
+w(z_hat_T)``: beside the two faces at the tip's abscissa. Crack ``k``'s field is a square
+root's at its tip, so, as for a corner in the lightning method (Gopal and Trefethen), the
+poles are the images of :data:`NEAR_POLES` points of crack ``k`` clustered toward its tip
+(within :data:`NEAR_SPAN` of its length, at ``exp(-NEAR_SIGMA (sqrt(n) - sqrt(i)) /
+sqrt(n))`` of it), each at both preimages. Each pole ``p`` gives ``1 / (w(z_hat) - p)``,
+holomorphic in the plate, unpaired in ``phi_hat`` and in ``omega_hat`` (four real unknowns
+a pole). Its functions are sharp on the faces on the scale of the gap, so crack ``j``'s
+faces are collocated at :data:`NEAR_NODES` times the nodes (at the default nodes the
+collocation fits between them: F 0.3-0.5 with 12-16 points).
+
+Measured (the count study's pairs, the reference FE on the grid, degree 28): the tip 0.027 L
+from the face, F 1.85e-3 -> 4.1e-7; 0.063 L, 2.8e-5 -> 1.9e-7 (the FE's own convergence:
+halving its elements changes its strains by 2.1e-7), the same at degrees 24-36.
+
+SIFs: near crack ``j``'s tips ``w = +-1`` and ``1 / (w - p)`` holds a square root of the
+distance, so a pole's ``phi_hat`` part adds ``-c / (a_j (w_tip - p)^2)`` to ``chi_j`` there
+(:func:`chi_at_tips`). Internal cracks ``j`` only: an edge crack's faces gain no poles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .edge import EdgeCrack
+from .potentials import rice, stresses_from_potentials
+from .problem import Crack
+
+__all__ = ["NEAR_GAP", "NEAR_NODES", "NEAR_POLES", "NEAR_SIGMA", "NEAR_SPAN", "chi_at_tips",
+           "joukowski", "near_columns", "near_poles"]
+
+#: A tip this near another crack's segment (times L) gives that crack near-tip poles.
+NEAR_GAP = 0.1
+#: Points of the near crack per near tip (each gives two poles).
+NEAR_POLES = 8
+#: Their clustering toward the tip, and their span (times the near crack's length).
+NEAR_SIGMA, NEAR_SPAN = 4.0, 0.3
+#: The face nodes of a crack with near-tip poles, times the model's.
+NEAR_NODES = 3
+
+
+def joukowski(zh: np.ndarray, a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``w = (z_hat + R) / a`` and its first two derivatives at crack-frame points ``zh``."""
+    R, dR, ddR = rice(zh, a, np)
+    return (zh + R) / a, (1.0 + dR) / a, ddR / a
+
+
+def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
+    """Each tip of ``c`` and the other end of its segment."""
+    if isinstance(c, EdgeCrack):
+        return [(c.tip, c.mouth)]
+    return [(c.tip_plus, c.tip_minus), (c.tip_minus, c.tip_plus)]
+
+
+def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float) -> dict[int, np.ndarray]:
+    """The near-tip poles (module notes) of each internal crack ``j`` of ``cracks`` that
+    another's tip nears: ``{j: poles in crack j's w-plane}``, none when no tip is near."""
+    i = np.arange(1, NEAR_POLES + 1)
+    spread = np.exp(-NEAR_SIGMA * (np.sqrt(NEAR_POLES) - np.sqrt(i)) / np.sqrt(NEAR_POLES))
+    out: dict[int, list] = {}
+    for j, c in enumerate(cracks):
+        if isinstance(c, EdgeCrack):
+            continue
+        rot = np.exp(-1j * c.alpha)
+        for k, other in enumerate(cracks):
+            for tip, end in _tips(other) if k != j else []:
+                if c.distance(np.array([tip]))[0] > NEAR_GAP * L:
+                    continue
+                points = tip + (end - tip) * NEAR_SPAN * spread
+                w = joukowski(rot * (points - c.z_c), c.a)[0]
+                out.setdefault(j, []).extend([*(1.0 / w), *(1.0 / np.conj(w))])
+    return {j: np.array(p, dtype=complex) for j, p in out.items()}
+
+
+def near_columns(term: str, rot: complex, zc: complex, a: float, poles: np.ndarray,
+                 z: np.ndarray, zh: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Stresses ``(sxx, syy, sxy)`` (3, 2 J, P) at global points ``z`` (frame points ``zh``)
+    of the real then imaginary part of each pole's coefficient in ``phi_hat`` (``term``
+    ``"near_phi"``) or in ``omega_hat`` (``"near_omega"``) of the frame ``rot, zc`` of a
+    crack of half length ``a``."""
+    w, dw, ddw = joukowski(zh, a)
+    u = 1.0 / (w[None, :] - poles[:, None])
+    du, ddu = -u * u * dw, 2.0 * u**3 * dw**2 - u * u * ddw
+    zero = np.zeros_like(du)
+    if term == "near_phi":
+        variants = ((du, ddu, zero), (1j * du, 1j * ddu, zero))
+    else:
+        variants = ((zero, zero, du), (zero, zero, 1j * du))
+    cols = [np.stack(stresses_from_potentials(z, zh, rot, zc, *v)) for v in variants]
+    return np.stack(cols, axis=-2).reshape(3, 2 * poles.size, z.size)
+
+
+def chi_at_tips(coefficients: np.ndarray, poles: np.ndarray, a: float) -> np.ndarray:
+    """What the ``phi_hat`` part of the poles (complex ``coefficients`` (J,)) adds to ``chi``
+    at the tips ``z_hat = a`` and ``-a`` (2,) (module notes)."""
+    tips = np.array([1.0, -1.0])
+    return -np.sum(coefficients[:, None] / (a * (tips[None, :] - poles[:, None]) ** 2), axis=0)

@@ -1,0 +1,55 @@
+"""Near-tip poles of the several-crack Trefftz model (issue 23): a tip 0.027 L from another
+crack's face, against the reference FE; where the poles go; which configurations get them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from holocrack.count_study import configurations
+from holocrack.fem import solve
+from holocrack.multi_cases import CONFIGURATIONS, problem
+from holocrack.trefftz_cracks import CracksTrefftz
+from holocrack.trefftz_near import NEAR_GAP, NEAR_POLES, joukowski, near_poles
+
+#: The count study's two internal cracks of configuration 10: the first crack's
+#: ``tip_plus`` 0.027 L from the second's face, 57 % along it.
+NEAR = configurations("two", 10)[9]
+
+
+def test_a_tip_near_a_face_meets_the_fe_in_strains_and_sifs():
+    """Without the poles F = 1.9e-3 and the SIFs 8.5 % off (of the largest); with them
+    (measured) F = 4.1e-7 and 6e-5, at degrees 28 and 36. Without the poles' share of
+    ``chi`` at the tips the SIFs would be 280 times the largest off."""
+    p = problem("grid")
+    fe = solve(p.plate, list(NEAR))
+    strains, sif = fe.at(p.sensors.z)[0], fe.sif
+    for K in (28, 36):
+        fit = CracksTrefftz(p, degree=K).fit_at(NEAR, K)
+        eps = fit.strains(p.sensors.z, p)
+        assert np.sum((eps - strains) ** 2) / np.sum(strains**2) <= 1e-6
+        assert np.max(np.abs(fit.sif() - sif)) <= 1e-3 * np.max(np.abs(sif))
+        assert fit.face_residual < 5e-3  # without the poles 6e-2
+
+
+def test_the_poles_lie_on_the_second_sheet_beside_both_faces():
+    """Two poles a point, inside the unit disk of the near crack's ``w``-plane, toward the
+    preimages there of the tip and of its conjugate (``1 / w_T``, ``1 / conj(w_T)``); none
+    for the crack whose tip it is."""
+    L = 1.0
+    poles = near_poles(NEAR, L)
+    assert list(poles) == [1] and poles[1].size == 2 * NEAR_POLES
+    c, tip = NEAR[1], NEAR[0].tip_plus
+    w = joukowski(np.array([np.exp(-1j * c.alpha) * (tip - c.z_c)]), c.a)[0][0]
+    first, second = poles[1][:NEAR_POLES], poles[1][NEAR_POLES:]
+    assert np.all(np.abs(poles[1]) < 1.0)
+    assert np.allclose(second, np.conj(first), rtol=0, atol=1e-15)
+    # the nearest at the image of the tip's point 0.021 L along its crack, the others deeper in
+    assert abs(np.angle(first[0]) + np.angle(w)) < 0.05
+    assert np.all(np.diff(np.abs(first)) < 0) and 0.9 < np.abs(first[0]) * abs(w) < 1.0
+
+
+def test_no_shipped_configuration_has_a_near_tip():
+    """Their fits are the model's without the poles (the nearest tip: 0.12 L, ``near_pair``)."""
+    for name, cracks in CONFIGURATIONS.items():
+        assert near_poles(cracks, 1.0) == {}, name
+    assert NEAR_GAP < 0.12
