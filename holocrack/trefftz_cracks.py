@@ -283,7 +283,7 @@ def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | N
         if term.startswith("near_"):
             key = ("block", term, f.key, near[j].tobytes(), z.tobytes(), zh.tobytes())
             blocks.append(_KEPT.get(key, lambda t=term, f=f, p=near[j], zh=zh:
-                                    near_columns(t, f.rot, f.zc, f.a, p, z, zh)))  # fmt: skip
+                                    near_columns(t, f.rot, f.zc, f.a, f.edge, p, z, zh)))  # fmt: skip
             continue
 
         def block(term=term, f=f, j=j, zh=zh, kind=kind) -> np.ndarray:
@@ -387,11 +387,9 @@ class CracksFit:
             if f.edge:
                 chi = chi[:1] + (self.coefficients("chi_pole", j) @ _basis("chi_pole", f, at[:1])[0]
                                  if f.poles.size else 0.0)  # fmt: skip
-                k = math.sqrt(2.0 * math.pi) * chi
-            else:
-                if j in self.near:
-                    chi = chi + chi_at_tips(self.coefficients("near_phi", j), self.near[j], f.a)
-                k = 2.0 * math.sqrt(math.pi * f.a) * chi
+            if j in self.near:
+                chi = chi + chi_at_tips(self.coefficients("near_phi", j), self.near[j], f.a, f.edge)
+            k = math.sqrt(2.0 * math.pi) * chi if f.edge else 2.0 * math.sqrt(math.pi * f.a) * chi
             out[j, : k.size] = np.stack([k.real, -k.imag], axis=-1)
         return out
 

@@ -27,9 +27,15 @@ Measured (the count study's pairs, the reference FE on the grid, degree 28): the
 from the face, F 1.85e-3 -> 4.1e-7; 0.063 L, 2.8e-5 -> 1.9e-7 (the FE's own convergence:
 halving its elements changes its strains by 2.1e-7), the same at degrees 24-36.
 
+An edge crack ``j`` (its frame's ``R_j = sqrt(z_hat)``, faces on the negative axis) takes
+``w = sqrt(z_hat)`` instead: the plate is ``Re w > 0``, the second sheet ``Re w < 0``, and
+the preimages there ``-w_T`` and ``-conj(w_T)``. Measured (an edge crack from the left side,
+0.5 L deep, an internal crack's tip 0.03 L below its face; the reference FE on the grid,
+degree 28): F 4.4e-3 -> 1.6e-7, the SIFs 9 % -> 1e-4 off (of the largest).
+
 SIFs: near crack ``j``'s tips ``w = +-1`` and ``1 / (w - p)`` holds a square root of the
 distance, so a pole's ``phi_hat`` part adds ``-c / (a_j (w_tip - p)^2)`` to ``chi_j`` there
-(:func:`chi_at_tips`). Internal cracks ``j`` only: an edge crack's faces gain no poles.
+(:func:`chi_at_tips`); at an edge crack's tip ``w = 0``, ``-c / p^2``.
 """
 
 from __future__ import annotations
@@ -41,9 +47,10 @@ import numpy as np
 from .edge import EdgeCrack
 from .potentials import rice, stresses_from_potentials
 from .problem import Crack
+from .trefftz_edge import root
 
 __all__ = ["NEAR_GAP", "NEAR_NODES", "NEAR_POLES", "NEAR_SIGMA", "NEAR_SPAN", "chi_at_tips",
-           "joukowski", "near_columns", "near_poles"]
+           "joukowski", "near_columns", "near_poles", "sheet_map"]
 
 #: A tip this near another crack's segment (times L) gives that crack near-tip poles.
 NEAR_GAP = 0.1
@@ -61,6 +68,17 @@ def joukowski(zh: np.ndarray, a: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return (zh + R) / a, (1.0 + dR) / a, ddR / a
 
 
+def sheet_map(zh: np.ndarray, a: float, edge: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plane ``w`` of a crack's second sheet (module notes) and its first two derivatives
+    at frame points ``zh``: Joukowski's for an internal crack, ``sqrt`` for an edge crack."""
+    return root(zh) if edge else joukowski(zh, a)
+
+
+def _second_sheet(w: np.ndarray, edge: bool) -> list[complex]:
+    """The preimages on the second sheet of the points of ``w`` and of their conjugates."""
+    return [*(-w), *(-np.conj(w))] if edge else [*(1.0 / w), *(1.0 / np.conj(w))]
+
+
 def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
     """Each tip of ``c`` and the other end of its segment."""
     if isinstance(c, EdgeCrack):
@@ -69,32 +87,31 @@ def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
 
 
 def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float) -> dict[int, np.ndarray]:
-    """The near-tip poles (module notes) of each internal crack ``j`` of ``cracks`` that
-    another's tip nears: ``{j: poles in crack j's w-plane}``, none when no tip is near."""
+    """The near-tip poles (module notes) of each crack ``j`` of ``cracks`` that another's tip
+    nears: ``{j: poles in crack j's w-plane}``, none when no tip is near."""
     i = np.arange(1, NEAR_POLES + 1)
     spread = np.exp(-NEAR_SIGMA * (np.sqrt(NEAR_POLES) - np.sqrt(i)) / np.sqrt(NEAR_POLES))
     out: dict[int, list] = {}
     for j, c in enumerate(cracks):
-        if isinstance(c, EdgeCrack):
-            continue
-        rot = np.exp(-1j * c.alpha)
+        edge, rot = isinstance(c, EdgeCrack), np.exp(-1j * c.alpha)
+        origin = c.tip if edge else c.z_c
         for k, other in enumerate(cracks):
             for tip, end in _tips(other) if k != j else []:
                 if c.distance(np.array([tip]))[0] > NEAR_GAP * L:
                     continue
                 points = tip + (end - tip) * NEAR_SPAN * spread
-                w = joukowski(rot * (points - c.z_c), c.a)[0]
-                out.setdefault(j, []).extend([*(1.0 / w), *(1.0 / np.conj(w))])
+                w = sheet_map(rot * (points - origin), c.a, edge)[0]
+                out.setdefault(j, []).extend(_second_sheet(w, edge))
     return {j: np.array(p, dtype=complex) for j, p in out.items()}
 
 
-def near_columns(term: str, rot: complex, zc: complex, a: float, poles: np.ndarray,
+def near_columns(term: str, rot: complex, zc: complex, a: float, edge: bool, poles: np.ndarray,
                  z: np.ndarray, zh: np.ndarray) -> np.ndarray:  # fmt: skip
     """Stresses ``(sxx, syy, sxy)`` (3, 2 J, P) at global points ``z`` (frame points ``zh``)
     of the real then imaginary part of each pole's coefficient in ``phi_hat`` (``term``
     ``"near_phi"``) or in ``omega_hat`` (``"near_omega"``) of the frame ``rot, zc`` of a
-    crack of half length ``a``."""
-    w, dw, ddw = joukowski(zh, a)
+    crack of half length ``a`` (an ``edge`` crack's: its depth)."""
+    w, dw, ddw = sheet_map(zh, a, edge)
     u = 1.0 / (w[None, :] - poles[:, None])
     du, ddu = -u * u * dw, 2.0 * u**3 * dw**2 - u * u * ddw
     zero = np.zeros_like(du)
@@ -106,8 +123,10 @@ def near_columns(term: str, rot: complex, zc: complex, a: float, poles: np.ndarr
     return np.stack(cols, axis=-2).reshape(3, 2 * poles.size, z.size)
 
 
-def chi_at_tips(coefficients: np.ndarray, poles: np.ndarray, a: float) -> np.ndarray:
+def chi_at_tips(coefficients: np.ndarray, poles: np.ndarray, a: float, edge: bool) -> np.ndarray:
     """What the ``phi_hat`` part of the poles (complex ``coefficients`` (J,)) adds to ``chi``
-    at the tips ``z_hat = a`` and ``-a`` (2,) (module notes)."""
+    at the tips (module notes): ``z_hat = a`` and ``-a`` (2,), an edge crack's one (1,)."""
+    if edge:
+        return np.array([-np.sum(coefficients / poles**2)])
     tips = np.array([1.0, -1.0])
     return -np.sum(coefficients[:, None] / (a * (tips[None, :] - poles[:, None]) ** 2), axis=0)

@@ -4,30 +4,39 @@ crack's face, against the reference FE; where the poles go; which configurations
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from holocrack.count_study import configurations
+from holocrack.edge import EdgeCrack
+from holocrack.edge_fem import solve_edge
 from holocrack.fem import solve
 from holocrack.multi_cases import CONFIGURATIONS, problem
+from holocrack.problem import Crack
 from holocrack.trefftz_cracks import CracksTrefftz
 from holocrack.trefftz_near import NEAR_GAP, NEAR_POLES, joukowski, near_poles
 
 #: The count study's two internal cracks of configuration 10: the first crack's
 #: ``tip_plus`` 0.027 L from the second's face, 57 % along it.
 NEAR = configurations("two", 10)[9]
+#: An edge crack from the left side, 0.5 L deep, and an internal crack's tip 0.03 L below its face.
+EDGE = (EdgeCrack(-1.0 + 0.2j, -0.5 + 0.2j), Crack(-0.7 - 0.4j, -0.7 + 0.17j))
 
 
-def test_a_tip_near_a_face_meets_the_fe_in_strains_and_sifs():
-    """Without the poles F = 1.9e-3 and the SIFs 8.5 % off (of the largest); with them
-    (measured) F = 4.1e-7 and 6e-5, at degrees 28 and 36. Without the poles' share of
-    ``chi`` at the tips the SIFs would be 280 times the largest off."""
+@pytest.mark.parametrize("cracks", [NEAR, EDGE], ids=["internal", "edge"])
+def test_a_tip_near_a_face_meets_the_fe_in_strains_and_sifs(cracks):
+    """Without the poles (measured) F = 1.9e-3 and the SIFs 8.5 % off (of the largest) on
+    ``NEAR``, 4.4e-3 and 9 % on ``EDGE``; with them F = 4.1e-7 and 1.6e-7, the SIFs 6e-5 and
+    1e-4 off, at degrees 28 and 36. Without the poles' share of ``chi`` at the tips the
+    SIFs of ``NEAR`` would be 280 times the largest off."""
     p = problem("grid")
-    fe = solve(p.plate, list(NEAR))
+    fe = solve_edge(p.plate, cracks[0], others=cracks[1:]) if isinstance(cracks[0], EdgeCrack) \
+        else solve(p.plate, list(cracks))  # fmt: skip
     strains, sif = fe.at(p.sensors.z)[0], fe.sif
     for K in (28, 36):
-        fit = CracksTrefftz(p, degree=K).fit_at(NEAR, K)
+        fit = CracksTrefftz(p, degree=K).fit_at(cracks, K)
         eps = fit.strains(p.sensors.z, p)
         assert np.sum((eps - strains) ** 2) / np.sum(strains**2) <= 1e-6
-        assert np.max(np.abs(fit.sif() - sif)) <= 1e-3 * np.max(np.abs(sif))
+        assert np.nanmax(np.abs(fit.sif() - sif)) <= 1e-3 * np.nanmax(np.abs(sif))
         assert fit.face_residual < 5e-3  # without the poles 6e-2
 
 
@@ -53,3 +62,11 @@ def test_no_shipped_configuration_has_a_near_tip():
     for name, cracks in CONFIGURATIONS.items():
         assert near_poles(cracks, 1.0) == {}, name
     assert NEAR_GAP < 0.12
+
+
+def test_an_edge_cracks_poles_lie_in_the_left_half_plane():
+    """An edge crack's second sheet in ``w = sqrt(z_hat)``: ``Re w < 0``, in conjugate pairs."""
+    poles = near_poles(EDGE, 1.0)
+    assert list(poles) == [0] and poles[0].size == 2 * NEAR_POLES
+    assert np.all(poles[0].real < 0)
+    assert np.allclose(poles[0][NEAR_POLES:], np.conj(poles[0][:NEAR_POLES]), rtol=0, atol=1e-15)
