@@ -32,7 +32,7 @@ from .trefftz import TrefftzModel
 from .trefftz_edge import N_POLES, EdgeTrefftzModel
 from .xfem import XFEMModel
 
-__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "map_rows", "posterior_rows",
+__all__ = ["accuracy_rows", "cost_rows", "detection_rows", "map_rows", "near_rows", "posterior_rows",
            "run_bench", "several_rows"]
 
 Row = tuple[str, float, str]
@@ -125,7 +125,7 @@ def several_rows(reps: int = 3) -> list[Row]:
     each shipped configuration, from an empty store of kept frames and blocks
     (:mod:`holocrack.trefftz_cracks`' notes); and a finite-difference Jacobian as the count's
     least squares take it (the far pair, each of its 8 unknowns moved by 1e-4 L in turn: 9
-    fits) with the store and with its bound at 0, and their ratio."""
+    fits) with the store and with its bound at 0, and their ratio; then :func:`near_rows`."""
     from . import trefftz_cracks as tc  # the store of kept values is the module's
     from .multi_cases import CONFIGURATIONS, load, problem
 
@@ -160,7 +160,35 @@ def several_rows(reps: int = 3) -> list[Row]:
                      1e3 * t[label], "ms"))  # fmt: skip
     tc._KEPT.limit = tc.CACHE_BYTES
     rows.append(("ratio: that Jacobian with none kept / kept", t["none kept"] / t["kept"], "x"))
-    return rows
+    return rows + near_rows(reps)
+
+
+def near_rows(reps: int = 3) -> list[Row]:
+    """CPU per fit (from an empty store) of the count study's two internal cracks of
+    configuration 10 (a tip 0.027 L from the other's face) with the near-tip poles
+    (:mod:`holocrack.trefftz_near`) and without (their gap at 0), and their ratio."""
+    from . import trefftz_cracks as tc
+    from . import trefftz_near as tn
+    from .count_study import configurations
+    from .multi_cases import problem
+
+    cracks, p, t = configurations("two", 10)[9], problem("grid"), {}
+    model = tc.CracksTrefftz(p)
+
+    def cold() -> None:
+        tc._KEPT.clear()
+        model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
+
+    kept = tn.NEAR_GAP
+    for label, gap in (("with", kept), ("without", 0.0)):
+        tn.NEAR_GAP = gap
+        try:
+            t[label] = _best(cold, reps)
+        finally:
+            tn.NEAR_GAP = kept
+    name = "several-crack trefftz, the count's two internal cracks of configuration 10 (a tip near a face)"
+    rows = [(f"{name}, one fit {k} the near-tip poles", 1e3 * v, "ms") for k, v in t.items()]
+    return rows + [("ratio: that fit with the poles / without", t["with"] / t["without"], "x")]
 
 
 def cost_rows(quick: bool = False) -> list[Row]:
