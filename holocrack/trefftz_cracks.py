@@ -54,9 +54,9 @@ Accuracy: the strains at the points at degree ``K`` against ``K - 4``, as eq. (1
 (``change``, converged when at most ``tol``). SIFs: ``K_I - i K_II = 2 sqrt(pi a) chi_j(+-a)``
 at crack ``j``'s tips (``sqrt(2 pi) chi_j(0)`` at an edge crack's one tip), as the single
 crack's models read them (near crack ``j``'s tips only
-``chi_j R_j`` is singular in ``phi``, and the fit drives ``theta_j(+-a)`` to zero with the
-face tractions). Only strains and SIFs are given: displacements (the rigid motion of several
-cracks' faces) are refused by name.
+``chi_j R_j`` is singular in ``phi``, with the near-tip poles' share, and the fit drives
+``theta_j(+-a)`` to zero with the face tractions). Only strains and SIFs are given:
+displacements (the rigid motion of several cracks' faces) are refused by name.
 
 Cost. A fit is one dense least-squares solve (about 40 % of its time) and the columns of
 every term at the boundary's and faces' nodes. Each frame's functions and roots are
@@ -105,7 +105,8 @@ IMAGE_DEGREE = 8
 #: is not kept).
 CACHE_BYTES = 64 * 2**20
 #: The terms of a configuration (module notes): whether each is singular on its crack (times
-#: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired).
+#: ``R_j``), and how its ``omega_hat`` pairs with its ``phi_hat`` (``None``: unpaired); the
+#: near-tip poles' ``near_phi`` and ``near_omega`` are :mod:`holocrack.trefftz_near`'s.
 TERMS = {"chi": (True, "chi"), "theta": (True, None), "gamma": (False, "gamma"),
          "eta": (False, None), "chi_pole": (True, "chi"), "gamma_pole": (False, "gamma")}
 

@@ -33,6 +33,12 @@ the preimages there ``-w_T`` and ``-conj(w_T)``. Measured (an edge crack from th
 0.5 L deep, an internal crack's tip 0.03 L below its face; the reference FE on the grid,
 degree 28): F 4.4e-3 -> 1.6e-7, the SIFs 9 % -> 1e-4 off (of the largest).
 
+Where the poles start the strains step: a tip moved along the other crack's normal (the
+count's configuration 10, degree 28), the fits with and without them differ by F = 7.3e-8 at
+0.099 L (a chi-square of 0.22 at 1 % noise: more than a clean fit's at the truth, 0.01-0.06),
+2.0e-10 at 0.149 L (5.6e-4), 7.0e-12 at 0.199 L; hence :data:`NEAR_GAP`. A pair's fit with
+the poles costs 1.6 to 4 times one without (``make bench``).
+
 SIFs: near crack ``j``'s tips ``w = +-1`` and ``1 / (w - p)`` holds a square root of the
 distance, so a pole's ``phi_hat`` part adds ``-c / (a_j (w_tip - p)^2)`` to ``chi_j`` there
 (:func:`chi_at_tips`); at an edge crack's tip ``w = 0``, ``-c / p^2``.
@@ -52,8 +58,9 @@ from .trefftz_edge import root
 __all__ = ["NEAR_GAP", "NEAR_NODES", "NEAR_POLES", "NEAR_SIGMA", "NEAR_SPAN", "chi_at_tips",
            "joukowski", "near_columns", "near_poles", "sheet_map"]
 
-#: A tip this near another crack's segment (times L) gives that crack near-tip poles.
-NEAR_GAP = 0.1
+#: A tip this near another crack's segment (times L) gives that crack near-tip poles (module
+#: notes: the step in the strains where they start).
+NEAR_GAP = 0.15
 #: Points of the near crack per near tip (each gives two poles).
 NEAR_POLES = 8
 #: Their clustering toward the tip, and their span (times the near crack's length).
@@ -75,8 +82,10 @@ def sheet_map(zh: np.ndarray, a: float, edge: bool) -> tuple[np.ndarray, np.ndar
 
 
 def _second_sheet(w: np.ndarray, edge: bool) -> list[complex]:
-    """The preimages on the second sheet of the points of ``w`` and of their conjugates."""
-    return [*(-w), *(-np.conj(w))] if edge else [*(1.0 / w), *(1.0 / np.conj(w))]
+    """The preimages on the second sheet of the points of ``w`` and of their conjugates (of
+    those off the real axis: on it, a point's is its conjugate's)."""
+    off = w[np.abs(w.imag) > 1e-12 * np.abs(w)]
+    return [*(-w), *(-np.conj(off))] if edge else [*(1.0 / w), *(1.0 / np.conj(off))]
 
 
 def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
@@ -88,7 +97,8 @@ def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
 
 def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float) -> dict[int, np.ndarray]:
     """The near-tip poles (module notes) of each crack ``j`` of ``cracks`` that another's tip
-    nears: ``{j: poles in crack j's w-plane}``, none when no tip is near."""
+    nears: ``{j: poles in crack j's w-plane (dimensionless; at most 2 NEAR_POLES a near
+    tip,)}``, none when no tip is near. ``L`` the plate's half width."""
     i = np.arange(1, NEAR_POLES + 1)
     spread = np.exp(-NEAR_SIGMA * (np.sqrt(NEAR_POLES) - np.sqrt(i)) / np.sqrt(NEAR_POLES))
     out: dict[int, list] = {}
@@ -111,6 +121,8 @@ def near_columns(term: str, rot: complex, zc: complex, a: float, edge: bool, pol
     of the real then imaginary part of each pole's coefficient in ``phi_hat`` (``term``
     ``"near_phi"``) or in ``omega_hat`` (``"near_omega"``) of the frame ``rot, zc`` of a
     crack of half length ``a`` (an ``edge`` crack's: its depth)."""
+    if term not in ("near_phi", "near_omega"):
+        raise ValueError(f"term must be 'near_phi' or 'near_omega', got {term!r}")
     w, dw, ddw = sheet_map(zh, a, edge)
     u = 1.0 / (w[None, :] - poles[:, None])
     du, ddu = -u * u * dw, 2.0 * u**3 * dw**2 - u * u * ddw

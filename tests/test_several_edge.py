@@ -19,7 +19,7 @@ def test_the_mixed_fit_finds_both_cracks_beside_the_edge_fit():
     truth's mouth moved 0.02 L, its tip 0.03 L), the internal crack is searched beside it,
     each crack searched again beside the other (the edge crack's scan and evolution), the
     edge crack pivoted, both refined: each within 0.01 L of its truth (measured 1.2e-4 and
-    6e-5 L), the chi-square below the data's 108 values (measured 0.018). 119 s: the
+    6e-5 L), the chi-square below the data's 108 values (measured 0.018). About two CPU-minutes: the
     rounds and the pivots of :func:`holocrack.several_edge.fit_mixed` run whatever the fit.
     Two edge cracks take the same paths (and about 30 % longer): their tip form is tested
     below, their fits on the count page's random configurations."""

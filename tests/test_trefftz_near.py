@@ -57,11 +57,17 @@ def test_the_poles_lie_on_the_second_sheet_beside_both_faces():
     assert np.all(np.diff(np.abs(first)) < 0) and 0.9 < np.abs(first[0]) * abs(w) < 1.0
 
 
-def test_no_shipped_configuration_has_a_near_tip():
-    """Their fits are the model's without the poles (the nearest tip: 0.12 L, ``near_pair``)."""
+def test_only_the_near_pair_of_the_shipped_configurations_has_near_tips():
+    """Its tips are 0.12 L from the other crack (each crack gets poles for the other's
+    nearer tip); the next nearest, 0.2 L (``collinear``), get none. Tips on the crack's line
+    give each of their points one pole (its conjugate's is the same)."""
     for name, cracks in CONFIGURATIONS.items():
-        assert near_poles(cracks, 1.0) == {}, name
-    assert NEAR_GAP < 0.12
+        poles = near_poles(cracks, 1.0)
+        assert sorted(poles) == ([0, 1] if name == "near_pair" else []), name
+        assert all(v.size == 2 * NEAR_POLES for v in poles.values())
+    assert 0.12 < NEAR_GAP < 0.2
+    line = (Crack(-0.6 + 0j, -0.1 + 0j), Crack(-0.05 + 0j, 0.5 + 0j))
+    assert [v.size for v in near_poles(line, 1.0).values()] == [NEAR_POLES, NEAR_POLES]
 
 
 def test_an_edge_cracks_poles_lie_in_the_left_half_plane():
