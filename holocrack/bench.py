@@ -164,30 +164,23 @@ def several_rows(reps: int = 3) -> list[Row]:
 
 
 def near_rows(reps: int = 3) -> list[Row]:
-    """CPU per fit (from an empty store) of the count study's two internal cracks of
-    configuration 10 (a tip 0.027 L from the other's face) with the near-tip poles
-    (:mod:`holocrack.trefftz_near`) and without (their gap at 0), and their ratio."""
+    """CPU per fit (from an empty store) of the shipped ``near_tip`` (a tip 0.027 L from the
+    other crack's face) with the near-tip poles (:mod:`holocrack.trefftz_near`) and without
+    (their gap at 0), and their ratio."""
     from . import trefftz_cracks as tc
-    from . import trefftz_near as tn
-    from .count_study import configurations
-    from .multi_cases import problem
+    from .multi_cases import load, problem
 
-    cracks, p, t = configurations("two", 10)[9], problem("grid"), {}
-    model = tc.CracksTrefftz(p)
+    cracks, p, t = load("near_tip")[0], problem("grid"), {}
+    for label, gap in (("with", tc.NEAR_GAP), ("without", 0.0)):
+        model = tc.CracksTrefftz(p, near_gap=gap)
 
-    def cold() -> None:
-        tc._KEPT.clear()
-        model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
+        def cold(model=model) -> None:
+            tc._KEPT.clear()
+            model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
 
-    kept = tn.NEAR_GAP
-    for label, gap in (("with", kept), ("without", 0.0)):
-        tn.NEAR_GAP = gap
-        try:
-            t[label] = _best(cold, reps)
-        finally:
-            tn.NEAR_GAP = kept
-    name = "several-crack trefftz, the count's two internal cracks of configuration 10 (a tip near a face)"
-    rows = [(f"{name}, one fit {k} the near-tip poles", 1e3 * v, "ms") for k, v in t.items()]
+        t[label] = _best(cold, reps)
+    rows = [(f"several-crack trefftz, near_tip, one fit {k} the near-tip poles", 1e3 * v, "ms")
+            for k, v in t.items()]  # fmt: skip
     return rows + [("ratio: that fit with the poles / without", t["with"] / t["without"], "x")]
 
 

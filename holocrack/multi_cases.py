@@ -1,9 +1,11 @@
 """Configurations of several cracks with shipped reference FE data (issue 23).
 
-Eight configurations on the paper's plate (:data:`CONFIGURATIONS`): two internal cracks
+Ten configurations on the paper's plate (:data:`CONFIGURATIONS`): two internal cracks
 far apart, two overlapping parallel cracks close together, two stacked cracks, two
 collinear cracks whose facing tips interact, three cracks; an edge crack beside an
-internal one, two edge cracks, and two edge cracks with an internal one. Each is solved
+internal one, two edge cracks, and two edge cracks with an internal one; a tip near
+another crack's face (:mod:`holocrack.trefftz_near`): the count study's two internal cracks
+of configuration 10 (0.027 L), and an internal crack's tip 0.03 L below an edge crack's face. Each is solved
 once by the reference FE (:func:`holocrack.fem.solve` with several internal cracks,
 :func:`holocrack.edge_fem.solve_edge` with ``others`` where there is an edge crack: edge
 cracks first; its reference mesh) and shipped in ``holocrack/data/multi/<name>.json``: the
@@ -51,6 +53,9 @@ CONFIGURATIONS = {
     "two_edges": (EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), EdgeCrack(0.30 - 1.0j, 0.35 - 0.75j)),
     "edges_internal": (EdgeCrack(-1.0 + 0.25j, -0.62 + 0.18j), EdgeCrack(1.0 - 0.10j, 0.70 - 0.05j),
                        Crack(0.22 - 0.40j, 0.58 - 0.25j)),
+    "near_tip": (Crack(-0.2755124426319524 - 0.6373196641567311j, -0.3699647161423606 + 0.2878327803984546j),
+                 Crack(0.11796328569386405 - 0.7519849018120754j, -0.5780529650488448 - 0.5988610152017992j)),
+    "edge_near_face": (EdgeCrack(-1.0 + 0.3j, -0.5 + 0.3j), Crack(-0.7 - 0.4j, -0.7 + 0.27j)),
 }  # fmt: skip
 #: The kinds of crack, as the JSON names them.
 KINDS = {Crack: "internal", EdgeCrack: "edge"}

@@ -86,7 +86,7 @@ from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix
 from .trefftz_edge import N_POLES, POLE_SIGMA, edge_nodes, mouth_poles, root
-from .trefftz_near import NEAR_NODES, chi_at_tips, near_columns, near_poles
+from .trefftz_near import NEAR_GAP, NEAR_NODES, chi_at_tips, near_columns, near_poles
 
 __all__ = ["DEGREE", "IMAGE_GAP", "SIDE", "CracksFit", "CracksTrefftz", "images"]
 
@@ -410,10 +410,12 @@ class CracksTrefftz:
         :data:`holocrack.trefftz_edge.N_POLES`; fewer make a cheaper, coarser model).
     image_gap : a tip this near a side (times L) gives its crack an image across it
         (:func:`images`; default :data:`IMAGE_GAP`, 0: none).
+    near_gap : a tip this near another crack (times L) gives that crack near-tip poles
+        (:mod:`holocrack.trefftz_near`; default its ``NEAR_GAP``, 0: none).
     """
 
-    def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL,
-                 n_poles: int = N_POLES, image_gap: float = IMAGE_GAP) -> None:  # fmt: skip
+    def __init__(self, problem: Problem, *, degree: int = DEGREE, tol: float = TOL, n_poles: int = N_POLES,
+                 image_gap: float = IMAGE_GAP, near_gap: float = NEAR_GAP) -> None:  # fmt: skip
         problem.plate.check_paper("the several-crack Trefftz model")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 6 <= degree <= 64:
             raise ValueError(f"degree must be an integer in [6, 64], got {degree!r}")
@@ -421,10 +423,11 @@ class CracksTrefftz:
             raise ValueError(f"tol must be a positive number, got {tol!r}")
         if isinstance(n_poles, bool) or not isinstance(n_poles, (int, np.integer)) or n_poles < 0:
             raise ValueError(f"n_poles must be a non-negative integer, got {n_poles!r}")
-        if isinstance(image_gap, bool) or not isinstance(image_gap, (int, float)) or not 0 <= image_gap <= 1:
-            raise ValueError(f"image_gap must be a number in [0, 1] (times L), got {image_gap!r}")
+        for name, gap in (("image_gap", image_gap), ("near_gap", near_gap)):
+            if isinstance(gap, bool) or not isinstance(gap, (int, float)) or not 0 <= gap <= 1:
+                raise ValueError(f"{name} must be a number in [0, 1] (times L), got {gap!r}")
         self.problem, self.degree, self.tol, self.n_poles = problem, int(degree), float(tol), int(n_poles)
-        self.image_gap = float(image_gap)
+        self.image_gap, self.near_gap = float(image_gap), float(near_gap)
 
     def fit_at(self, cracks: Sequence[Crack | EdgeCrack], K: int) -> CracksFit:
         """The least-squares fit (module notes) of configuration ``cracks`` at degree ``K``."""
@@ -435,7 +438,7 @@ class CracksTrefftz:
         virtual = images(cracks, plate.L, self.image_gap) if self.image_gap else []
         real = _frames(cracks, zb, w, K, self.n_poles)
         frames = real + _frames(virtual, zb, w, min(K, IMAGE_DEGREE), 0)
-        near = near_poles(cracks, plate.L)
+        near = near_poles(cracks, plate.L, self.near_gap) if self.near_gap else {}
         sw = np.sqrt(w)
         rows = [_traction_rows(_columns(frames, zb, near=near), nx, ny, sw)]
         rhs = [np.concatenate([tx * sw, ty * sw])]

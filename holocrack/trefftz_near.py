@@ -23,20 +23,25 @@ a pole). Its functions are sharp on the faces on the scale of the gap, so crack 
 faces are collocated at :data:`NEAR_NODES` times the nodes (at the default nodes the
 collocation fits between them: F 0.3-0.5 with 12-16 points).
 
-Measured (the count study's pairs, the reference FE on the grid, degree 28): the tip 0.027 L
-from the face, F 1.85e-3 -> 4.1e-7; 0.063 L, 2.8e-5 -> 1.9e-7 (the FE's own convergence:
-halving its elements changes its strains by 2.1e-7), the same at degrees 24-36.
+Measured (the reference FE on the grid, degree 28): the shipped ``near_tip``
+(:mod:`holocrack.multi_cases`; the count study's two internal cracks of configuration 10, the
+tip 0.027 L from the face), F 1.85e-3 -> 4.1e-7, the SIFs 8.5 % -> 7e-5 off (of the
+largest), the largest traction on the faces (5-95 % of each) 0.32 -> 5e-4 of the load;
+the count's configuration 5 (0.063 L), F 2.8e-5 -> 1.8e-7 (the FE's own convergence:
+halving its elements changes its strains by 2.1e-7). The same at degrees 24-36. Eight
+points a tip clustered at 4 instead of 10 at 5: the same F, the faces' traction 8e-3.
 
 An edge crack ``j`` (its frame's ``R_j = sqrt(z_hat)``, faces on the negative axis) takes
 ``w = sqrt(z_hat)`` instead: the plate is ``Re w > 0``, the second sheet ``Re w < 0``, and
-the preimages there ``-w_T`` and ``-conj(w_T)``. Measured (an edge crack from the left side,
-0.5 L deep, an internal crack's tip 0.03 L below its face; the reference FE on the grid,
-degree 28): F 4.4e-3 -> 1.6e-7, the SIFs 9 % -> 1e-4 off (of the largest).
+the preimages there ``-w_T`` and ``-conj(w_T)``. Measured on the shipped ``edge_near_face``
+(an edge crack from the left side, 0.5 L deep, an internal crack's tip 0.03 L below its
+face; the grid, degree 28): F 5.8e-3 -> 3.4e-8, the SIFs 11 % -> 1.1e-4 off, the faces'
+traction 0.25 -> 1.0e-3 of the load (at the near tip's own face).
 
 Where the poles start the strains step: a tip moved along the other crack's normal (the
-count's configuration 10, degree 28), the fits with and without them differ by F = 7.3e-8 at
-0.099 L (a chi-square of 0.22 at 1 % noise: more than a clean fit's at the truth, 0.01-0.06),
-2.0e-10 at 0.149 L (5.6e-4), 7.0e-12 at 0.199 L; hence :data:`NEAR_GAP`. A pair's fit with
+count's configuration 10, degree 28), the fits with and without them differ by F = 7.2e-8 at
+0.099 L (a chi-square of 0.23 at 1 % noise: more than a clean fit's at the truth, 0.01-0.06),
+2.1e-10 at 0.149 L (5.6e-4), 7.4e-12 at 0.199 L; hence :data:`NEAR_GAP`. A pair's fit with
 the poles costs 1.6 to 4 times one without (``make bench``).
 
 SIFs: near crack ``j``'s tips ``w = +-1`` and ``1 / (w - p)`` holds a square root of the
@@ -62,9 +67,9 @@ __all__ = ["NEAR_GAP", "NEAR_NODES", "NEAR_POLES", "NEAR_SIGMA", "NEAR_SPAN", "c
 #: notes: the step in the strains where they start).
 NEAR_GAP = 0.15
 #: Points of the near crack per near tip (each gives two poles).
-NEAR_POLES = 8
+NEAR_POLES = 10
 #: Their clustering toward the tip, and their span (times the near crack's length).
-NEAR_SIGMA, NEAR_SPAN = 4.0, 0.3
+NEAR_SIGMA, NEAR_SPAN = 5.0, 0.3
 #: The face nodes of a crack with near-tip poles, times the model's.
 NEAR_NODES = 3
 
@@ -95,10 +100,10 @@ def _tips(c: Crack | EdgeCrack) -> list[tuple[complex, complex]]:
     return [(c.tip_plus, c.tip_minus), (c.tip_minus, c.tip_plus)]
 
 
-def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float) -> dict[int, np.ndarray]:
+def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = NEAR_GAP) -> dict[int, np.ndarray]:
     """The near-tip poles (module notes) of each crack ``j`` of ``cracks`` that another's tip
-    nears: ``{j: poles in crack j's w-plane (dimensionless; at most 2 NEAR_POLES a near
-    tip,)}``, none when no tip is near. ``L`` the plate's half width."""
+    nears (within ``gap L``; ``L`` the plate's half width): ``{j: poles in crack j's w-plane
+    (dimensionless; at most 2 NEAR_POLES a near tip,)}``, none when no tip is near."""
     i = np.arange(1, NEAR_POLES + 1)
     spread = np.exp(-NEAR_SIGMA * (np.sqrt(NEAR_POLES) - np.sqrt(i)) / np.sqrt(NEAR_POLES))
     out: dict[int, list] = {}
@@ -107,7 +112,7 @@ def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float) -> dict[int, np.nd
         origin = c.tip if edge else c.z_c
         for k, other in enumerate(cracks):
             for tip, end in _tips(other) if k != j else []:
-                if c.distance(np.array([tip]))[0] > NEAR_GAP * L:
+                if c.distance(np.array([tip]))[0] > gap * L:
                     continue
                 points = tip + (end - tip) * NEAR_SPAN * spread
                 w = sheet_map(rot * (points - origin), c.a, edge)[0]

@@ -114,16 +114,19 @@ def _face_tractions(fit, crack, n: int = 41) -> np.ndarray:
     return np.array([sxx * nx + sxy * ny, sxy * nx + syy * ny])
 
 
-@pytest.mark.parametrize("name", ["three", "edges_internal"])
+@pytest.mark.parametrize("name", ["three", "edges_internal", "near_tip", "edge_near_face"])
 def test_every_crack_face_is_traction_free(name):
     """Issue 23: the faces of every crack free, each crack's own term by construction and
     the others' loads cancelled by least squares: the traction on every face at most 1e-3 T
-    (measured 3e-6 to 7e-5 T) against the load T on the plate's edges."""
+    (measured 3e-6 to 7e-5 T) against the load T on the plate's edges; beside a near tip
+    (:mod:`holocrack.trefftz_near`) at most 2e-3 T (measured 5e-4 T and 1.0e-3 T, on the
+    near tip's own face 0.03 L from the other crack; without the poles 0.32 T and 0.25 T)."""
     cracks, _, _ = load(name)
     p = problem("grid")
     fit = CracksTrefftz(p).evaluate([cracks]).states[0]
+    bar = 2e-3 if name.startswith(("near_tip", "edge_near")) else 1e-3
     for c in cracks:
-        assert np.max(np.abs(_face_tractions(fit, c))) <= 1e-3 * p.plate.traction
+        assert np.max(np.abs(_face_tractions(fit, c))) <= bar * p.plate.traction
 
 
 def test_one_crack_is_the_single_crack_model():

@@ -92,22 +92,27 @@ def accuracy_rows(cracks: Sequence[EdgeCrack], data: Sequence[dict], layouts: Se
     return pd.DataFrame(rows)
 
 
-def several_rows() -> pd.DataFrame:
-    """Per shipped configuration of several cracks and layout of its data: the cracks'
-    kinds, ``F`` (eq. (13)) of the several-crack Trefftz model at its default degree against
-    the reference FE's strains, the largest error of its SIFs over the largest FE SIF,
-    whether its degree check converged, and the CPU milliseconds of the evaluation."""
+def several_rows(configurations: Sequence[str]) -> pd.DataFrame:
+    """Per shipped configuration of several cracks (of ``configurations``) and layout of its
+    data: the cracks' kinds, ``F`` (eq. (13)) of the several-crack Trefftz model at its
+    default degree against the reference FE's strains, the largest error of its SIFs over
+    the largest FE SIF, whether its degree check converged, the CPU milliseconds of the
+    evaluation; whether a tip near a face gave near-tip poles, and then ``F`` without them."""
     rows = []
-    for name in mc.CONFIGURATIONS:
+    for name in configurations:
         cracks, strains, sif = mc.load(name)
         for lay in mc.LAYOUTS:
             r = CracksTrefftz(mc.problem(lay)).evaluate([cracks])
+            near = bool(r.states[0].near)
+            bare = CracksTrefftz(mc.problem(lay), near_gap=0.0).evaluate([cracks]) if near else None
+            without = fitness(bare.strains[0], strains[lay]) if near else np.nan
             rows.append({"configuration": name, "layout": LAYOUT_LABELS[lay],
                          "cracks": " + ".join("edge" if isinstance(c, EdgeCrack) else "internal"
                                               for c in cracks),
                          "F": fitness(r.strains[0], strains[lay]),
                          "K_error": float(np.nanmax(np.abs(r.sif[0] - sif)) / np.nanmax(np.abs(sif))),
-                         "converged": bool(r.converged[0]), "ms": 1e3 * r.cpu_seconds})  # fmt: skip
+                         "converged": bool(r.converged[0]), "ms": 1e3 * r.cpu_seconds, "near_tip": near,
+                         "F_without_poles": without})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -120,7 +125,10 @@ def several_numbers(several: pd.DataFrame) -> dict[str, float]:
             "several_F_max": float(several.F.max()), "several_F_edge_max": float(edge.F.max()),
             "several_below_bar": int((several.F <= F_BAR).sum()), "several_cases": int(len(several)),
             "several_K_error_max_pct": float(100 * several.K_error.max()),
-            "several_ms_median": float(several.ms.median()), "min_gap": MIN_GAP}  # fmt: skip
+            "several_ms_median": float(several.ms.median()), "min_gap": MIN_GAP,
+            "several_near": int(several[several.near_tip].configuration.nunique()),
+            "several_F_near_max": float(several[several.near_tip].F.max()),
+            "several_F_near_bare_max": float(several.F_without_poles.max())}  # fmt: skip
 
 
 def hnn_rows(cracks: Sequence[EdgeCrack], hnn: Sequence[dict], data: Sequence[dict],

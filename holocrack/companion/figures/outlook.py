@@ -12,6 +12,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from ... import edge_study as es
+from ... import multi_cases as mc
 from ..figure import Figure
 from ..outlook import accuracy_rows, hnn_rows, internal_hnn, page_numbers, several_numbers, several_rows
 from ..page_store import stored
@@ -59,7 +60,7 @@ def compute(p: SimpleNamespace, store: Path, processes: int | None = None) -> Si
     r.hnn = hnn_rows(cracks, es.edge_hnn(cracks, p.layouts, where, p.hnn_epochs, processes=processes),
                      data, p.layouts)
     r.numbers, r.texts = page_numbers(r.sif, r.acc, r.runs, r.hnn, r.internal)
-    r.several = stored(several_rows, store, {})
+    r.several = stored(several_rows, store, {"configurations": list(mc.CONFIGURATIONS)})
     r.numbers |= several_numbers(r.several)
     return r
 
