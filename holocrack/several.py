@@ -82,7 +82,9 @@ __all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE"
 
 #: The most cracks a hypothesis holds (the default of ``max_cracks``).
 MAX_CRACKS = 2
-#: Degree of the single-crack Trefftz model in the two-crack surrogate.
+#: Degree of the single-crack Trefftz model in the two-crack surrogate, and of the
+#: several-crack model in the searches of a crack beside another (which keeps no near-tip
+#: poles, :mod:`holocrack.trefftz_near`: they cost a fit 1.6-4 times; the refinements have them).
 SURROGATE_DEGREE = 16
 #: Degree of the several-crack model in the seeds' refinements (the last one's: the model's
 #: default, :data:`holocrack.trefftz_cracks.DEGREE`).
@@ -249,7 +251,7 @@ def _second_crack(problem: Problem, measured: np.ndarray, noise: float, fixed: C
     over its tips (seeded, :data:`SECOND_GENERATIONS` generations), its first population
     half the best of the scan (:func:`_scan`), half random."""
     s, rng = problem.search, np.random.default_rng(seed)
-    model = CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=n_poles)
+    model = CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=n_poles, near_gap=0.0)
 
     def chi2(x: np.ndarray) -> float:
         new = admitted(problem, x, (fixed,))

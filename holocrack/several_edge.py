@@ -17,7 +17,7 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
 2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded by
    the searched box, :mod:`holocrack.box`; at most :data:`MAX_NFEV` evaluations) on the
    coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
-   poles at each mouth), the best :data:`FINAL` again at the model's defaults, the best of
+   poles at each mouth, no near-tip poles), the best :data:`FINAL` again at the model's defaults, the best of
    those kept. Each refinement of edge cracks is polished in their tip form
    (:func:`holocrack.box.tip_form`: an edge crack's mouth arc length and its tip; its depth
    and direction kept in the box), the better kept. The data fix a short edge crack's tip
@@ -131,7 +131,7 @@ def _residuals(problem: Problem, measured: np.ndarray, noise: float, kinds: Sequ
 
 
 def _coarse(problem: Problem) -> CracksTrefftz:
-    return CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=SURROGATE_POLES)
+    return CracksTrefftz(problem, degree=SURROGATE_DEGREE, n_poles=SURROGATE_POLES, near_gap=0.0)
 
 
 def _second_edges(problem: Problem, measured: np.ndarray, noise: float, fixed: tuple,
