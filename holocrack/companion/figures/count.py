@@ -35,7 +35,7 @@ FIGURE = Figure(
     # the configurations per layout and kind the committed store holds (the study resumes:
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
-                                       "edge_internal": 6, "two_edges": 6},
+                                       "edge_internal": 9, "two_edges": 8},
                               "I": {"none": 6, "internal": 6, "edge": 6, "two": 6, "edge_internal": 1,
                                     "two_edges": 1},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
@@ -43,10 +43,9 @@ FIGURE = Figure(
     # one internal crack, the grid, noisy data: one FE solve and one count of at most one
     # crack (no two-crack searches: 42 s in all, measured, instead of about 500)
     quick={"configurations": {"grid": {"internal": 1}}, "levels": [0.05], "max_cracks": 1},
-    # 4 kinds x 10 (grid), 6 (I) and 1 (II) configurations and 2 mixed kinds x 3 (grid), 2
-    # levels (one at 0 % without a crack): 83 + 43 + 8 counts of 70 to 450 CPU-s and 36 FE
-    # solves, two processes
-    fresh_s=12000,
+    # the paper profile's 160 counts (some 100-1200 CPU-s each, six hypotheses) and their FE
+    # solves, two processes: about 13 hours
+    fresh_s=48000,
     files=("count",),
     numbers="count",
     book_figures=("count",),
