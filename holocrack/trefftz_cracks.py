@@ -86,7 +86,7 @@ from .problem import Crack, Problem, strain_from_stress
 from .responses import Responses, check_outputs
 from .trefftz_basis import arnoldi, basis_at, derivative_matrix
 from .trefftz_edge import N_POLES, POLE_SIGMA, edge_nodes, mouth_poles, root
-from .trefftz_near import NEAR_GAP, NEAR_NODES, chi_at_tips, near_columns, near_poles
+from .trefftz_near import NEAR_GAP, NEAR_NODES, chi_at_tips, near_basis, near_columns, near_poles
 
 __all__ = ["DEGREE", "IMAGE_GAP", "SIDE", "CracksFit", "CracksTrefftz", "images"]
 
@@ -280,14 +280,14 @@ def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | N
         f = frames[j]
         if j not in points:
             points[j] = own[j] if own and j in own else f.local(z)
-        zh, kind = points[j], term.endswith("_pole")
-        if term.startswith("near_"):
-            key = ("block", term, f.key, near[j].tobytes(), z.tobytes(), zh.tobytes())
-            blocks.append(_KEPT.get(key, lambda t=term, f=f, p=near[j], zh=zh:
-                                    near_columns(t, f.rot, f.zc, f.a, f.edge, p, z, zh)))  # fmt: skip
-            continue
+        zh, kind = points[j], "near" if term.startswith("near_") else term.endswith("_pole")
+        tail = (near[j].tobytes(),) if kind == "near" else ()
 
         def block(term=term, f=f, j=j, zh=zh, kind=kind) -> np.ndarray:
+            if kind == "near":  # one near basis for both of its terms
+                if (j, kind) not in bases:
+                    bases[j, kind] = near_basis(zh, f.a, f.edge, near[j])
+                return near_columns(term, f.rot, f.zc, bases[j, kind], z, zh)
             if (j, kind) not in bases:
                 bases[j, kind] = _basis(term, f, zh)
             if TERMS[term][0] and j not in roots:
@@ -295,7 +295,7 @@ def _columns(frames: list[_Frame], z: np.ndarray, own: dict[int, np.ndarray] | N
             S = _stress_columns(term, f, z, zh, bases[j, kind], roots.get(j))
             return S[:, [i for i in range(S.shape[1]) if i not in NULL.get(term, ())]]
 
-        blocks.append(_KEPT.get(("block", term, f.key, z.tobytes(), zh.tobytes()), block))
+        blocks.append(_KEPT.get(("block", term, f.key, z.tobytes(), zh.tobytes(), *tail), block))
     return np.concatenate(blocks, axis=1)
 
 
@@ -365,8 +365,10 @@ class CracksFit:
         start = 0
         for t, k in _terms(self.frames, self.near):
             null = NULL.get(t, ())
-            poles = self.near[k] if t.startswith("near_") else self.frames[k].poles
-            J = poles.size if t.endswith("_pole") or t.startswith("near_") else self.frames[k].H.shape[-2]
+            if t.startswith("near_"):
+                J = self.near[k].size
+            else:
+                J = self.frames[k].poles.size if t.endswith("_pole") else self.frames[k].H.shape[-2]
             size = 2 * J - len(null)
             if (t, k) == (term, j):
                 full = np.zeros(2 * J)

@@ -61,7 +61,7 @@ from .problem import Crack
 from .trefftz_edge import root
 
 __all__ = ["NEAR_GAP", "NEAR_NODES", "NEAR_POLES", "NEAR_SIGMA", "NEAR_SPAN", "chi_at_tips",
-           "joukowski", "near_columns", "near_poles", "sheet_map"]
+           "joukowski", "near_basis", "near_columns", "near_poles", "sheet_map"]
 
 #: A tip this near another crack's segment (times L) gives that crack near-tip poles (module
 #: notes: the step in the strains where they start).
@@ -120,24 +120,30 @@ def near_poles(cracks: Sequence[Crack | EdgeCrack], L: float, gap: float = NEAR_
     return {j: np.array(p, dtype=complex) for j, p in out.items()}
 
 
-def near_columns(term: str, rot: complex, zc: complex, a: float, edge: bool, poles: np.ndarray,
+def near_basis(zh: np.ndarray, a: float, edge: bool, poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first two derivatives (J, P) in ``z_hat`` of each pole's ``1 / (w - p)`` at frame
+    points ``zh`` (P,) of a crack of half length ``a`` (an ``edge`` crack's: its depth)."""
+    w, dw, ddw = sheet_map(zh, a, edge)
+    u = 1.0 / (w[None, :] - poles[:, None])
+    return -u * u * dw, 2.0 * u**3 * dw**2 - u * u * ddw
+
+
+def near_columns(term: str, rot: complex, zc: complex, basis: tuple[np.ndarray, np.ndarray],
                  z: np.ndarray, zh: np.ndarray) -> np.ndarray:  # fmt: skip
     """Stresses ``(sxx, syy, sxy)`` (3, 2 J, P) at global points ``z`` (frame points ``zh``)
     of the real then imaginary part of each pole's coefficient in ``phi_hat`` (``term``
-    ``"near_phi"``) or in ``omega_hat`` (``"near_omega"``) of the frame ``rot, zc`` of a
-    crack of half length ``a`` (an ``edge`` crack's: its depth)."""
+    ``"near_phi"``) or in ``omega_hat`` (``"near_omega"``) of the frame ``rot, zc``, from
+    the poles' :func:`near_basis` there."""
     if term not in ("near_phi", "near_omega"):
         raise ValueError(f"term must be 'near_phi' or 'near_omega', got {term!r}")
-    w, dw, ddw = sheet_map(zh, a, edge)
-    u = 1.0 / (w[None, :] - poles[:, None])
-    du, ddu = -u * u * dw, 2.0 * u**3 * dw**2 - u * u * ddw
+    du, ddu = basis
     zero = np.zeros_like(du)
     if term == "near_phi":
         variants = ((du, ddu, zero), (1j * du, 1j * ddu, zero))
     else:
         variants = ((zero, zero, du), (zero, zero, 1j * du))
     cols = [np.stack(stresses_from_potentials(z, zh, rot, zc, *v)) for v in variants]
-    return np.stack(cols, axis=-2).reshape(3, 2 * poles.size, z.size)
+    return np.stack(cols, axis=-2).reshape(3, 2 * du.shape[0], z.size)
 
 
 def chi_at_tips(coefficients: np.ndarray, poles: np.ndarray, a: float, edge: bool) -> np.ndarray:
