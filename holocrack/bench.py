@@ -120,6 +120,18 @@ def map_rows(reps: int = 3) -> list[Row]:
     return rows
 
 
+def _cold_fit(model, cracks, p) -> Callable[[], None]:
+    """A fit of ``cracks`` with the several-crack ``model`` at its degree and its strains at
+    ``p``'s sensors, from an empty store of kept frames and blocks."""
+    from . import trefftz_cracks as tc  # the store of kept values is the module's
+
+    def cold() -> None:
+        tc._KEPT.clear()
+        model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
+
+    return cold
+
+
 def several_rows(reps: int = 3) -> list[Row]:
     """The Trefftz model of several cracks (issue 23): CPU per fit at its default degree on
     each shipped configuration, from an empty store of kept frames and blocks
@@ -133,14 +145,8 @@ def several_rows(reps: int = 3) -> list[Row]:
     for name in CONFIGURATIONS:
         cracks, strains, _ = load(name)
         p = problem("grid", strains["grid"])
-        model = tc.CracksTrefftz(p)
-
-        def cold(model=model, cracks=cracks, p=p) -> None:
-            tc._KEPT.clear()
-            model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
-
         rows.append((f"several-crack trefftz, {name} ({len(cracks)} cracks), one fit",
-                     1e3 * _best(cold, reps), "ms"))  # fmt: skip
+                     1e3 * _best(_cold_fit(tc.CracksTrefftz(p), cracks, p), reps), "ms"))  # fmt: skip
     cracks, strains, _ = load("far_pair")
     p = problem("grid", strains["grid"])
     model, x = tc.CracksTrefftz(p), np.concatenate([c.as_array() for c in cracks])
@@ -172,13 +178,7 @@ def near_rows(reps: int = 3) -> list[Row]:
 
     cracks, p, t = load("near_tip")[0], problem("grid"), {}
     for label, gap in (("with", tc.NEAR_GAP), ("without", 0.0)):
-        model = tc.CracksTrefftz(p, near_gap=gap)
-
-        def cold(model=model) -> None:
-            tc._KEPT.clear()
-            model.fit_at(cracks, model.degree).strains(p.sensors.z, p)
-
-        t[label] = _best(cold, reps)
+        t[label] = _best(_cold_fit(tc.CracksTrefftz(p, near_gap=gap), cracks, p), reps)
     rows = [(f"several-crack trefftz, near_tip, one fit {k} the near-tip poles", 1e3 * v, "ms")
             for k, v in t.items()]  # fmt: skip
     return rows + [("ratio: that fit with the poles / without", t["with"] / t["without"], "x")]
