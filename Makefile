@@ -22,7 +22,7 @@ $(STAMP): environment-pip.txt
 
 test: $(STAMP)  ## run the test suite
 	$(PY) -m ruff check holocrack tests notebooks
-	$(PY) -m pytest -q -n 2 --dist loadfile tests
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder tests
 
 bench: $(STAMP)  ## print the timing tables
 	$(PY) -m holocrack bench
