@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.stamp
 PROFILE ?= paper
 FRESH  ?= 0
-# JOBS: notebooks executing at once (which waits for which: holocrack/companion/profiles.py NEEDS)
+# JOBS: notebooks executing at once (which waits for which: holocrack/companion/figures/__init__.py NEEDS)
 JOBS   ?= 2
 # SCHEDULER=tcp://host:8786: compute the missing runs on that Dask cluster (HOLOCRACK_SCHEDULER)
 SCHEDULER ?=
@@ -27,7 +27,7 @@ test: $(STAMP)  ## run the test suite
 bench: $(STAMP)  ## print the timing tables
 	$(PY) -m holocrack bench
 
-reference: $(STAMP)  ## regenerate the shipped reference FE data of experiments I-III
+reference: $(STAMP)  ## regenerate the shipped reference FE data (experiments I-III, cases, several cracks, specimens)
 	$(PY) -m holocrack reference
 
 figures: $(STAMP)  ## execute every notebook (PROFILE=paper|quick; FRESH=1 recomputes every run; JOBS=2; SCHEDULER=tcp://host:8786)
@@ -41,7 +41,7 @@ book: $(STAMP)  ## build the HTML book from the executed notebooks (executes the
 lab: $(STAMP)  ## JupyterLab on the notebooks
 	$(VENV)/bin/jupyter lab notebooks
 
-lint: $(STAMP)
+lint: $(STAMP)  ## ruff check of the module, the tests and the notebooks
 	$(PY) -m ruff check holocrack tests notebooks
 
 clean:
