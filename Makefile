@@ -20,8 +20,7 @@ $(STAMP): environment-pip.txt
 	$(PY) -c 'import site, sys; open(site.getsitepackages()[0] + "/holocrack-dev.pth", "w").write(sys.argv[1] + "\n")' $(CURDIR)
 	touch $(STAMP)
 
-test: $(STAMP)  ## run the test suite
-	$(PY) -m ruff check holocrack tests notebooks
+test: lint  ## run the test suite (after lint)
 	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder tests
 
 bench: $(STAMP)  ## print the timing tables

@@ -5,15 +5,17 @@ import os
 
 os.environ.setdefault("HOLOCRACK_COMPILE", "0")
 
-#: The longest test files, longest first (seconds at session 22's end, two workers beside
-#: other work): ``make test``'s two workers (pytest-xdist, whole files, in this order with
-#: ``--no-loadscope-reorder``; xdist's own order, by the number of tests in a file, ran the
-#: far pair's one-test file last) start them first, and the short files fill in around them.
-LONGEST = ("test_several.py",  # experiment I's count: about 800 s
-           "test_several_pair.py",  # the far pair's count: about 740 s
-           "test_notebooks.py",  # the notebooks at the quick profile and the book: about 240 s
-           "test_several_edge.py",  # the mixed fits: about 320 s
-           "test_search.py",  # GA-Trefftz on short_corner: about 130 s
+#: The longest test files, started first in this order by ``make test``'s two workers
+#: (pytest-xdist, whole files, kept in this order by ``--no-loadscope-reorder``: xdist's own
+#: order, by the number of tests in a file, ran the far pair's one-test file last). The two
+#: counts go to one worker each; the worker of the one-test file takes the next file at once,
+#: so the notebooks come before the longer mixed fits. Seconds at session 23, beside a study
+#: (about half speed):
+LONGEST = ("test_several.py",  # experiment I's count: 1436 s
+           "test_several_pair.py",  # the far pair's count: 1506 s
+           "test_notebooks.py",  # the notebooks at the quick profile and the book: 270 s
+           "test_several_edge.py",  # the mixed fits: 660 s
+           "test_search.py",  # GA-Trefftz on short_corner: 91 s
            "test_cracks.py")  # fmt: skip
 
 
