@@ -340,8 +340,33 @@ def test_pages_compute_without_papermill(companion):
     assert len(r.runs) == 1 and set(r.summary.layout) == {"I"}
     r = count.compute(_quick("count"), store, 1)
     assert _as_published(companion, "count", r.numbers)
+    one = r.runs[r.runs.kind.isin(["internal", "edge"])]  # a two-crack decision holds a "+"
     assert r.numbers["noisy_runs"] == 1 and r.numbers["one_as_two"] == int(
-        (r.runs.decided_kinds == "internal+internal").sum())
+        one.decided_kinds.str.contains("+", regex=False).sum()) and len(r.experiments) == 0
+
+
+def test_the_count_page_counts_the_experiments_reference_data(tmp_path):
+    """An experiment's count as a page record (hypotheses of at most no crack: no search):
+    experiment II's cracked data decided as no crack, decisively, the fit not explaining
+    them, and read back from the store the same; experiments other than 1-3 refused by name
+    before anything is computed."""
+    from types import SimpleNamespace
+
+    from holocrack.companion.page_store import stored
+
+    rec = stored(count.experiment_count, tmp_path, {"number": 2, "max_cracks": 0})
+    assert stored(count.experiment_count, tmp_path, {"number": 2, "max_cracks": 0}) == rec
+    t = count.experiments_table([rec], [2])
+    row = t.iloc[0]
+    assert len(t) == 1 and row["hyp."] == 1 and math.isnan(row["E"])
+    assert [row[k] for k in ("experiment", "decided", "right", "decisive", "explained")] == [
+        "II", "none", False, True, False]
+    for bad in ([4], [True], "1"):
+        p = SimpleNamespace(configurations={"grid": {"internal": 1}}, levels=[0.05], max_cracks=0,
+                            experiments=bad)
+        with pytest.raises(ValueError, match="experiments must be a list of 1, 2 and 3"):
+            count.compute(p, tmp_path)
+    assert not (tmp_path / "count").exists()
 
 
 def test_validation_and_uncertainty_pages_compute_without_papermill(companion):
