@@ -10,8 +10,8 @@ layout of sensors (:data:`holocrack.calibration.LAYOUTS`) and a noise level:
   :func:`holocrack.edge_fem.solve_edge` where there is an edge crack; the uncracked plate's uniform
   strain, exact, where there is none), with the noise of eq. (19) at the run's level drawn
   from a hash of the run (:func:`run_seed`).
-* The count (:func:`holocrack.several.count_cracks`, seed 0) as ``holocrack count`` gives
-  it: the level where there is noise; on clean data (level 0) the level
+* The count (:func:`holocrack.several.count_cracks`, seed 0) as ``holocrack detect --count``
+  gives it: the level where there is noise; on clean data (level 0) the level
   :data:`CLEAN_LEVEL`, a good strain gauge's (the data's own error, the FE's, is far below);
   hypotheses of at most ``max_cracks`` cracks (the count's default, or fewer: a cheaper
   study, keyed apart).

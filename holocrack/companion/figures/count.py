@@ -42,8 +42,8 @@ FIGURE = Figure(
     # the configurations per layout and kind the committed store holds (the study resumes:
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
-                                       "edge_internal": 9, "two_edges": 9},
-                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6, "edge_internal": 2,
+                                       "edge_internal": 10, "two_edges": 10},
+                              "I": {"none": 6, "internal": 6, "edge": 6, "two": 6, "edge_internal": 3,
                                     "two_edges": 2},
                               "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
            "levels": [0.0, 0.05], "max_cracks": MAX_CRACKS, "experiments": [1, 2, 3]},
