@@ -13,7 +13,8 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    mouths, depths and directions and a seeded evolution over them, the evolution's best
    and the scan's best :data:`SCAN_KEPT` by each ranking), and the configurations
    the count's other two-crack fits may stand for, a crack moved to an edge crack by
-   :func:`holocrack.edge_search.starts_from`;
+   :func:`holocrack.edge_search.starts_from`; for two edge cracks, the forks the one edge
+   crack may stand for (:func:`_forks`: two mouths close together);
 2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded by
    the searched box, :mod:`holocrack.box`; at most :data:`MAX_NFEV` evaluations) on the
    coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
@@ -104,6 +105,9 @@ FINAL = 2
 ROUNDS = 2
 #: The moves of an edge crack's mouth along the boundary (times L) that pivot it about its tip.
 PIVOTS = (-0.3, -0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2, 0.3)
+#: A fork's second crack (:func:`_forks`): where it ends (fractions of the way from the one
+#: edge crack's mouth to its tip) and its mouth's offsets (times L) from the first's.
+FORK_FRACTIONS, FORK_OFFSETS = (1 / 3, 1 / 2, 2 / 3), (-0.05, 0.05)
 
 
 def _kinds(cracks: Sequence) -> tuple[str, ...]:
@@ -223,7 +227,31 @@ def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[s
         for i, c in enumerate(pair):
             moved = starts_from(c, L) if isinstance(c, Crack) else [c]
             out += [(m, pair[1 - i]) for m in moved]
+    if kinds == ("edge", "edge") and ("edge",) in fits:
+        out += _forks(problem, measured, noise, fits[("edge",)][0])
     return [s for s in map(_ordered, out) if _kinds(s) == kinds]
+
+
+def _forks(problem: Problem, measured: np.ndarray, noise: float, c: EdgeCrack) -> list[tuple]:
+    """The pairs of edge cracks from mouths close together (a fork) that the one edge crack
+    ``c`` may stand for: ``c``'s tip kept, its mouth moved by 0 or :data:`PIVOTS` (times L),
+    the other crack from beside that mouth (:data:`FORK_OFFSETS`) to a point of ``c``
+    (:data:`FORK_FRACTIONS`); the :data:`SCAN_KEPT` best on the coarse model, unrefined.
+    The one crack then runs from the side of both mouths past the shorter one's tip to the
+    longer one's (measured on the count study's grid, two edge cracks, configuration 10,
+    clean data: mouths 0.034 L apart, the one edge crack's mouth 0.3 L below them; every
+    other start refined to a wrong pair, chi-square 7520; the fork to the truth, 0.062)."""
+    L = problem.plate.L
+    s = edge_parameters(c, L)[0]
+    r = _residuals(problem, measured, noise, ("edge", "edge"), _coarse(problem))
+    forks = []
+    for d, f, e in itertools.product((0.0, *PIVOTS), FORK_FRACTIONS, FORK_OFFSETS):
+        first = EdgeCrack(boundary_point((s + d * L) % (8.0 * L), L)[0], c.tip)
+        mouth = boundary_point((s + (d + e) * L) % (8.0 * L), L)[0]
+        pair = (first, EdgeCrack(mouth, c.mouth + f * (c.tip - c.mouth)))
+        if configuration(problem, _kinds(pair), unknowns(pair, L)) is not None:
+            forks.append((float(np.sum(r(unknowns(pair, L)) ** 2)), pair))
+    return [p for _, p in sorted(forks, key=lambda x: x[0])[:SCAN_KEPT]]
 
 
 def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],

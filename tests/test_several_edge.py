@@ -87,3 +87,29 @@ def test_a_short_edge_crack_near_a_corner_is_found_beside_the_long_one():
     found, chi2 = _refined(p, fe, 0.01, coarse[0], CracksTrefftz(p))
     assert max(crack_errors((long_, short), found)) <= 0.01
     assert chi2 < 1.0
+
+
+def test_one_edge_crack_standing_for_a_fork_seeds_both_cracks():
+    """The count study's two edge cracks of configuration 10 on the grid: mouths 0.034 L
+    apart on one side, one crack 0.33 L long, the other 0.16 L. The one edge crack the count
+    fitted to its data (its tip on the long crack's, its mouth 0.32 L below both) stands for
+    the fork: its best fork (:func:`holocrack.several_edge._forks`, ranked unrefined on the
+    coarse model) lies within 0.1 L of each true crack (measured 0.04 and 0.07 L), and from it
+    the refinements find both: within 0.01 L (measured 3.5e-3 and 2.9e-3 L on the reference FE's
+    strains). The data are the several-crack Trefftz model's at the truth (within 1e-6 of the
+    FE's, the issue's forward bar; the FE solve of two mouths this close takes a minute)."""
+    from holocrack.several_edge import SCAN_KEPT, _coarse, _forks, _refined
+    from holocrack.trefftz_cracks import CracksTrefftz
+
+    long_ = EdgeCrack(1 + 0.5143558974402396j, 0.7508951264151966 + 0.7236422863863177j)
+    short = EdgeCrack(1 + 0.48011726585337033j, 0.8397702176024229 + 0.4662253920124082j)
+    one = EdgeCrack(1 + 0.1912054620480701j, 0.7360196828405488 + 0.7172112750838738j)
+    p = problem("grid")
+    data = CracksTrefftz(p).fit((long_, short), p.sensors.z)[1]
+    forks = _forks(p, data, 0.01, one)
+    assert len(forks) == SCAN_KEPT and all(f[0].tip == one.tip for f in forks)
+    assert max(crack_errors((long_, short), forks[0])) < 0.1
+    coarse = _refined(p, data, 0.01, forks[0], _coarse(p), from_start=True)
+    found, chi2 = _refined(p, data, 0.01, coarse[0], CracksTrefftz(p))
+    assert max(crack_errors((long_, short), found)) <= 0.01
+    assert chi2 < 0.1
