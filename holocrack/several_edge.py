@@ -18,8 +18,9 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
 2. every start refined by least squares (:func:`scipy.optimize.least_squares`, bounded by
    the searched box, :mod:`holocrack.box`; at most :data:`MAX_NFEV` evaluations) on the
    coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
-   poles at each mouth, no near-tip poles), the best :data:`FINAL` again at the model's defaults, the best of
-   those kept. Each refinement of edge cracks is polished in their tip form
+   poles at each mouth, no near-tip poles), the best :data:`FINAL` again at the model's
+   defaults where they come near the best (:func:`_finalists`), the best of those kept.
+   Each refinement of edge cracks is polished in their tip form
    (:func:`holocrack.box.tip_form`: an edge crack's mouth arc length and its tip; its depth
    and direction kept in the box), the better kept. The data fix a short edge crack's tip
    far more sharply than its mouth, and in
@@ -43,8 +44,9 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    cracks, clean data: a crack 0.39 L off at chi-square 4895 before the rounds, 0.14 L at
    94 after one);
 4. the best fit's edge cracks pivoted about their tips: each mouth moved along the boundary
-   by :data:`PIVOTS` (times L), the tip kept, refined as the starts are, kept where the
-   chi-square falls (a short edge crack's
+   by :data:`PIVOTS` (times L), the tip kept, refined as the starts are but on the coarse
+   model in the tip form alone (the form that moves the mouth with the tip held: one
+   refinement, not three), kept where the chi-square falls (a short edge crack's
    data fix its tip far better than its mouth: in that count the crack found after the
    rounds had the true tip, its mouth 0.14 L off; pivoted and refined, 0.004 L. Ranking
    the pivots unrefined and refining the best two missed it).
@@ -77,7 +79,7 @@ from .problem import Crack, Problem
 from .several import PENALTY, SURROGATE_DEGREE, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
-__all__ = ["FINAL", "MAX_NFEV", "MIXED", "PIVOTS", "ROUNDS", "SCAN_KEPT", "SURROGATE_POLES",
+__all__ = ["FINAL", "MAX_NFEV", "MIXED", "NEAR_BEST", "PIVOTS", "ROUNDS", "SCAN_KEPT", "SURROGATE_POLES",
            "fit_mixed", "second_cracks"]
 
 #: The mixed hypotheses, by their kinds (edge cracks first).
@@ -99,8 +101,9 @@ MAX_NFEV = 150
 DIFF_STEPS = {"internal": 1e-4, "edge": 1e-3}
 #: The same in the tip form: an edge crack's mouth, then its tip as an internal crack's.
 TIP_DIFF_STEPS = {"internal": (1e-4,) * 4, "edge": (1e-3, 1e-4, 1e-4)}
-#: Starts refined on the full model.
-FINAL = 2
+#: Starts refined on the full model, at most, and how far above the best's chi-square
+#: (a factor, plus the number of data) the others may lie (:func:`_finalists`).
+FINAL, NEAR_BEST = 2, 2.0
 #: Rounds that search each crack again beside the other (module notes).
 ROUNDS = 2
 #: The moves of an edge crack's mouth along the boundary (times L) that pivot it about its tip.
@@ -274,7 +277,7 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
         best = new
     pivots = _pivoted(problem, best[0])
     if pivots:
-        new = _best(problem, measured, noise, pivots)
+        new = _best(problem, measured, noise, pivots, pivots=True)
         best = new if new[1] < best[1] else best
     return best
 
@@ -297,12 +300,26 @@ def _pivoted(problem: Problem, cracks: tuple) -> list[tuple]:
     return out
 
 
-def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tuple]) -> tuple[tuple, float]:
-    """The best of ``starts`` refined on the coarse model, the :data:`FINAL` best of those
-    refined on the full one (module notes), and its chi-square."""
+def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tuple],
+          pivots: bool = False) -> tuple[tuple, float]:  # fmt: skip
+    """The best of ``starts`` refined on the coarse model (``pivots``: in the tip form alone),
+    the :data:`FINAL` best of those refined on the full one where they come near the best
+    (:func:`_finalists`; module notes), and its chi-square."""
     model = _coarse(problem)
-    coarse = sorted((_refined(problem, measured, noise, s, model, from_start=True) for s in starts),
-                    key=lambda r: r[1])  # fmt: skip
+    if pivots:
+        coarse = [_least_squares(problem, measured, noise, s, model, tip=True) for s in starts]
+    else:
+        coarse = [_refined(problem, measured, noise, s, model, from_start=True) for s in starts]
     full = CracksTrefftz(problem)
-    return min((_refined(problem, measured, noise, c, full) for c, _ in coarse[:FINAL]),
+    return min((_refined(problem, measured, noise, c, full) for c, _ in _finalists(coarse, measured.size)),
                key=lambda r: r[1])  # fmt: skip
+
+
+def _finalists(coarse: list[tuple[tuple, float]], n_data: int) -> list[tuple[tuple, float]]:
+    """The :data:`FINAL` best coarse fits, each after the best only where its chi-square is at
+    most :data:`NEAR_BEST` times the best's plus ``n_data`` (the coarse model's misranking
+    is of that order, module notes; a fit far above the best does not overtake it on the
+    full model: measured on the grid's two edge cracks of configuration 10, the second of
+    the first starts at chi-square 15780 against 771, 15770 against 418 on the full model)."""
+    ranked = sorted(coarse, key=lambda r: r[1])[:FINAL]
+    return [r for r in ranked if r[1] <= NEAR_BEST * ranked[0][1] + n_data]

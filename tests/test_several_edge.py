@@ -113,3 +113,16 @@ def test_one_edge_crack_standing_for_a_fork_seeds_both_cracks():
     found, chi2 = _refined(p, data, 0.01, coarse[0], CracksTrefftz(p))
     assert max(crack_errors((long_, short), found)) <= 0.01
     assert chi2 < 0.1
+
+
+def test_the_full_model_refines_only_the_coarse_fits_near_the_best():
+    """At most FINAL coarse fits go on to the full model, each after the best only where its
+    chi-square is at most NEAR_BEST times the best's plus the number of data."""
+    from holocrack.several_edge import FINAL, NEAR_BEST, _finalists
+
+    assert FINAL == 2 and NEAR_BEST == 2.0
+    fits = [(("c",), 15780.0), (("a",), 771.0), (("b",), 1650.0)]
+    assert _finalists(fits, 108) == [(("a",), 771.0), (("b",), 1650.0)]  # 1650 <= 2 * 771 + 108
+    assert _finalists(fits[:1] + fits[1:2], 108) == [(("a",), 771.0)]
+    assert _finalists([(("a",), 771.0), (("b",), 1651.0)], 108) == [(("a",), 771.0)]
+    assert _finalists([(("a",), 0.5), (("b",), 100.0)], 108) == [(("a",), 0.5), (("b",), 100.0)]
