@@ -252,8 +252,9 @@ def _forks(problem: Problem, measured: np.ndarray, noise: float, c: EdgeCrack) -
         first = EdgeCrack(boundary_point((s + d * L) % (8.0 * L), L)[0], c.tip)
         mouth = boundary_point((s + (d + e) * L) % (8.0 * L), L)[0]
         pair = (first, EdgeCrack(mouth, c.mouth + f * (c.tip - c.mouth)))
-        if configuration(problem, _kinds(pair), unknowns(pair, L)) is not None:
-            forks.append((float(np.sum(r(unknowns(pair, L)) ** 2)), pair))
+        u = unknowns(pair, L)
+        if configuration(problem, _kinds(pair), u) is not None:
+            forks.append((float(np.sum(r(u) ** 2)), pair))
     return [p for _, p in sorted(forks, key=lambda x: x[0])[:SCAN_KEPT]]
 
 
