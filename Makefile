@@ -21,7 +21,7 @@ $(STAMP): environment-pip.txt
 	touch $(STAMP)
 
 test: lint  ## run the test suite (after lint)
-	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder tests
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder --durations=15 tests
 
 bench: $(STAMP)  ## print the timing tables
 	$(PY) -m holocrack bench

@@ -3,7 +3,8 @@
 :func:`log_evidence` gives :func:`holocrack.hypotheses.laplace_log_evidence` its parts:
 
 * the unknowns, as the searches take them, and the searched box's widths in them
-  (:mod:`holocrack.box`); the box's equal modes (:func:`modes`): 2 per internal crack
+  (:mod:`holocrack.box`), a block per crack (each crack's Occam term floored apart); the
+  box's equal modes (:func:`modes`): 2 per internal crack
   (either tip first), 2 more for two cracks of one kind;
 * the Fisher information ``J^T J`` (:func:`fisher`) of the residuals weighted by the noise of
   eq. (19) (:func:`holocrack.noise.weighted_residuals`) on the several-crack Trefftz model
@@ -18,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .box import cracks_of, unknowns, widths
+from .box import SIZES, cracks_of, unknowns, widths
 from .cracks import kind
 from .edge import EdgeCrack
 from .hypotheses import bic_log_evidence, laplace_log_evidence
@@ -62,4 +63,4 @@ def log_evidence(problem: Problem, measured: np.ndarray, noise: float,
         return bic_log_evidence(chi2, n, 0)
     kinds = [kind(c) for c in cracks]
     return laplace_log_evidence(chi2, fisher(problem, measured, noise, cracks), widths(problem, kinds),
-                                modes(kinds), n)  # fmt: skip
+                                modes(kinds), n, [SIZES[k] for k in kinds])  # fmt: skip

@@ -17,7 +17,17 @@ it, up to a constant that all hypotheses of the same data share, from one of
   the box: the searched volume over the fit's, which charges a crack placed anywhere in the
   plate for the search (the look-elsewhere effect). Where the data hardly fix a fit (a
   crack the data do not see, ``F`` near singular), the posterior is no narrow Gaussian in
-  the box and that term would reward the fit: it is floored at Schwarz's ``k/2 log N``;
+  the box and that term would reward the fit: it is floored at Schwarz's ``k/2 log N``.
+  So is each crack's share of it (:func:`laplace_log_evidence`'s ``blocks``): by the chain
+  rule ``log det F`` is the sum over the cracks of ``log det`` of each one's Schur
+  complement given the cracks before it; each crack's Occam term, from its widths and that
+  complement, is floored at its own ``k_j/2 log N``, in the order of the cracks that
+  charges the most. Without it a second crack the data hardly see, beside one they fix
+  sharply, earns a negative Occam term (its Gaussian wider than the box), and the pair
+  outweighs the one crack that explains the data as well (measured on experiment I's
+  noise-free data at an assumed 1 % noise: a crack 0.15 L long, 0.045 L beside the true
+  one, ``log det`` of its complement 2.3; the pair's log evidence -22.05 against the one
+  crack's -24.08, a probability of 0.88 for two cracks);
 * ``"bic"`` (:func:`bic_log_evidence`): Schwarz's approximation ``-chi2/2 - k/2 log N``
   alone, which charges each unknown the same wherever it was searched.
 
@@ -33,20 +43,24 @@ factor is in the evidence itself.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DECISIVE", "KINDS", "METHODS", "Decision", "Hypothesis", "bic_log_evidence", "decide",
-           "laplace_log_evidence"]
+__all__ = ["DECISIVE", "KINDS", "MAX_BLOCKS", "METHODS", "Decision", "Hypothesis", "bic_log_evidence",
+           "decide", "laplace_log_evidence"]
 
 #: Probability at which the most probable hypothesis is decided.
 DECISIVE = 0.95
 #: Crack kinds and their parameters (an internal crack's two tips; an edge crack's mouth
 #: along its edge and its tip).
 KINDS = {"internal": 4, "edge": 3}
+#: The most blocks (cracks) :func:`laplace_log_evidence` orders every way (their orders grow
+#: as the factorial).
+MAX_BLOCKS = 4
 #: Where a log evidence comes from.
 METHODS = ("evidence", "laplace", "bic")
 
@@ -101,10 +115,12 @@ def bic_log_evidence(chi2: float, n_data: int, n_parameters: int) -> float:
 
 
 def laplace_log_evidence(chi2: float, fisher: np.ndarray, widths: Sequence[float], modes: int,
-                         n_data: int) -> float:  # fmt: skip
+                         n_data: int, blocks: Sequence[int] | None = None) -> float:  # fmt: skip
     """Laplace's approximation of a log evidence, floored at Schwarz's penalty (module notes):
     ``chi2`` at the fit, ``fisher`` (k, k) ``J^T J`` of its weighted residuals, ``widths``
-    (k,) of the searched box in the same unknowns, ``modes`` its equal modes in the box."""
+    (k,) of the searched box in the same unknowns, ``modes`` its equal modes in the box,
+    ``blocks`` the unknowns of each crack in turn (default: one block of all ``k``), each
+    crack's share floored at its own Schwarz penalty."""
     F = np.asarray(fisher, dtype=float)
     w = np.asarray(widths, dtype=float)
     k = w.size
@@ -114,11 +130,37 @@ def laplace_log_evidence(chi2: float, fisher: np.ndarray, widths: Sequence[float
         raise ValueError(f"widths must be positive and finite, got {w.tolist()}")
     if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
         raise ValueError(f"modes must be a positive integer, got {modes!r}")
-    schwarz = -bic_log_evidence(0.0, n_data, k)
-    sign, logdet = np.linalg.slogdet(F)
-    occam = (float(np.sum(np.log(w))) - math.log(modes) - 0.5 * k * math.log(2.0 * math.pi) + 0.5 * logdet
-             if sign > 0 else -math.inf)  # fmt: skip
-    return bic_log_evidence(chi2, n_data, 0) - max(schwarz, occam)
+    sizes = [k] if blocks is None else [int(b) for b in blocks]
+    if sum(sizes) != k or min(sizes) < 1 or len(sizes) > MAX_BLOCKS:
+        raise ValueError(f"blocks must be at most {MAX_BLOCKS} positive sizes summing to the {k} unknowns, "
+                         f"got {blocks!r}")
+    ends = np.cumsum([0, *sizes])
+    index = [list(range(a, b)) for a, b in zip(ends[:-1], ends[1:], strict=True)]
+    occam = max(_occam(F, w, [index[i] for i in order], n_data)
+                for order in itertools.permutations(range(len(index))))  # fmt: skip
+    return bic_log_evidence(chi2, n_data, 0) - max(-bic_log_evidence(0.0, n_data, k), occam - math.log(modes))
+
+
+def _logdet(F: np.ndarray, i: list[int]) -> float:
+    """``log det`` of ``F``'s principal submatrix on ``i`` (``-inf`` where not positive)."""
+    if not i:
+        return 0.0
+    sign, logdet = np.linalg.slogdet(F[np.ix_(i, i)])
+    return float(logdet) if sign > 0 else -math.inf
+
+
+def _occam(F: np.ndarray, w: np.ndarray, blocks: list[list[int]], n_data: int) -> float:
+    """The Occam terms of ``blocks`` of unknowns in turn (module notes), each from its widths
+    and its Schur complement given the blocks before it, floored at its own Schwarz penalty,
+    summed (the modes left out)."""
+    total, before = 0.0, []
+    for b in blocks:
+        given, both = _logdet(F, before), _logdet(F, before + b)
+        share = both - given if math.isfinite(given) and math.isfinite(both) else -math.inf
+        term = float(np.sum(np.log(w[b]))) - 0.5 * len(b) * math.log(2.0 * math.pi) + 0.5 * share
+        total += max(-bic_log_evidence(0.0, n_data, len(b)), term)
+        before = before + b
+    return total
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,9 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
   4. the best pair refined once more at the model's default degree (its final fit's).
 * **Two cracks, one or both edge cracks** (7 and 6 unknowns): started from the fits above
   and the crack that best explains the data beside each, refined with the several-crack
-  model (:func:`holocrack.several_edge.fit_mixed`).
+  model (:func:`holocrack.several_edge.fit_mixed`); where a hypothesis of fewer unknowns
+  already explains the data (:func:`_explained`) and no start comes near it, the best
+  start's coarse fit stands for the hypothesis, without the search beyond it.
 
 An inadmissible pair (:func:`holocrack.box.admitted`: the rules of
 :func:`holocrack.cracks.check_cracks`, a crack shorter than the search space's minimum length
@@ -329,6 +331,15 @@ def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tupl
     return best
 
 
+def _explained(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_data: int) -> float:
+    """The least chi-square among the hypotheses of ``chi2`` (by their kinds) of fewer
+    unknowns than ``kinds`` whose fit explains the data (:func:`fit_p_value` at least
+    :data:`holocrack.adequacy.ALPHA`); infinite where none does."""
+    k = Hypothesis(kinds, 0.0).parameters
+    return min((x for h, x in chi2.items() if (p := Hypothesis(h, 0.0).parameters) < k
+                and fit_p_value(x, n_data, p) >= ALPHA), default=math.inf)  # fmt: skip
+
+
 def check_max_cracks(max_cracks: int) -> None:
     """Refuse a ``max_cracks`` that is not an integer 0, 1 or :data:`MAX_CRACKS`, by name."""
     if not isinstance(max_cracks, (int, np.integer)) or isinstance(max_cracks, bool) \
@@ -377,7 +388,8 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
 
         for kinds in MIXED:
             c0 = time.process_time()
-            fits[kinds], chi2[kinds] = fit_mixed(problem, measured, noise, kinds, fits, seed)
+            fits[kinds], chi2[kinds] = fit_mixed(problem, measured, noise, kinds, fits, seed,
+                                                 _explained(chi2, kinds, measured.size))  # fmt: skip
             cpu[kinds] = time.process_time() - c0
     hyps = []
     for k in fits:

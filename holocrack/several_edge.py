@@ -19,7 +19,11 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    the searched box, :mod:`holocrack.box`; at most :data:`MAX_NFEV` evaluations) on the
    coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
    poles at each mouth, no near-tip poles), the best :data:`FINAL` again at the model's
-   defaults where they come near the best (:func:`_finalists`), the best of those kept.
+   defaults where they come near the best (:func:`_finalists`), the best of those kept;
+   where a fit of fewer unknowns already explains the data (``explained``) and no start's
+   coarse fit comes near it (:func:`_needed`), the best of them is the fit and the
+   search ends here: the steps below find configurations the data need, and these data
+   need none of these kinds.
    Each refinement of edge cracks is polished in their tip form
    (:func:`holocrack.box.tip_form`: an edge crack's mouth arc length and its tip; its depth
    and direction kept in the box), the better kept. The data fix a short edge crack's tip
@@ -76,7 +80,7 @@ from .edge import EdgeCrack, boundary_point
 from .edge_search import ROBUST_SCALE, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
 from .problem import Crack, Problem
-from .several import PENALTY, SURROGATE_DEGREE, _second_crack
+from .several import PENALTY, SURROGATE_DEGREE, _chi2, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
 __all__ = ["FINAL", "MAX_NFEV", "MIXED", "NEAR_BEST", "PIVOTS", "ROUNDS", "SCAN_KEPT", "SURROGATE_POLES",
@@ -259,16 +263,23 @@ def _forks(problem: Problem, measured: np.ndarray, noise: float, c: EdgeCrack) -
 
 
 def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
-              fits: dict, seed: int = 0) -> tuple[tuple, float]:  # fmt: skip
+              fits: dict, seed: int = 0, explained: float = math.inf) -> tuple[tuple, float]:  # fmt: skip
     """The best configuration of ``kinds`` (one of :data:`MIXED`) and its chi-square
-    (module notes), started from the count's ``fits`` (by their kinds)."""
+    (module notes), started from the count's ``fits`` (by their kinds). ``explained``: the
+    least chi-square of a fit of fewer unknowns that explains the data; where every start's
+    coarse fit stays far above it (:func:`_needed`), the best of those, its chi-square on the
+    full model, without the full model's refinement, the rounds or the pivots."""
     if kinds not in MIXED:
         raise ValueError(f"kinds must be one of {MIXED}, got {kinds!r}")
     starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
               if configuration(problem, kinds, unknowns(s, problem.plate.L)) is not None]  # fmt: skip
     if not starts:
         return (), PENALTY
-    best = _best(problem, measured, noise, starts)
+    coarse = _coarse_fits(problem, measured, noise, starts)
+    if not _needed(coarse, explained, measured.size):
+        cracks = min(coarse, key=lambda r: r[1])[0]
+        return cracks, _chi2(problem, measured, noise, cracks)
+    best = _full(problem, measured, noise, coarse)
     for _ in range(ROUNDS):
         tries = [(s, best[0][1 - k]) for k in (0, 1)
                  for s in second_cracks(problem, measured, noise, best[0][1 - k], kinds[k], seed)]
@@ -306,14 +317,35 @@ def _best(problem: Problem, measured: np.ndarray, noise: float, starts: list[tup
     """The best of ``starts`` refined on the coarse model (``pivots``: in the tip form alone),
     the :data:`FINAL` best of those refined on the full one where they come near the best
     (:func:`_finalists`; module notes), and its chi-square."""
+    return _full(problem, measured, noise, _coarse_fits(problem, measured, noise, starts, pivots))
+
+
+def _coarse_fits(problem: Problem, measured: np.ndarray, noise: float, starts: list[tuple],
+                 pivots: bool = False) -> list[tuple[tuple, float]]:  # fmt: skip
+    """Each of ``starts`` refined on the coarse model (``pivots``: in the tip form alone)."""
     model = _coarse(problem)
     if pivots:
-        coarse = [_least_squares(problem, measured, noise, s, model, tip=True) for s in starts]
-    else:
-        coarse = [_refined(problem, measured, noise, s, model, from_start=True) for s in starts]
+        return [_least_squares(problem, measured, noise, s, model, tip=True) for s in starts]
+    return [_refined(problem, measured, noise, s, model, from_start=True) for s in starts]
+
+
+def _full(problem: Problem, measured: np.ndarray, noise: float,
+          coarse: list[tuple[tuple, float]]) -> tuple[tuple, float]:  # fmt: skip
+    """The best of the :data:`FINAL` best ``coarse`` fits refined on the full model
+    (:func:`_finalists`), and its chi-square."""
     full = CracksTrefftz(problem)
     return min((_refined(problem, measured, noise, c, full) for c, _ in _finalists(coarse, measured.size)),
                key=lambda r: r[1])  # fmt: skip
+
+
+def _needed(coarse: list[tuple[tuple, float]], explained: float, n_data: int) -> bool:
+    """Whether the best ``coarse`` fit comes near (:data:`NEAR_BEST` times, plus ``n_data``)
+    the chi-square ``explained`` of a fit of fewer unknowns that explains the data: where it
+    does not, the data need no configuration of these kinds and the search beyond the starts
+    would refine one they do not need (measured on experiment I's noise-free data at an
+    assumed 1 % noise: the one internal crack at chi-square 0.0035, the best start of two
+    edge cracks at 69575 on the coarse model)."""
+    return min(r[1] for r in coarse) <= NEAR_BEST * explained + n_data
 
 
 def _finalists(coarse: list[tuple[tuple, float]], n_data: int) -> list[tuple[tuple, float]]:

@@ -107,3 +107,25 @@ def test_laplace_is_floored_at_schwarz_where_the_data_hardly_fix_the_fit():
         laplace_log_evidence(7.0, np.eye(2), [1.0, 0.0], 1, 108)
     with pytest.raises(ValueError, match="modes must be a positive integer"):
         laplace_log_evidence(7.0, np.eye(2), [1.0, 1.0], 0, 108)
+
+
+def test_each_crack_is_charged_at_least_schwarz_where_the_data_hardly_see_it():
+    """Two cracks, the first fixed sharply, the second hardly seen: the second's Occam term
+    alone would be negative (its Gaussian wider than its box); each crack is charged its own
+    Schwarz penalty at least, in closed form, whichever crack comes first. Where the data fix
+    both, the blocks change nothing (the chain rule of ``log det``)."""
+    from holocrack.hypotheses import laplace_log_evidence
+
+    F, w, n = np.diag([1e6, 1e6, 1e-12, 1e-12]), [2.0] * 4, 108
+    first = 2 * math.log(2.0) - math.log(2.0 * math.pi) + 0.5 * math.log(1e12)
+    want = -3.5 - first - math.log(n)  # chi2 7: -7/2, then the first's term and the second's floor
+    assert laplace_log_evidence(7.0, F, w, 1, n, [2, 2]) == pytest.approx(want, abs=1e-12)
+    swapped = F[np.ix_([2, 3, 0, 1], [2, 3, 0, 1])]
+    assert laplace_log_evidence(7.0, swapped, w, 1, n, [2, 2]) == pytest.approx(want, abs=1e-12)
+    assert laplace_log_evidence(7.0, F, w, 1, n) == bic_log_evidence(7.0, n, 4)  # one block: floored whole
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(12, 5)) * [300.0, 200.0, 100.0, 400.0, 250.0]
+    one = laplace_log_evidence(2.0, A.T @ A, [1.0] * 5, 2, n)
+    assert laplace_log_evidence(2.0, A.T @ A, [1.0] * 5, 2, n, [3, 2]) == pytest.approx(one, abs=1e-9)
+    with pytest.raises(ValueError, match="blocks must be at most 4 positive sizes summing to the 5"):
+        laplace_log_evidence(2.0, A.T @ A, [1.0] * 5, 2, n, [3, 1])
