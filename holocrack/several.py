@@ -36,12 +36,16 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
      best distinct pairs of the evolution's last population;
   3. up to :data:`ROUNDS` rounds that search each crack of the best pair again with the
      other fixed (:func:`_second_crack`), while the chi-square falls;
-  4. the best pair refined once more at the model's default degree (its final fit's).
+  4. the best pair refined once more at the model's default degree (its final fit's);
+
+  where the data leave two cracks no room (:func:`room`), the best of the pairs one crack
+  may stand for, each refined briefly (:func:`_split_fit`), instead.
 * **Two cracks, one or both edge cracks** (7 and 6 unknowns): started from the fits above
   and the crack that best explains the data beside each, refined with the several-crack
   model (:func:`holocrack.several_edge.fit_mixed`); where a hypothesis of fewer unknowns
-  already explains the data (:func:`_explained`) and no start comes near it, the best
-  start's coarse fit stands for the hypothesis, without the search beyond it.
+  already explains the data (:func:`_explained`) and no start comes near it, or where the
+  data leave no room for the hypothesis (:func:`room`), the best start's coarse fit
+  stands for the hypothesis, without the search beyond it.
 
 An inadmissible pair (:func:`holocrack.box.admitted`: the rules of
 :func:`holocrack.cracks.check_cracks`, a crack shorter than the search space's minimum length
@@ -79,8 +83,8 @@ from .trefftz import TrefftzModel
 from .trefftz_cracks import DEGREE, CracksTrefftz
 from .trefftz_edge import N_POLES
 
-__all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "SURROGATE_DEGREE", "CrackCount",
-           "check_max_cracks", "count_cracks", "fit_p_value", "uncracked_strains"]
+__all__ = ["CANDIDATES", "MAX_CRACKS", "MAX_NFEV", "PENALTY", "ROOM", "SCREEN_NFEV", "SURROGATE_DEGREE",
+           "CrackCount", "check_max_cracks", "count_cracks", "fit_p_value", "room", "uncracked_strains"]
 
 #: The most cracks a hypothesis holds (the default of ``max_cracks``).
 MAX_CRACKS = 2
@@ -103,8 +107,12 @@ CANDIDATES = 3
 OFFSETS = (0.06, 0.15)
 #: Rounds of the two-crack fit that search each crack again with the other fixed.
 ROUNDS = 2
-#: Bound on each refinement's model evaluations.
-MAX_NFEV = 200
+#: Bound on each refinement's model evaluations, and on a refinement of a hypothesis the
+#: data leave no room (:func:`room`) or of a screen (:mod:`holocrack.several_edge`).
+MAX_NFEV, SCREEN_NFEV = 200, 15
+#: The most probability, against a closer fit of fewer unknowns, that leaves a hypothesis
+#: no room (:func:`room`).
+ROOM = 0.01
 #: Relative step of the refinement's finite-difference Jacobian (the fit's least squares is
 #: smooth in the tips only to about 1e-10).
 DIFF_STEP = 1e-4
@@ -204,9 +212,10 @@ def _distinct(population: np.ndarray, energies: np.ndarray, n: int, L: float) ->
 
 
 def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: np.ndarray,
-                  degree: int = REFINE_DEGREE):  # fmt: skip
+                  degree: int = REFINE_DEGREE, max_nfev: int = MAX_NFEV):  # fmt: skip
     """The least-squares refinement (module notes) of the pair ``start`` (8,): its genes
-    and chi-square with the several-crack model at ``degree``."""
+    and chi-square with the several-crack model at ``degree``, at most ``max_nfev``
+    evaluations."""
     lo, hi = np.array(bounds(problem, ("internal", "internal"))).T
     model = CracksTrefftz(problem, degree=degree)
     flat = math.sqrt(PENALTY / (3 * problem.sensors.n))
@@ -219,7 +228,7 @@ def _refined_pair(problem: Problem, measured: np.ndarray, noise: float, start: n
         return weighted_residuals(eps, measured, noise)
 
     sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
-                        x_scale=0.1 * problem.plate.L, diff_step=DIFF_STEP, max_nfev=MAX_NFEV)  # fmt: skip
+                        x_scale=0.1 * problem.plate.L, diff_step=DIFF_STEP, max_nfev=max_nfev)  # fmt: skip
     return sol.x, float(np.sum(sol.fun**2))
 
 
@@ -316,6 +325,16 @@ def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack
     return Crack.from_array(p[:4]), Crack.from_array(p[4:])
 
 
+def _split_fit(problem: Problem, measured: np.ndarray, noise: float, one: Crack) -> tuple[Crack, Crack]:
+    """The two-crack fit where the data leave it no room (:func:`room`): the best of the
+    pairs one crack may stand for (:func:`_split`), each refined at most
+    :data:`SCREEN_NFEV` evaluations, no search beside a crack."""
+    fits = [_refined_pair(problem, measured, noise, x, max_nfev=SCREEN_NFEV)
+            for x in _split(one, problem.plate.L)]
+    p = min(fits, key=lambda r: r[1])[0]
+    return Crack.from_array(p[:4]), Crack.from_array(p[4:])
+
+
 def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tuple[tuple, float],
                  pair: tuple[Crack, Crack]) -> tuple[tuple, float]:  # fmt: skip
     """The one-crack fit and its chi-square ``one``, or the single crack refined by least
@@ -329,6 +348,21 @@ def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tupl
         if x < best[1]:
             best = ((crack,), x)
     return best
+
+
+def room(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_data: int) -> bool:
+    """Whether the data leave room for the hypothesis ``kinds`` beside those of ``chi2`` (by
+    their kinds) of fewer unknowns: none of those fits so close that even a perfect fit of
+    ``kinds`` (chi-square 0) would hold :data:`ROOM` of its probability. A perfect fit gains
+    at most half the closer fit's chi-square ``x`` in log likelihood, and its ``e`` extra
+    unknowns cost at least their Schwarz penalty ``e/2 log N`` (each crack's Occam share is
+    floored at it, :func:`holocrack.hypotheses.laplace_log_evidence`): no room where ``x/2 -
+    e/2 log N < log ROOM`` (experiment I's noise-free data at an assumed 1 % noise: the one
+    crack's chi-square 0.0035; an edge crack beside it found a fit of 0.0011, 767 CPU-s of
+    search, for a hypothesis 9 nats or more behind)."""
+    k = Hypothesis(kinds, 0.0).parameters
+    return all(x / 2 - (k - p) / 2 * math.log(n_data) >= math.log(ROOM)
+               for h, x in chi2.items() if (p := Hypothesis(h, 0.0).parameters) < k)  # fmt: skip
 
 
 def _explained(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_data: int) -> float:
@@ -379,7 +413,9 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
         fits[edge], cpu[edge] = (crack,), time.process_time() - c0
     if max_cracks >= 2:
         c0 = time.process_time()
-        fits[two] = _two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
+        fits[two] = (_two_cracks(problem, measured, noise, fits[one][0], seed, generations, popsize)
+                     if room(chi2, two, measured.size)
+                     else _split_fit(problem, measured, noise, fits[one][0]))  # fmt: skip
         chi2[two], cpu[two] = _chi2(problem, measured, noise, fits[two]), time.process_time() - c0
         c0 = time.process_time()
         fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), fits[two])
@@ -389,7 +425,8 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
         for kinds in MIXED:
             c0 = time.process_time()
             fits[kinds], chi2[kinds] = fit_mixed(problem, measured, noise, kinds, fits, seed,
-                                                 _explained(chi2, kinds, measured.size))  # fmt: skip
+                                                 _explained(chi2, kinds, measured.size),
+                                                 room(chi2, kinds, measured.size))  # fmt: skip
             cpu[kinds] = time.process_time() - c0
     hyps = []
     for k in fits:

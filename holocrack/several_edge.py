@@ -23,7 +23,13 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    where a fit of fewer unknowns already explains the data (``explained``) and no start's
    coarse fit comes near it (:func:`_needed`), the best of them is the fit and the
    search ends here: the steps below find configurations the data need, and these data
-   need none of these kinds.
+   need none of these kinds. Such a fit is screened first, every start refined on the
+   coarse model in the search's unknowns alone, at most
+   :data:`holocrack.several.SCREEN_NFEV` evaluations:
+   where none comes near, the search ends before the refinements. So it does where the
+   data leave no room for these kinds (:func:`holocrack.several.room`: a fit of fewer
+   unknowns so close that no configuration of them could outweigh it), from the starts
+   that need no search beside a crack where there are any.
    Each refinement of edge cracks is polished in their tip form
    (:func:`holocrack.box.tip_form`: an edge crack's mouth arc length and its tip; its depth
    and direction kept in the box), the better kept. The data fix a short edge crack's tip
@@ -80,7 +86,7 @@ from .edge import EdgeCrack, boundary_point
 from .edge_search import ROBUST_SCALE, edge_crack, edge_parameters, starts_from
 from .noise import weighted_residuals
 from .problem import Crack, Problem
-from .several import PENALTY, SURROGATE_DEGREE, _chi2, _second_crack
+from .several import PENALTY, SCREEN_NFEV, SURROGATE_DEGREE, _chi2, _second_crack
 from .trefftz_cracks import CracksTrefftz
 
 __all__ = ["FINAL", "MAX_NFEV", "MIXED", "NEAR_BEST", "PIVOTS", "ROUNDS", "SCAN_KEPT", "SURROGATE_POLES",
@@ -97,7 +103,7 @@ SCAN_STEP, SCAN_DEPTHS, SCAN_ANGLES = 0.25, (0.15, 0.3, 0.5), (-0.8, 0.0, 0.8)
 GENERATIONS, POPSIZE = 20, 10
 #: The scan's cells kept beside the evolution's best, by each of its rankings.
 SCAN_KEPT = 2
-#: Bound on each refinement's model evaluations.
+#: Bound on each refinement's model evaluations (the screen's: :data:`holocrack.several.SCREEN_NFEV`).
 MAX_NFEV = 150
 #: Relative steps of the refinement's finite-difference Jacobian, per unknown of each kind
 #: (an edge crack's as :data:`holocrack.edge_search.DIFF_STEP`, an internal crack's as
@@ -182,10 +188,10 @@ def second_cracks(problem: Problem, measured: np.ndarray, noise: float, fixed: C
     return _second_edges(problem, measured, noise, (fixed,), seed)
 
 
-def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple,
-                   model: CracksTrefftz, tip: bool) -> tuple[tuple, float]:  # fmt: skip
+def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple, model: CracksTrefftz,
+                   tip: bool, max_nfev: int = MAX_NFEV) -> tuple[tuple, float]:  # fmt: skip
     """``cracks`` refined by least squares on ``model`` in the search's unknowns or in their
-    tip form (module notes), and the chi-square."""
+    tip form (module notes), at most ``max_nfev`` evaluations, and the chi-square."""
     kinds, L = _kinds(cracks), problem.plate.L
     b = bounds(problem, kinds, tip=tip)
     lo, hi = np.array([x[0] for x in b]), np.array([x[1] for x in b])
@@ -202,7 +208,7 @@ def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks:
     start = tip_form(cracks, L) if tip else unknowns(cracks, L)
     steps = np.concatenate([TIP_DIFF_STEPS[k] if tip else (DIFF_STEPS[k],) * SIZES[k] for k in kinds])
     sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
-                        x_scale=0.1 * L, diff_step=steps, max_nfev=MAX_NFEV)  # fmt: skip
+                        x_scale=0.1 * L, diff_step=steps, max_nfev=max_nfev)  # fmt: skip
     p = searched(sol.x)
     found = None if p is None else configuration(problem, kinds, p)
     return (found, float(np.sum(sol.fun**2))) if found is not None else (cracks, PENALTY)
@@ -222,10 +228,11 @@ def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple
 
 
 def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
-            fits: dict, seed: int) -> list[tuple]:  # fmt: skip
-    """The starts of ``kinds`` (module notes) from the count's ``fits`` (by their kinds)."""
+            fits: dict, seed: int, searched: bool = True) -> list[tuple]:  # fmt: skip
+    """The starts of ``kinds`` (module notes) from the count's ``fits`` (by their kinds);
+    without ``searched``, only those that need no search beside a crack."""
     L, out = problem.plate.L, []
-    for one in (("edge",), ("internal",)):
+    for one in (("edge",), ("internal",)) if searched else ():
         if one in fits and one[0] in kinds:
             other = kinds[1] if kinds[0] == one[0] else kinds[0]
             c = fits[one][0]
@@ -263,22 +270,32 @@ def _forks(problem: Problem, measured: np.ndarray, noise: float, c: EdgeCrack) -
 
 
 def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
-              fits: dict, seed: int = 0, explained: float = math.inf) -> tuple[tuple, float]:  # fmt: skip
+              fits: dict, seed: int = 0, explained: float = math.inf,
+              room: bool = True) -> tuple[tuple, float]:  # fmt: skip
     """The best configuration of ``kinds`` (one of :data:`MIXED`) and its chi-square
     (module notes), started from the count's ``fits`` (by their kinds). ``explained``: the
     least chi-square of a fit of fewer unknowns that explains the data; where every start's
-    coarse fit stays far above it (:func:`_needed`), the best of those, its chi-square on the
-    full model, without the full model's refinement, the rounds or the pivots."""
+    coarse fit stays far above it (:func:`_needed`), or where the data leave no ``room``
+    for these kinds (:func:`holocrack.several.room`), the best of those, its chi-square on
+    the full model, without the full model's refinement, the rounds or the pivots."""
     if kinds not in MIXED:
         raise ValueError(f"kinds must be one of {MIXED}, got {kinds!r}")
-    starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
-              if configuration(problem, kinds, unknowns(s, problem.plate.L)) is not None]  # fmt: skip
+    L = problem.plate.L
+    starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed, searched=room)
+              if configuration(problem, kinds, unknowns(s, L)) is not None]  # fmt: skip
+    if not starts and not room:
+        starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
+                  if configuration(problem, kinds, unknowns(s, L)) is not None]  # fmt: skip
     if not starts:
         return (), PENALTY
+    if math.isfinite(explained) or not room:
+        model = _coarse(problem)
+        screen = [_least_squares(problem, measured, noise, s, model, False, SCREEN_NFEV) for s in starts]
+        if not room or not _needed(screen, explained, measured.size):
+            return _unneeded(problem, measured, noise, screen)
     coarse = _coarse_fits(problem, measured, noise, starts)
     if not _needed(coarse, explained, measured.size):
-        cracks = min(coarse, key=lambda r: r[1])[0]
-        return cracks, _chi2(problem, measured, noise, cracks)
+        return _unneeded(problem, measured, noise, coarse)
     best = _full(problem, measured, noise, coarse)
     for _ in range(ROUNDS):
         tries = [(s, best[0][1 - k]) for k in (0, 1)
@@ -336,6 +353,14 @@ def _full(problem: Problem, measured: np.ndarray, noise: float,
     full = CracksTrefftz(problem)
     return min((_refined(problem, measured, noise, c, full) for c, _ in _finalists(coarse, measured.size)),
                key=lambda r: r[1])  # fmt: skip
+
+
+def _unneeded(problem: Problem, measured: np.ndarray, noise: float,
+              coarse: list[tuple[tuple, float]]) -> tuple[tuple, float]:  # fmt: skip
+    """The best ``coarse`` fit of a configuration the data do not need (:func:`_needed`), and
+    its chi-square on the full model."""
+    cracks = min(coarse, key=lambda r: r[1])[0]
+    return cracks, _chi2(problem, measured, noise, cracks)
 
 
 def _needed(coarse: list[tuple[tuple, float]], explained: float, n_data: int) -> bool:

@@ -3,6 +3,8 @@ reference FE data (two cracks': test_several_pair)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -211,3 +213,21 @@ def test_the_second_crack_is_found_where_the_cracks_interact():
     strains = solve(p.plate, [weak, strong]).at(p.sensors.z)[0]
     found = _second_crack(p, strains, 0.01, strong, 0)
     assert detection_error(found, weak) <= 0.1
+
+
+def test_the_data_leave_no_room_for_a_crack_that_cannot_outweigh_a_closer_fit():
+    """``room``: a perfect fit of more unknowns gains at most half the closer fit's chi-square
+    and pays at least Schwarz's ``e/2 log N`` for its ``e`` extra unknowns; no room where that
+    leaves it under ROOM (0.01) of the closer fit's probability. 30 data, one internal crack
+    against an edge crack beside it (3 more unknowns): room from chi-square
+    ``2 (3/2 log 30 + log 0.01) = 1.0929`` on."""
+    from holocrack.several import ROOM, room
+
+    assert ROOM == 0.01
+    edge_internal, edge = ("edge", "internal"), ("edge",)
+    bar = 3.0 * math.log(30.0) + 2.0 * math.log(0.01)
+    assert room({(): 9e4, ("internal",): bar + 1e-9, edge: 8e4}, edge_internal, 30)
+    assert not room({(): 9e4, ("internal",): bar - 1e-9, edge: 8e4}, edge_internal, 30)
+    assert not room({(): 9e4, ("internal",): 50.0, edge: 0.5}, edge_internal, 30)  # 4 more than the edge's
+    assert room({(): 9e4, ("internal",): 50.0, edge: 8e4, ("internal", "internal"): 0.0}, edge_internal, 30)
+    assert not room({(): 0.0}, edge, 30)  # an uncracked fit of chi-square 0
