@@ -9,12 +9,12 @@ os.environ.setdefault("HOLOCRACK_COMPILE", "0")
 #: (pytest-xdist, whole files, kept in this order by ``--no-loadscope-reorder``: xdist's own
 #: order, by the number of tests in a file, ran the far pair's one-test file last). The two
 #: counts go to one worker each; the worker of the one-test file takes the next file at once,
-#: so the notebooks come before the longer mixed fits. Seconds at session 23, beside a study
-#: (about half speed):
-LONGEST = ("test_several.py",  # experiment I's count: 1436 s
-           "test_several_pair.py",  # the far pair's count: 1506 s
-           "test_notebooks.py",  # the notebooks at the quick profile and the book: 270 s
-           "test_several_edge.py",  # the mixed fits: 660 s
+#: so the notebooks come before the longer mixed fits. Seconds in session 26, beside other
+#: processes (the far pair's with two more on the 2 cores):
+LONGEST = ("test_several_pair.py",  # the far pair's count: 2787 s
+           "test_several.py",  # experiment I's count 488 s, the file's other tests 761 s
+           "test_notebooks.py",  # the notebooks at the quick profile and the book: 270 s (session 23)
+           "test_several_edge.py",  # the mixed fits: 660 s (session 25)
            "test_search.py",  # GA-Trefftz on short_corner: 91 s
            "test_cracks.py")  # fmt: skip
 
