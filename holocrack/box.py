@@ -26,14 +26,11 @@ import numpy as np
 from .cracks import check_cracks
 from .edge import EdgeCrack, arc_length, boundary_point
 from .edge_search import DEPTHS, SPREAD, admissible, edge_crack, edge_parameters
+from .hypotheses import KINDS
 from .problem import MIN_GAP, Crack, Problem
 
-__all__ = ["SIZES", "admitted", "bounds", "configuration", "cracks_of", "from_tip_form", "tip_form",
+__all__ = ["admitted", "bounds", "configuration", "cracks_of", "from_tip_form", "tip_form",
            "unknowns", "widths"]
-
-#: Unknowns per crack of each kind.
-SIZES = {"internal": 4, "edge": 3}
-
 
 def unknowns(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
     """The unknowns of ``cracks`` (module notes), concatenated: (4 or 3 per crack,)."""
@@ -42,9 +39,9 @@ def unknowns(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
 
 
 def _pieces(kinds: Sequence[str], p: np.ndarray) -> list[tuple[str, np.ndarray]]:
-    """Each crack's kind and its unknowns (:data:`SIZES`) of unknowns ``p``, in order."""
-    ends = np.cumsum([SIZES[k] for k in kinds], dtype=int)
-    return [(k, np.asarray(p[e - SIZES[k] : e], dtype=float)) for k, e in zip(kinds, ends, strict=True)]
+    """Each crack's kind and its unknowns (:data:`holocrack.hypotheses.KINDS`) of unknowns ``p``, in order."""
+    ends = np.cumsum([KINDS[k] for k in kinds], dtype=int)
+    return [(k, np.asarray(p[e - KINDS[k] : e], dtype=float)) for k, e in zip(kinds, ends, strict=True)]
 
 
 def cracks_of(kinds: Sequence[str], p: np.ndarray, L: float) -> list[Crack | EdgeCrack]:

@@ -19,10 +19,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .box import SIZES, cracks_of, unknowns, widths
+from .box import cracks_of, unknowns, widths
 from .cracks import kind
 from .edge import EdgeCrack
-from .hypotheses import bic_log_evidence, laplace_log_evidence
+from .hypotheses import KINDS, bic_log_evidence, laplace_log_evidence
 from .noise import weighted_residuals
 from .problem import Crack, Problem
 from .trefftz_cracks import CracksTrefftz
@@ -63,4 +63,4 @@ def log_evidence(problem: Problem, measured: np.ndarray, noise: float,
         return bic_log_evidence(chi2, n, 0)
     kinds = [kind(c) for c in cracks]
     return laplace_log_evidence(chi2, fisher(problem, measured, noise, cracks), widths(problem, kinds),
-                                modes(kinds), n, [SIZES[k] for k in kinds])  # fmt: skip
+                                modes(kinds), n, [KINDS[k] for k in kinds])  # fmt: skip

@@ -143,8 +143,6 @@ def laplace_log_evidence(chi2: float, fisher: np.ndarray, widths: Sequence[float
 
 def _logdet(F: np.ndarray, i: list[int]) -> float:
     """``log det`` of ``F``'s principal submatrix on ``i`` (``-inf`` where not positive)."""
-    if not i:
-        return 0.0
     sign, logdet = np.linalg.slogdet(F[np.ix_(i, i)])
     return float(logdet) if sign > 0 else -math.inf
 
@@ -153,13 +151,13 @@ def _occam(F: np.ndarray, w: np.ndarray, blocks: list[list[int]], n_data: int) -
     """The Occam terms of ``blocks`` of unknowns in turn (module notes), each from its widths
     and its Schur complement given the blocks before it, floored at its own Schwarz penalty,
     summed (the modes left out)."""
-    total, before = 0.0, []
+    total, before, given = 0.0, [], 0.0
     for b in blocks:
-        given, both = _logdet(F, before), _logdet(F, before + b)
+        both = _logdet(F, before + b)
         share = both - given if math.isfinite(given) and math.isfinite(both) else -math.inf
         term = float(np.sum(np.log(w[b]))) - 0.5 * len(b) * math.log(2.0 * math.pi) + 0.5 * share
         total += max(-bic_log_evidence(0.0, n_data, len(b)), term)
-        before = before + b
+        before, given = before + b, both
     return total
 
 

@@ -39,7 +39,7 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
   4. the best pair refined once more at the model's default degree (its final fit's);
 
   where the data leave two cracks no room (:func:`room`), the best of the pairs one crack
-  may stand for, each refined briefly (:func:`_split_fit`), instead.
+  may stand for, each refined briefly (:func:`_split_fit`, at the surrogate's degree), instead.
 * **Two cracks, one or both edge cracks** (7 and 6 unknowns): started from the fits above
   and the crack that best explains the data beside each, refined with the several-crack
   model (:func:`holocrack.several_edge.fit_mixed`); where a hypothesis of fewer unknowns
@@ -328,8 +328,11 @@ def _two_cracks(problem: Problem, measured: np.ndarray, noise: float, one: Crack
 def _split_fit(problem: Problem, measured: np.ndarray, noise: float, one: Crack) -> tuple[Crack, Crack]:
     """The two-crack fit where the data leave it no room (:func:`room`): the best of the
     pairs one crack may stand for (:func:`_split`), each refined at most
-    :data:`SCREEN_NFEV` evaluations, no search beside a crack."""
-    fits = [_refined_pair(problem, measured, noise, x, max_nfev=SCREEN_NFEV)
+    :data:`SCREEN_NFEV` evaluations at :data:`SURROGATE_DEGREE`, no search beside a crack
+    (on experiment I's noise-free data at an assumed 1 % noise, beside two other counts:
+    74 CPU-s, log evidence -34.3, against 110 and -34.1 at :data:`REFINE_DEGREE` and -24.1
+    for the one crack; without the near-tip poles, 24 CPU-s and -65.8: the split halves interact)."""
+    fits = [_refined_pair(problem, measured, noise, x, SURROGATE_DEGREE, SCREEN_NFEV)
             for x in _split(one, problem.plate.L)]
     p = min(fits, key=lambda r: r[1])[0]
     return Crack.from_array(p[:4]), Crack.from_array(p[4:])

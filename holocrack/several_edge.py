@@ -80,10 +80,11 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from .box import SIZES, bounds, configuration, from_tip_form, tip_form, unknowns
+from .box import bounds, configuration, from_tip_form, tip_form, unknowns
 from .cracks import kind
 from .edge import EdgeCrack, boundary_point
 from .edge_search import ROBUST_SCALE, edge_crack, edge_parameters, starts_from
+from .hypotheses import KINDS
 from .noise import weighted_residuals
 from .problem import Crack, Problem
 from .several import PENALTY, SCREEN_NFEV, SURROGATE_DEGREE, _chi2, _second_crack
@@ -206,7 +207,7 @@ def _least_squares(problem: Problem, measured: np.ndarray, noise: float, cracks:
         return flat if p is None else r(p)
 
     start = tip_form(cracks, L) if tip else unknowns(cracks, L)
-    steps = np.concatenate([TIP_DIFF_STEPS[k] if tip else (DIFF_STEPS[k],) * SIZES[k] for k in kinds])
+    steps = np.concatenate([TIP_DIFF_STEPS[k] if tip else (DIFF_STEPS[k],) * KINDS[k] for k in kinds])
     sol = least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), method="trf",
                         x_scale=0.1 * L, diff_step=steps, max_nfev=max_nfev)  # fmt: skip
     p = searched(sol.x)
@@ -229,8 +230,8 @@ def _refined(problem: Problem, measured: np.ndarray, noise: float, cracks: tuple
 
 def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[str, ...],
             fits: dict, seed: int, searched: bool = True) -> list[tuple]:  # fmt: skip
-    """The starts of ``kinds`` (module notes) from the count's ``fits`` (by their kinds);
-    without ``searched``, only those that need no search beside a crack."""
+    """The admissible starts of ``kinds`` (module notes) from the count's ``fits`` (by their
+    kinds); without ``searched``, only those that need no search beside a crack."""
     L, out = problem.plate.L, []
     for one in (("edge",), ("internal",)) if searched else ():
         if one in fits and one[0] in kinds:
@@ -243,7 +244,8 @@ def _starts(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple[s
             out += [(m, pair[1 - i]) for m in moved]
     if kinds == ("edge", "edge") and ("edge",) in fits:
         out += _forks(problem, measured, noise, fits[("edge",)][0])
-    return [s for s in map(_ordered, out) if _kinds(s) == kinds]
+    return [s for s in map(_ordered, out)
+            if _kinds(s) == kinds and configuration(problem, kinds, unknowns(s, L)) is not None]
 
 
 def _forks(problem: Problem, measured: np.ndarray, noise: float, c: EdgeCrack) -> list[tuple]:
@@ -280,12 +282,9 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
     the full model, without the full model's refinement, the rounds or the pivots."""
     if kinds not in MIXED:
         raise ValueError(f"kinds must be one of {MIXED}, got {kinds!r}")
-    L = problem.plate.L
-    starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed, searched=room)
-              if configuration(problem, kinds, unknowns(s, L)) is not None]  # fmt: skip
+    starts = _starts(problem, measured, noise, kinds, fits, seed, searched=room)
     if not starts and not room:
-        starts = [s for s in _starts(problem, measured, noise, kinds, fits, seed)
-                  if configuration(problem, kinds, unknowns(s, L)) is not None]  # fmt: skip
+        starts = _starts(problem, measured, noise, kinds, fits, seed)
     if not starts:
         return (), PENALTY
     if math.isfinite(explained) or not room:
