@@ -42,8 +42,9 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
   may stand for, each refined briefly (:func:`_split_fit`, at the surrogate's degree), instead.
 * **Two cracks, one or both edge cracks** (7 and 6 unknowns): started from the fits above
   and the crack that best explains the data beside each, refined with the several-crack
-  model (:func:`holocrack.several_edge.fit_mixed`); where a hypothesis of fewer unknowns
-  already explains the data (:func:`_explained`) and no start comes near it, or where the
+  model (:func:`holocrack.several_edge.fit_mixed`); where another hypothesis (of fewer
+  unknowns or of more) already explains the data (:func:`_explained`) and no start comes
+  near it, or where the
   data leave no room for the hypothesis (:func:`room`), the best start's coarse fit
   stands for the hypothesis, without the search beyond it.
 
@@ -369,12 +370,15 @@ def room(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_data: int
 
 
 def _explained(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_data: int) -> float:
-    """The least chi-square among the hypotheses of ``chi2`` (by their kinds) of fewer
-    unknowns than ``kinds`` whose fit explains the data (:func:`fit_p_value` at least
-    :data:`holocrack.adequacy.ALPHA`); infinite where none does."""
-    k = Hypothesis(kinds, 0.0).parameters
-    return min((x for h, x in chi2.items() if (p := Hypothesis(h, 0.0).parameters) < k
-                and fit_p_value(x, n_data, p) >= ALPHA), default=math.inf)  # fmt: skip
+    """The least chi-square among the hypotheses of ``chi2`` (by their kinds) other than
+    ``kinds`` whose fit explains the data (:func:`fit_p_value` at least
+    :data:`holocrack.adequacy.ALPHA`), of fewer unknowns or of more; infinite where none
+    does. One of more unknowns counts too: a configuration of ``kinds`` could outweigh it only
+    by coming near its chi-square (measured on experiment I's layout, two internal cracks of
+    configuration 7, clean: the pair at chi-square 0.0, two edge cracks searched in full to
+    30825 in 798 of the count's 1589 CPU-s)."""
+    return min((x for h, x in chi2.items() if h != kinds
+                and fit_p_value(x, n_data, Hypothesis(h, 0.0).parameters) >= ALPHA), default=math.inf)
 
 
 def check_max_cracks(max_cracks: int) -> None:

@@ -20,7 +20,7 @@ minimising the chi-square of the residuals weighted by the noise of eq. (19)
    coarse model (degree :data:`holocrack.several.SURROGATE_DEGREE`, :data:`SURROGATE_POLES`
    poles at each mouth, no near-tip poles), the best :data:`FINAL` again at the model's
    defaults where they come near the best (:func:`_finalists`), the best of those kept;
-   where a fit of fewer unknowns already explains the data (``explained``) and no start's
+   where a fit of other kinds already explains the data (``explained``) and no start's
    coarse fit comes near it (:func:`_needed`), the best of them is the fit and the
    search ends here: the steps below find configurations the data need, and these data
    need none of these kinds. Such a fit is screened first, every start refined on the
@@ -276,7 +276,7 @@ def fit_mixed(problem: Problem, measured: np.ndarray, noise: float, kinds: tuple
               room: bool = True) -> tuple[tuple, float]:  # fmt: skip
     """The best configuration of ``kinds`` (one of :data:`MIXED`) and its chi-square
     (module notes), started from the count's ``fits`` (by their kinds). ``explained``: the
-    least chi-square of a fit of fewer unknowns that explains the data; where every start's
+    least chi-square of a fit of other kinds that explains the data; where every start's
     coarse fit stays far above it (:func:`_needed`), or where the data leave no ``room``
     for these kinds (:func:`holocrack.several.room`), the best of those, its chi-square on
     the full model, without the full model's refinement, the rounds or the pivots."""
@@ -364,7 +364,7 @@ def _unneeded(problem: Problem, measured: np.ndarray, noise: float,
 
 def _needed(coarse: list[tuple[tuple, float]], explained: float, n_data: int) -> bool:
     """Whether the best ``coarse`` fit comes near (:data:`NEAR_BEST` times, plus ``n_data``)
-    the chi-square ``explained`` of a fit of fewer unknowns that explains the data: where it
+    the chi-square ``explained`` of a fit of other kinds that explains the data: where it
     does not, the data need no configuration of these kinds and the search beyond the starts
     would refine one they do not need (measured on experiment I's noise-free data at an
     assumed 1 % noise: the one internal crack at chi-square 0.0035, the best start of two

@@ -128,19 +128,23 @@ def test_the_full_model_refines_only_the_coarse_fits_near_the_best():
     assert _finalists([(("a",), 0.5), (("b",), 100.0)], 108) == [(("a",), 0.5), (("b",), 100.0)]
 
 
-def test_a_mixed_search_goes_on_only_where_no_fit_of_fewer_unknowns_explains_the_data():
-    """``explained`` is the least chi-square of the hypotheses of fewer unknowns whose chi-square
-    test passes (30 data: chi2.sf(x, 26) >= 0.01 for x <= 45.642 at 4 unknowns); the search
+def test_a_mixed_search_goes_on_only_where_no_fit_of_other_kinds_explains_the_data():
+    """``explained`` is the least chi-square of the other hypotheses, of fewer unknowns or of
+    more, whose chi-square test passes (30 data: chi2.sf(x, 26) >= 0.01 for x <= 45.642 at 4
+    unknowns, chi2.sf(x, 22) >= 0.01 for x <= 40.289 at 8); the search
     beyond the starts goes on only where a coarse fit comes within NEAR_BEST times it plus
     the number of data."""
     from holocrack.several import _explained
     from holocrack.several_edge import _needed
 
-    chi2 = {(): 9e4, ("internal",): 45.6, ("edge",): 8e4, ("internal", "internal"): 0.001}
-    assert _explained(chi2, ("edge", "edge"), 30) == 45.6  # not the pair: 8 unknowns, not fewer than 6
-    assert _explained({**chi2, ("internal",): 45.7}, ("edge", "edge"), 30) == np.inf  # its test fails
+    chi2 = {(): 9e4, ("internal",): 45.6, ("edge",): 8e4, ("internal", "internal"): 40.2}
+    assert _explained(chi2, ("edge", "edge"), 30) == 40.2  # the pair of 8 unknowns counts too
+    assert _explained({**chi2, ("internal", "internal"): 40.3}, ("edge", "edge"), 30) == 45.6
+    assert _explained({**chi2, ("internal",): 45.7, ("internal", "internal"): 40.3}, ("edge", "edge"), 30) \
+        == np.inf  # both tests fail
+    assert _explained({**chi2, ("edge", "edge"): 0.0}, ("edge", "edge"), 30) == 40.2  # not its own
     assert _explained({**chi2, ("edge",): 1.0}, ("edge", "internal"), 30) == 1.0
-    assert _explained(chi2, ("edge",), 30) == np.inf
+    assert _explained({(): 9e4, ("internal",): 46.0}, ("edge",), 30) == np.inf  # chi2.sf(46.0, 26) < 0.01
     assert _needed([(("a",), 69575.0), (("b",), 121.2)], 45.6, 30)  # 121.2 <= 2 * 45.6 + 30
     assert not _needed([(("a",), 69575.0), (("b",), 121.3)], 45.6, 30)
     assert _needed([(("a",), 69575.0)], np.inf, 30)
