@@ -32,6 +32,7 @@ from .problem import MIN_GAP, Crack, Problem
 __all__ = ["admitted", "bounds", "configuration", "cracks_of", "from_tip_form", "tip_form",
            "unknowns", "widths"]
 
+
 def unknowns(cracks: Sequence[Crack | EdgeCrack], L: float) -> np.ndarray:
     """The unknowns of ``cracks`` (module notes), concatenated: (4 or 3 per crack,)."""
     return np.concatenate([edge_parameters(c, L) if isinstance(c, EdgeCrack) else c.as_array()

@@ -44,9 +44,8 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
   and the crack that best explains the data beside each, refined with the several-crack
   model (:func:`holocrack.several_edge.fit_mixed`); where another hypothesis (of fewer
   unknowns or of more) already explains the data (:func:`_explained`) and no start comes
-  near it, or where the
-  data leave no room for the hypothesis (:func:`room`), the best start's coarse fit
-  stands for the hypothesis, without the search beyond it.
+  near it, or where the data leave no room for the hypothesis (:func:`room`), the best
+  start's coarse fit stands for the hypothesis, without the search beyond it.
 
 An inadmissible pair (:func:`holocrack.box.admitted`: the rules of
 :func:`holocrack.cracks.check_cracks`, a crack shorter than the search space's minimum length
