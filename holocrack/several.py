@@ -13,7 +13,8 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
 * **No crack**: the uncracked plate's uniform strain, no unknown.
 * **One crack**: the library's target-free GA-Trefftz detection, refined by least squares
   (:func:`holocrack.detection.detect`), 4 unknowns; after the two-crack fit, each of its
-  cracks refined alone too, the best single crack kept (:func:`_best_single`).
+  cracks refined alone too, and after the mixed kinds' fits each of their internal cracks,
+  the best single crack kept (:func:`_best_single`).
 * **One edge crack** (its mouth on the boundary): the scan and least squares of
   :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, started also
   from the edge cracks the one-crack fit may stand for
@@ -61,6 +62,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -339,13 +341,15 @@ def _split_fit(problem: Problem, measured: np.ndarray, noise: float, one: Crack)
 
 
 def _best_single(problem: Problem, measured: np.ndarray, noise: float, one: tuple[tuple, float],
-                 pair: tuple[Crack, Crack]) -> tuple[tuple, float]:  # fmt: skip
+                 cracks: Sequence[Crack]) -> tuple[tuple, float]:  # fmt: skip
     """The one-crack fit and its chi-square ``one``, or the single crack refined by least
-    squares (:func:`holocrack.refine.refine`) from a crack of the two-crack fit ``pair``
-    where its chi-square is lower: the GA's single fit can miss a crack the pair's search
-    found, and the pair would then win by the single fit's miss, not by a second crack."""
+    squares (:func:`holocrack.refine.refine`) from one of ``cracks`` (the internal cracks of
+    the two-crack fits) where its chi-square is lower: the GA's single fit can miss a crack
+    a pair's search found, and the pair would then win by the single fit's miss, not by a
+    second crack (experiment I's layout, one internal crack of configuration 6, clean: the
+    GA's fit at chi-square 30324, an edge crack beside the true one at 1.2 decided)."""
     model, best = TrefftzModel(problem), one
-    for c in pair:
+    for c in cracks:
         crack = refine(problem, measured, c, model, noise).crack
         x = _chi2(problem, measured, noise, (crack,))
         if x < best[1]:
@@ -434,6 +438,10 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
                                                  _explained(chi2, kinds, measured.size),
                                                  room(chi2, kinds, measured.size))  # fmt: skip
             cpu[kinds] = time.process_time() - c0
+        c0 = time.process_time()
+        internal = [c for kinds in MIXED for c in fits[kinds] if isinstance(c, Crack)]
+        fits[one], chi2[one] = _best_single(problem, measured, noise, (fits[one], chi2[one]), internal)
+        cpu[one] += time.process_time() - c0
     hyps = []
     for k in fits:
         c0 = time.process_time()
