@@ -32,7 +32,17 @@ one-tip Trefftz model (:class:`holocrack.trefftz_edge.EdgeTrefftzModel`):
 4. each of those fits whose tip lies near a side (:func:`holocrack.trefftz_cracks.images`)
    refined again on the several-crack model, whose image cracks fit what the one-tip model
    cannot there (:mod:`holocrack.trefftz_cracks`: 9 of the outlook page's 30 random cases
-   above F = 1e-6 with the one-tip model). Deterministic: no random draw.
+   above F = 1e-6 with the one-tip model);
+5. where the best fit's chi-square stays above ``explain`` (the caller's: the count gives the
+   chi-square at which the fit stops explaining the data, where its one internal crack does
+   not explain them either), every distinct start and coarse fit whose tip lies near a side
+   refined on the several-crack model too: there the one-tip models misrank the cracks
+   (measured on the count study's experiment I layout, one edge crack of configuration 9 at
+   5 % noise, its tip 0.2 L from a side, two sensors beside its faces: the truth at
+   chi-square 31 on the several-crack model and 348 on the full one-tip one, 10247 on the
+   coarse; the search's best 903, its mouth on the wrong side; refined from the coarse fit
+   0.03 L from the truth, chi-square 2870 there, 26.0; 11 such candidates, about 120 CPU-s).
+   Deterministic: no random draw.
 
 A crack whose mouth lies within :data:`CORNER` ``L`` of a corner, whose tip comes within
 :data:`~holocrack.problem.MIN_GAP` ``L`` of the boundary or that passes through a sensor is
@@ -159,10 +169,12 @@ def _distinct(xs: list[np.ndarray], n: int, L: float) -> list[np.ndarray]:
 
 
 def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
-                   starts: list[EdgeCrack] | tuple = ()) -> tuple[EdgeCrack, float]:  # fmt: skip
+                   starts: list[EdgeCrack] | tuple = (),
+                   explain: float = math.inf) -> tuple[EdgeCrack, float]:  # fmt: skip
     """The edge crack that best explains ``measured`` strains (n_s, 3) at ``problem``'s
-    sensors at the noise level ``noise`` (module notes), refined also from ``starts``, and
-    its chi-square."""
+    sensors at the noise level ``noise`` (module notes), refined also from ``starts`` and,
+    where its chi-square stays above ``explain``, from every candidate near a side on the
+    several-crack model; and its chi-square."""
     problem.plate.check_paper("the edge-crack search")
     L = problem.plate.L
     model, coarse = EdgeTrefftzModel(problem), EdgeTrefftzModel(problem, **COARSE)
@@ -187,6 +199,10 @@ def fit_edge_crack(problem: Problem, measured: np.ndarray, noise: float,
     fits = [_polished(problem, measured, noise, model, x, lo, hi) for x in _distinct(ranked, FINAL, L)]
     best = min((_imaged(problem, measured, noise, f.x, lo, hi) if images([edge_crack(f.x, L)], L) else f
                 for f in fits), key=lambda f: f.cost)  # fmt: skip
+    if 2.0 * best.cost > explain:
+        near = _distinct([x for x in xs if images([edge_crack(x, L)], L)], len(xs), L)
+        deeper = [_imaged(problem, measured, noise, x, lo, hi) for x in near]
+        best = min([best, *deeper], key=lambda f: f.cost)
     return edge_crack(best.x, L), float(2.0 * best.cost)
 
 

@@ -18,7 +18,9 @@ noise it let a spurious shallow edge crack beside a true one through (the count 
 * **One edge crack** (its mouth on the boundary): the scan and least squares of
   :func:`holocrack.edge_search.fit_edge_crack` with the one-tip Trefftz model, started also
   from the edge cracks the one-crack fit may stand for
-  (:func:`~holocrack.edge_search.starts_from`), 3 unknowns.
+  (:func:`~holocrack.edge_search.starts_from`), and, where neither it nor the one internal
+  crack explains the data (:func:`_unexplained`), from its candidates near a side on the
+  several-crack model, 3 unknowns.
 * **Two cracks**, 8 unknowns, in two steps:
 
   1. a differential evolution (:func:`scipy.optimize.differential_evolution`, seeded) over
@@ -75,7 +77,7 @@ from .detection import detect
 from .edge import EdgeCrack
 from .edge_search import fit_edge_crack, starts_from
 from .evidence import log_evidence
-from .hypotheses import Decision, Hypothesis, decide
+from .hypotheses import KINDS, Decision, Hypothesis, decide
 from .noise import check_level, weighted_residuals
 from .problem import Crack, Problem, strain_from_stress
 from .refine import refine
@@ -384,6 +386,16 @@ def _explained(chi2: dict[tuple[str, ...], float], kinds: tuple[str, ...], n_dat
                 and fit_p_value(x, n_data, Hypothesis(h, 0.0).parameters) >= ALPHA), default=math.inf)
 
 
+def _unexplained(one: float, n_data: int, k: int) -> float:
+    """The chi-square above which a fit of ``k`` unknowns no longer explains ``n_data`` values
+    (:func:`fit_p_value` under :data:`holocrack.adequacy.ALPHA`), where the one internal
+    crack's chi-square ``one`` does not explain them either; else infinite (the edge crack's
+    deeper search, :func:`holocrack.edge_search.fit_edge_crack`, is then not needed)."""
+    if fit_p_value(one, n_data, KINDS["internal"]) >= ALPHA:
+        return math.inf
+    return float(stats.chi2.isf(ALPHA, max(n_data - k, 1)))
+
+
 def check_max_cracks(max_cracks: int) -> None:
     """Refuse a ``max_cracks`` that is not an integer 0, 1 or :data:`MAX_CRACKS`, by name."""
     if not isinstance(max_cracks, (int, np.integer)) or isinstance(max_cracks, bool) \
@@ -418,8 +430,9 @@ def count_cracks(problem: Problem, measured: np.ndarray, noise: float, *, seed: 
         fits[one] = (Crack.from_array(np.array([refined[g] for g in GENES])),)
         chi2[one], cpu[one] = _chi2(problem, measured, noise, fits[one]), time.process_time() - c0
         c0 = time.process_time()
-        crack, chi2[edge] = fit_edge_crack(problem, measured, noise,
-                                           starts_from(fits[one][0], problem.plate.L))
+        starts = starts_from(fits[one][0], problem.plate.L)
+        crack, chi2[edge] = fit_edge_crack(problem, measured, noise, starts,
+                                           _unexplained(chi2[one], measured.size, KINDS["edge"]))
         fits[edge], cpu[edge] = (crack,), time.process_time() - c0
     if max_cracks >= 2:
         c0 = time.process_time()

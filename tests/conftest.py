@@ -15,6 +15,7 @@ LONGEST = ("test_several_pair.py",  # the far pair's count: 2787 s
            "test_several.py",  # experiment I's count 488 s, the file's other tests 761 s
            "test_notebooks.py",  # the notebooks at the quick profile and the book: 270 s (session 23)
            "test_several_edge.py",  # the mixed fits: 660 s (session 25)
+           "test_edge_search.py",  # an edge crack near a side at 5 %: 421 s beside two counts (session 29)
            "test_search.py",  # GA-Trefftz on short_corner: 91 s
            "test_cracks.py")  # fmt: skip
 

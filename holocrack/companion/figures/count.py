@@ -43,9 +43,9 @@ FIGURE = Figure(
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
                                        "edge_internal": 10, "two_edges": 10},
-                              "I": {"none": 9, "internal": 10, "edge": 7, "two": 6, "edge_internal": 3,
+                              "I": {"none": 9, "internal": 10, "edge": 9, "two": 6, "edge_internal": 3,
                                     "two_edges": 2},
-                              "II": {"none": 1, "internal": 1, "edge": 1, "two": 1}},
+                              "II": {"none": 2, "internal": 2, "edge": 2, "two": 2}},
            "levels": [0.0, 0.05], "max_cracks": MAX_CRACKS, "experiments": [1, 2, 3]},
     # one internal crack, the grid, noisy data: one FE solve and one count of at most one
     # crack (no two-crack searches: 42 s in all, measured, instead of about 500); no
@@ -154,6 +154,16 @@ def _run_name(r) -> str:
     return f"{NAMES[r.kind]}, configuration {r.index + 1} on {where}'s sensors at {100 * r.noise:g} %"
 
 
+def _as_two(single: pd.DataFrame, pre: str) -> str:
+    """The one-crack runs of ``single`` whose best hypothesis holds two cracks, by the Laplace
+    evidence (``pre`` empty) or by Schwarz's criterion (``"bic_"``): each by name, with the
+    kinds it leans to and whether that is decisive."""
+    two = single[single[f"{pre}decided_kinds"].map(_number) >= 2]
+    return "; ".join(f"{_run_name(r)} ({getattr(r, f'{pre}decided_kinds')}, "
+                     f"{'decisive' if getattr(r, f'{pre}decided') else 'not decisive'})"
+                     for r in two.itertuples()) or "none"
+
+
 def _fewer(runs: pd.DataFrame, most: int) -> str:
     """Whether a bar's ``runs`` all weighed ``most`` hypotheses, and what those that weighed
     fewer leave open."""
@@ -180,7 +190,6 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace, exps: pd.DataFrame) ->
     e_max = float(clean.E_max.max()) if clean.E_max.notna().any() else math.nan
     single = runs[runs.kind.map(lambda k: len(cs.KINDS[k]) == 1)]
     as_two = fraction(single.decided_kinds.map(_number) >= 2)
-    bic_two = single[single.bic_decided_kinds.map(_number) >= 2]
     exp_two = int((exps.decided.map(_number) >= 2).sum()) if len(exps) else 0
     pairs = runs[runs.kind.map(lambda k: len(cs.KINDS[k]) == 2) & ~runs.right]
     most = int(runs.hypotheses.max())
@@ -188,7 +197,8 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace, exps: pd.DataFrame) ->
                "clean_E_max": e_max, "noisy_right": m["k"], "noisy_runs": m["n"],
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
                "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL, "level": 100 * LEVEL,
-               "one_as_two": as_two["k"], "one_runs": as_two["n"], "bic_one_as_two": len(bic_two),
+               "one_as_two": as_two["k"], "one_runs": as_two["n"],
+               "bic_one_as_two": int((single.bic_decided_kinds.map(_number) >= 2).sum()),
                "experiments_as_two": exp_two, "experiments_counted": len(exps),
                "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max()),
                "runs": len(runs), "hypotheses_max": int(runs.hypotheses.max()),
@@ -202,9 +212,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace, exps: pd.DataFrame) ->
              "pairs_as_one": "; ".join(f"{_run_name(r)} (decided {r.decided_kinds}; Schwarz's criterion "
                                        f"from the same fits: {r.bic_decided_kinds})"
                                        for r in pairs.itertuples()) or "none",
-             "bic_one_as_two_runs": "; ".join(f"{_run_name(r)} ({r.bic_decided_kinds}"
-                                         f"{', decisive' if r.bic_decided else ''})"
-                                         for r in bic_two.itertuples()) or "none",
+             "one_as_two_runs": _as_two(single, ""), "bic_one_as_two_runs": _as_two(single, "bic_"),
              "experiments_decided": "; ".join(f"experiment {r.experiment}: {r.decided}"
                                       f"{'' if r.decisive else ' (not decisive)'}"
                                       f"{'' if r.explained else ' (its fit does not explain the data)'}"
