@@ -43,7 +43,7 @@ FIGURE = Figure(
     # count_study)
     paper={"configurations": {"grid": {"none": 10, "internal": 10, "edge": 10, "two": 10,
                                        "edge_internal": 10, "two_edges": 10},
-                              "I": {"none": 9, "internal": 10, "edge": 9, "two": 6, "edge_internal": 3,
+                              "I": {"none": 9, "internal": 10, "edge": 10, "two": 6, "edge_internal": 3,
                                     "two_edges": 2},
                               "II": {"none": 2, "internal": 2, "edge": 2, "two": 2}},
            "levels": [0.0, 0.05], "max_cracks": MAX_CRACKS, "experiments": [1, 2, 3]},
