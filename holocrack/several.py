@@ -164,7 +164,12 @@ class CrackCount:
 def fit_p_value(chi2: float, n_data: int, n_parameters: int) -> float:
     """The chi-square test of a fit of ``n_parameters`` unknowns to ``n_data`` values:
     ``chi2.sf(chi2, n_data - k)`` (scipy; at least one degree of freedom)."""
-    return float(stats.chi2.sf(chi2, max(n_data - n_parameters, 1)))
+    return float(stats.chi2.sf(chi2, _freedom(n_data, n_parameters)))
+
+
+def _freedom(n_data: int, n_parameters: int) -> int:
+    """The degrees of freedom of :func:`fit_p_value`'s test: ``n_data - k``, at least one."""
+    return max(n_data - n_parameters, 1)
 
 
 def uncracked_strains(problem: Problem) -> np.ndarray:
@@ -393,7 +398,7 @@ def _unexplained(one: float, n_data: int, k: int) -> float:
     deeper search, :func:`holocrack.edge_search.fit_edge_crack`, is then not needed)."""
     if fit_p_value(one, n_data, KINDS["internal"]) >= ALPHA:
         return math.inf
-    return float(stats.chi2.isf(ALPHA, max(n_data - k, 1)))
+    return float(stats.chi2.isf(ALPHA, _freedom(n_data, k)))
 
 
 def check_max_cracks(max_cracks: int) -> None:

@@ -29,8 +29,8 @@ def test_an_edge_crack_near_a_side_is_found_on_the_several_crack_model():
     noise (the reference FE's strains, the run's own noise draw): its tip 0.2 L from the
     right side, two sensors beside its faces. Given the chi-square at which the fit stops
     explaining the data, the search refines its candidates near a side on the several-crack
-    model too and finds the crack (measured chi-square 26.0 against the truth's 31.1, E
-    within 0.05 L; the one-tip models alone gave 903, the mouth on the wrong side)."""
+    model too and finds the crack (measured: chi-square 26.0 against the truth's 31.1, E
+    0.027 L; the one-tip models alone gave 903, the mouth on the wrong side)."""
     truth = configurations("edge", 9)[8]
     p = layout_problem("I")
     run = CountRun("edge", 8, tuple(tuple(float(v) for v in c.as_array()) for c in truth), "I", 0.05)

@@ -154,11 +154,16 @@ def _run_name(r) -> str:
     return f"{NAMES[r.kind]}, configuration {r.index + 1} on {where}'s sensors at {100 * r.noise:g} %"
 
 
+def _two(single: pd.DataFrame, pre: str) -> pd.Series:
+    """Which one-crack runs of ``single`` have a best hypothesis of two cracks, by the Laplace
+    evidence (``pre`` empty) or by Schwarz's criterion (``"bic_"``)."""
+    return single[f"{pre}decided_kinds"].map(_number) >= 2
+
+
 def _as_two(single: pd.DataFrame, pre: str) -> str:
-    """The one-crack runs of ``single`` whose best hypothesis holds two cracks, by the Laplace
-    evidence (``pre`` empty) or by Schwarz's criterion (``"bic_"``): each by name, with the
-    kinds it leans to and whether that is decisive."""
-    two = single[single[f"{pre}decided_kinds"].map(_number) >= 2]
+    """The runs of :func:`_two`, each by name, with the kinds it leans to and whether that is
+    decisive."""
+    two = single[_two(single, pre)]
     return "; ".join(f"{_run_name(r)} ({getattr(r, f'{pre}decided_kinds')}, "
                      f"{'decisive' if getattr(r, f'{pre}decided') else 'not decisive'})"
                      for r in two.itertuples()) or "none"
@@ -189,7 +194,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace, exps: pd.DataFrame) ->
     c, m = fraction(clean.right), fraction(noisy.count_right)
     e_max = float(clean.E_max.max()) if clean.E_max.notna().any() else math.nan
     single = runs[runs.kind.map(lambda k: len(cs.KINDS[k]) == 1)]
-    as_two = fraction(single.decided_kinds.map(_number) >= 2)
+    as_two = fraction(_two(single, ""))
     exp_two = int((exps.decided.map(_number) >= 2).sum()) if len(exps) else 0
     pairs = runs[runs.kind.map(lambda k: len(cs.KINDS[k]) == 2) & ~runs.right]
     most = int(runs.hypotheses.max())
@@ -198,7 +203,7 @@ def count_numbers(runs: pd.DataFrame, p: SimpleNamespace, exps: pd.DataFrame) ->
                "noisy_low": 100 * m["low"], "noisy_high": 100 * m["high"], "tol": TOL,
                "right_bar": 100 * RIGHT_BAR, "clean_level": 100 * cs.CLEAN_LEVEL, "level": 100 * LEVEL,
                "one_as_two": as_two["k"], "one_runs": as_two["n"],
-               "bic_one_as_two": int((single.bic_decided_kinds.map(_number) >= 2).sum()),
+               "bic_one_as_two": int(_two(single, "bic_").sum()),
                "experiments_as_two": exp_two, "experiments_counted": len(exps),
                "median_cpu": float(runs.cpu_seconds.median()), "max_cpu": float(runs.cpu_seconds.max()),
                "runs": len(runs), "hypotheses_max": int(runs.hypotheses.max()),
